@@ -1,0 +1,8 @@
+file(GLOB UVBRUSH_CLI_SOURCES CONFIGURE_DEPENDS *.cpp commands/*.cpp)
+add_executable(uvbrush ${UVBRUSH_CLI_SOURCES})
+target_include_directories(uvbrush PRIVATE .)
+target_link_libraries(uvbrush PRIVATE uvbrush_io)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(uvbrush PRIVATE CLI11::CLI11)
+endif()
+uvbrush_warnings(uvbrush)

@@ -1,0 +1,30 @@
+#include "common.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/json.h"
+#include "uvbrush/io/mesh_io.h"
+
+namespace uvbrush::cli {
+
+void add_metrics(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("metrics", "Stretch and distortion of the UV map of an OBJ");
+  auto path = std::make_shared<std::string>();
+  auto json = std::make_shared<bool>(false);
+  cmd->add_option("MESH_WITH_UVS", *path, "OBJ with vt coordinates on every face")->required();
+  cmd->add_flag("--json", *json, "print one JSON object on stdout");
+  cmd->callback([&action, path, json] {
+    action = [path, json] {
+      const io::LoadedMesh in = io::load_mesh(*path);
+      if (!in.uv) throw InvalidInput(*path + ": has no UV coordinates on every face (need vt and f v/vt)");
+      const UvMetrics m = uv_metrics(in.mesh, *in.uv);
+      const nlohmann::json j = io::to_json(m);
+      if (*json) {
+        print_json(j);
+      } else {
+        for (auto it = j.begin(); it != j.end(); ++it) std::cout << "  " << it.key() << " " << it.value() << "\n";
+      }
+      return kOk;
+    };
+  });
+}
+
+}  // namespace uvbrush::cli

@@ -1,0 +1,78 @@
+#include <chrono>
+
+#include "common.h"
+#include "uvbrush/io/json.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/validate.h"
+#include "uvbrush/pipeline.h"
+
+namespace uvbrush::cli {
+
+nlohmann::json param_json(const ParamOptions& o, const ParamResult& r, double total_ms) {
+  nlohmann::json j = io::to_json(r.metrics);
+  j["method"] = to_string(o.method);
+  j["domain"] = to_string(o.domain);
+  j["iterations"] = r.iterations;
+  j["l2_history"] = r.l2_history;
+  j["chords_on_a_side"] = r.chords_on_a_side;
+  j["time_ms"] = total_ms;
+  j["stage_ms"] = r.time_ms;
+  j["uv_count"] = r.uv.uv.rows();
+  return j;
+}
+
+void add_param(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("param", "Parameterize a mesh onto the unit square or circle");
+  struct Args {
+    std::string path, out, domain = "square", method = "yoshizawa", backend = "umfpack", start = "meanvalue";
+    bool json = false;
+    int max_iterations = 30, corner_candidates = 1;
+    double eta = 0.5;
+    bool no_damping = false;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("MESH", a->path, "input mesh")->required();
+  cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
+  cmd->add_option("--domain", a->domain, "square or circle")->check(CLI::IsMember({"square", "circle"}));
+  cmd->add_option("--method", a->method, "yoshizawa, floater, meanvalue or tutte")
+      ->check(CLI::IsMember({"yoshizawa", "floater", "meanvalue", "tutte"}));
+  cmd->add_option("--max-iterations", a->max_iterations, "Yoshizawa reweighting rounds")->check(CLI::Range(0, 10000));
+  cmd->add_option("--eta", a->eta, "Yoshizawa exponent in (0, 1]")->check(CLI::Range(1e-6, 1.0));
+  cmd->add_flag("--no-damping", a->no_damping, "stop at the first stretch rise instead of halving eta");
+  cmd->add_option("--corner-candidates", a->corner_candidates, "square corner phases to try")->check(CLI::Range(1, 64));
+  cmd->add_option("--solver", a->backend, "sparse LU: umfpack, klu or eigen")->check(CLI::IsMember({"umfpack", "klu", "eigen"}));
+  cmd->add_option("--start", a->start, "Yoshizawa's starting weights: floater, meanvalue or tutte")
+      ->check(CLI::IsMember({"floater", "meanvalue", "tutte"}));
+  cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->callback([&action, a] {
+    action = [a] {
+      const auto t0 = std::chrono::steady_clock::now();
+      const io::LoadedMesh in = io::load_mesh(a->path);
+      const RepairResult prepared = prepare_mesh(in.mesh);
+      for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+      ParamOptions o;
+      o.domain = parse_domain(a->domain);
+      o.method = parse_method(a->method);
+      o.stretch.max_iterations = a->max_iterations;
+      o.stretch.eta = a->eta;
+      o.stretch.start = parse_weight_kind(a->start);
+      o.stretch.damping = !a->no_damping;
+      o.stretch.backend = parse_lu_backend(a->backend);
+      o.corner_candidates = a->corner_candidates;
+      if (!a->json) o.on_progress = progress_line;
+      const ParamResult r = parameterize_disk(prepared.mesh, o);
+      io::write_obj(a->out, prepared.mesh, &r.uv);
+      const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      const nlohmann::json j = param_json(o, r, total);
+      if (a->json) {
+        print_json(j);
+      } else {
+        std::cout << "wrote " << a->out << "\n  L2 stretch " << r.metrics.l2_stretch << "  Linf " << r.metrics.linf_stretch
+                  << "  flipped " << r.metrics.flipped << "  iterations " << r.iterations << "  time " << total << " ms\n";
+      }
+      return kOk;
+    };
+  });
+}
+
+}  // namespace uvbrush::cli

@@ -1,0 +1,31 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <functional>
+#include <iostream>
+#include <string>
+
+namespace uvbrush::cli {
+
+/// Documented exit codes (README "Exit codes").
+enum ExitCode : int { kOk = 0, kUsage = 2, kInvalidInput = 3, kIoError = 4, kFailure = 5 };
+
+/// The action chosen by the parsed subcommand; returns the exit code.
+using Action = std::function<int()>;
+
+/// Each subcommand registers itself and stores its action in `action` when selected.
+void add_info(CLI::App& app, Action& action);
+void add_metrics(CLI::App& app, Action& action);
+void add_generate(CLI::App& app, Action& action);
+void add_param(CLI::App& app, Action& action);
+void add_demo(CLI::App& app, Action& action);
+
+/// Prints one JSON object on stdout (and nothing else there).
+inline void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+
+/// A progress line on stderr that rewrites itself when stderr is a terminal.
+void progress_line(const std::string& stage, double fraction);
+
+}  // namespace uvbrush::cli

@@ -1,0 +1,67 @@
+// uvbrush command-line entry: parses the subcommand with CLI11, runs it, and maps exceptions to
+// the documented exit codes. All decisions live in the libraries; this only translates.
+#include <unistd.h>
+
+#include <iostream>
+
+#include "common.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/solver/sparse_lu.h"
+
+namespace uvbrush::cli {
+
+void progress_line(const std::string& stage, double fraction) {
+  static const bool tty = ::isatty(2);
+  const int pct = static_cast<int>(fraction * 100 + 0.5);
+  if (tty) {
+    std::cerr << "\r" << stage << " " << pct << "%   " << (fraction >= 1 ? "\n" : "") << std::flush;
+  } else if (fraction >= 1) {
+    std::cerr << stage << " done\n";
+  }
+}
+
+}  // namespace uvbrush::cli
+
+int main(int argc, char** argv) {
+  using namespace uvbrush::cli;
+  uvbrush::tune_allocator_for_factorizations();
+  CLI::App app{"uvbrush: user-assisted parameterization of triangle meshes"};
+  app.require_subcommand(1);
+  app.set_version_flag("--version", "uvbrush 0.1.0");
+  Action action;
+  add_info(app, action);
+  add_metrics(app, action);
+  add_generate(app, action);
+  add_param(app, action);
+  add_demo(app, action);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForAllHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::CallForVersion& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::cerr << "uvbrush: " << e.what() << " (see --help)\n";
+    return kUsage;
+  }
+  try {
+    return action ? action() : kUsage;
+  } catch (const uvbrush::InvalidInput& e) {
+    std::cerr << "uvbrush: invalid input: " << e.what() << "\n";
+    return kInvalidInput;
+  } catch (const uvbrush::IoError& e) {
+    std::cerr << "uvbrush: " << e.what() << "\n";
+    return kIoError;
+  } catch (const uvbrush::SolverFailure& e) {
+    std::cerr << "uvbrush: solver failure: " << e.what() << "\n";
+    return kFailure;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "uvbrush: out of memory\n";
+    return kFailure;
+  } catch (const std::exception& e) {
+    std::cerr << "uvbrush: error: " << e.what() << "\n";
+    return kFailure;
+  }
+}

@@ -1,0 +1,7 @@
+# Project-wide warning flags; -Werror only under UVBRUSH_STRICT (CI).
+function(uvbrush_warnings target)
+  target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wno-restrict)  # -Wrestrict: GCC 12 false positives in <string>
+  if(UVBRUSH_STRICT)
+    target_compile_options(${target} PRIVATE -Werror)
+  endif()
+endfunction()

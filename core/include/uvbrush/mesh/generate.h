@@ -1,0 +1,22 @@
+#pragma once
+
+#include "uvbrush/mesh/tri_mesh.h"
+
+namespace uvbrush {
+
+/// Axis-aligned cube [-1, 1]^3, each face an n x n grid of quads split into two triangles,
+/// shared edges welded: 6 n^2 + 2 vertices, 12 n^2 faces (n = 30: the seed thesis's Cube,
+/// 5402 vertices, 10800 faces). Throws InvalidInput unless 1 <= n <= 2000.
+TriMesh generate_cube(int n);
+
+/// Torus (genus 1), major radius 1, minor radius 0.35, n x n/2 quads (n >= 3), triangulated.
+TriMesh generate_torus(int n);
+
+/// Unit sphere: an octahedron with each face split into n^2 triangles, projected to the sphere
+/// (4 n^2 + 2 vertices, 8 n^2 faces).
+TriMesh generate_sphere(int n);
+
+/// Planar unit-square grid [0,1]^2 at z = 0 with n x n quads (an open disk).
+TriMesh generate_grid(int n);
+
+}  // namespace uvbrush

@@ -1,0 +1,52 @@
+#pragma once
+
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/tri_mesh.h"
+#include "uvbrush/solver/sparse_lu.h"
+
+#include <memory>
+#include <string>
+#include <vector>
+
+namespace uvbrush {
+
+/// Spring constants of a convex-combination map (seed thesis eqs. 2.1-2.12).
+enum class WeightKind {
+  Tutte,      ///< uniform (Tutte 1963)
+  Floater,    ///< shape-preserving (Floater 1997); the start of Yoshizawa et al. 2004
+  MeanValue   ///< mean value coordinates (Floater 2003)
+};
+WeightKind parse_weight_kind(const std::string& name);
+const char* to_string(WeightKind k);
+
+/// Per-half-edge weights w[h] > 0 for every half-edge h leaving an interior vertex, 0 for the
+/// others (#halfedges). Rows need not be normalised.
+Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, WeightKind kind);
+
+/// The linear system of a fixed-boundary convex-combination map, with its sparsity pattern
+/// analysed once: every call of solve() only refills values, refactorises and solves u and v
+/// together. Rows are normalised by their weight sums (same solution, better conditioning).
+class ConvexMapSolver {
+ public:
+  /// `loop` lists the boundary vertices (fixed in solve()); every other referenced vertex is a row.
+  ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
+                  LuBackend backend = LuBackend::Umfpack);
+  ~ConvexMapSolver();
+  ConvexMapSolver(ConvexMapSolver&&) noexcept;
+  ConvexMapSolver& operator=(ConvexMapSolver&&) noexcept;
+
+  /// UV of every vertex (#V by 2): boundary vertices at `boundary_uv` (#loop by 2, loop order),
+  /// interior ones solving sum_j w_ij (u_i - u_j) = 0. Throws SolverFailure on a singular system.
+  Eigen::MatrixX2d solve(const Eigen::VectorXd& halfedge_weights, const Eigen::MatrixX2d& boundary_uv);
+
+  int n_interior() const;
+  int n_factorizations() const;
+  /// Relative residual max |A x - b| / max |b| of the last solve.
+  double last_residual() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace uvbrush

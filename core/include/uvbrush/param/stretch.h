@@ -1,0 +1,59 @@
+#pragma once
+
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/tri_mesh.h"
+#include "uvbrush/param/convex_map.h"
+#include "uvbrush/param/uv_map.h"
+
+#include <functional>
+#include <vector>
+
+namespace uvbrush {
+
+/// Settings for minimize_stretch(). The defaults are the ones the CLI uses.
+struct StretchOptions {
+  /// Base spring constants of the first solve. Mean value (not [YBS04]'s Floater) and eta 0.5
+  /// by measurement: camelhead 1.63 vs 1.79, face 1.372 vs 1.376, lilium 1.018 vs 1.019 (README).
+  WeightKind start = WeightKind::MeanValue;
+  int max_iterations = 30;   ///< reweighting rounds (0 = plain convex-combination map); >= 0
+  double eta = 0.5;          ///< exponent of the reweighting w_ij / sigma_j^eta; (0, 1]
+  bool damping = true;       ///< on a stretch rise halve eta and retry (down to 1/16) instead of stopping
+  double relative_tolerance = 1e-6;  ///< accept a round only if L2 drops by more than this fraction
+  LuBackend backend = LuBackend::Umfpack;
+  /// Called after each solve (round, L2 stretch of that solve, accepted?). Optional.
+  std::function<void(int, double, bool)> on_round = {};
+};
+
+/// What minimize_stretch() produced and how it got there.
+struct StretchResult {
+  Eigen::MatrixX2d uv;                ///< #V by 2, one UV per disk vertex
+  Eigen::VectorXd weights;            ///< final accepted per-half-edge weights (for the spring re-solve)
+  std::vector<double> l2_history;     ///< L2 stretch of each accepted map, strictly decreasing
+  double l2_stretch = 0;              ///< normalised L2 stretch of `uv`
+  int rounds = 0;                     ///< solves after the first
+  int accepted_rounds = 0;
+  int factorizations = 0;
+  double max_residual = 0;            ///< worst relative residual of the linear solves
+};
+
+/// Per-vertex stretch sigma(v) = sqrt(sum A3 L2^2 / sum A3) over the faces of v (Yoshizawa et al.
+/// 2004), #V; +inf where a face is flipped or degenerate.
+Eigen::VectorXd vertex_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv);
+
+/// Number of faces with signed UV area <= 0 (flipped or degenerate) in a per-vertex UV array.
+int count_invalid_faces(const TriMesh& disk, const Eigen::MatrixX2d& uv);
+
+/// Fast stretch-minimizing parameterization (Yoshizawa, Belyaev, Seidel 2004) of a disk with a
+/// fixed convex boundary: solve, divide every spring constant w_ij by sigma_j^eta, re-solve, keep
+/// the best map. Preconditions: `loop` is the disk's boundary, `boundary_uv` on a convex polygon
+/// in loop order. Throws SolverFailure if a solve ever yields a flipped or degenerate triangle
+/// (impossible in exact arithmetic for a convex boundary without chords on a side).
+StretchResult minimize_stretch(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
+                               const Eigen::MatrixX2d& boundary_uv, const StretchOptions& options = {});
+
+/// Same, reusing an existing solver (its pattern analysis) and starting weights.
+StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, const Eigen::VectorXd& start_weights,
+                               const Eigen::MatrixX2d& boundary_uv, const StretchOptions& options,
+                               const Connectivity& conn);
+
+}  // namespace uvbrush

@@ -1,0 +1,65 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+#include <memory>
+
+namespace uvbrush {
+
+/// Process-wide glibc malloc tuning (mallopt) that keeps large freed blocks in the heap, so
+/// repeated factorisations do not page-fault their work arrays in again. Call once from main().
+void tune_allocator_for_factorizations();
+
+/// Which sparse LU factorisation backs SparseLuSolver.
+enum class LuBackend {
+  Umfpack,   ///< SuiteSparse UMFPACK (default: fastest in `uvbrush bench solvers`)
+  Klu,       ///< SuiteSparse KLU
+  EigenLu    ///< Eigen's own SparseLU
+};
+
+/// Parses "umfpack" / "klu" / "eigen"; throws InvalidInput otherwise.
+LuBackend parse_lu_backend(const std::string& name);
+const char* to_string(LuBackend b);
+
+/// Sparse LU for the non-symmetric convex-combination systems (Floater 1997, Yoshizawa et al.
+/// 2004). analyze() once per sparsity pattern, factorize() once per set of values, solve() for
+/// several right-hand sides (u and v together). One instance per thread.
+class SparseLuSolver {
+ public:
+  explicit SparseLuSolver(LuBackend backend = LuBackend::Umfpack);
+  ~SparseLuSolver();
+  SparseLuSolver(SparseLuSolver&&) noexcept;
+  SparseLuSolver& operator=(SparseLuSolver&&) noexcept;
+
+  /// Reads only the pattern of `A` (square, compressed, column-major).
+  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// `A` must have the pattern given to analyze(). Throws SolverFailure when singular.
+  void factorize(const Eigen::SparseMatrix<double>& A);
+  /// Solves A X = B (#rows by k). Throws SolverFailure if not factorised or on failure.
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B);
+  LuBackend backend() const { return backend_; }
+
+ private:
+  struct Impl;
+  LuBackend backend_;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Symmetric positive definite solver (CHOLMOD supernodal LLT) with the same contract.
+class SpdSolver {
+ public:
+  SpdSolver();
+  ~SpdSolver();
+  SpdSolver(SpdSolver&&) noexcept;
+  SpdSolver& operator=(SpdSolver&&) noexcept;
+  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// Throws SolverFailure if `A` is not positive definite.
+  void factorize(const Eigen::SparseMatrix<double>& A);
+  Eigen::MatrixXd solve(const Eigen::MatrixXd& B);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace uvbrush

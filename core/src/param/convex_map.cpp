@@ -1,0 +1,230 @@
+#include "uvbrush/param/convex_map.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numbers>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush {
+
+WeightKind parse_weight_kind(const std::string& name) {
+  if (name == "tutte") return WeightKind::Tutte;
+  if (name == "floater") return WeightKind::Floater;
+  if (name == "meanvalue") return WeightKind::MeanValue;
+  throw InvalidInput("weights: unknown kind '" + name + "' (expected tutte, floater or meanvalue)");
+}
+
+const char* to_string(WeightKind k) {
+  switch (k) {
+    case WeightKind::Tutte: return "tutte";
+    case WeightKind::Floater: return "floater";
+    case WeightKind::MeanValue: return "meanvalue";
+  }
+  return "?";
+}
+
+namespace {
+
+double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+  return std::atan2(a.cross(b).norm(), a.dot(b));
+}
+
+// Mean value weights of one interior vertex: spokes d_k in CCW order (Floater 2003).
+void mean_value_ring(const std::vector<Eigen::Vector3d>& d, double* w) {
+  const size_t n = d.size();
+  std::vector<double> alpha(n);
+  for (size_t k = 0; k < n; ++k) alpha[k] = angle_between(d[k], d[(k + 1) % n]);
+  for (size_t k = 0; k < n; ++k) {
+    const double prev = alpha[(k + n - 1) % n];
+    w[k] = (std::tan(prev / 2) + std::tan(alpha[k] / 2)) / d[k].norm();
+  }
+}
+
+double cross2(const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); }
+
+// Shape-preserving weights of one interior vertex (Floater 1997): geodesic polar map of the
+// ring, then average over l of the barycentric coordinates of the origin in the triangle
+// (p_l, p_r, p_{r+1}) that the ray from p_l through the origin crosses. Returns false when the
+// ring is too degenerate for the construction.
+bool floater_ring(const std::vector<Eigen::Vector3d>& d, double* w) {
+  const size_t n = d.size();
+  std::vector<double> theta(n);
+  double total = 0;
+  for (size_t k = 0; k < n; ++k) total += theta[k] = angle_between(d[k], d[(k + 1) % n]);
+  if (!(total > 0)) return false;
+  std::vector<Eigen::Vector2d> p(n);
+  double phi = 0;
+  for (size_t k = 0; k < n; ++k) {
+    const double r = d[k].norm();
+    p[k] = Eigen::Vector2d(r * std::cos(phi), r * std::sin(phi));
+    phi += 2 * std::numbers::pi * theta[k] / total;
+  }
+  std::fill(w, w + n, 0.0);
+  for (size_t l = 0; l < n; ++l) {
+    bool found = false;
+    double best_min = -1e300;
+    double mu_l = 0, mu_r = 0, mu_r1 = 0;
+    size_t best_r = 0;
+    for (size_t r = 0; r < n; ++r) {
+      const size_t r1 = (r + 1) % n;
+      if (r == l || r1 == l) continue;
+      // Barycentric coordinates of the origin in (p_l, p_r, p_r1).
+      const double area = cross2(p[r] - p[l], p[r1] - p[l]);
+      if (std::abs(area) < 1e-300) continue;
+      const double a = cross2(p[r], p[r1]) / area;    // weight of p_l
+      const double b = cross2(p[r1], p[l]) / area;    // weight of p_r
+      const double c = cross2(p[l], p[r]) / area;     // weight of p_r1
+      const double mn = std::min({a, b, c});
+      if (mn > best_min) {
+        best_min = mn;
+        mu_l = a, mu_r = b, mu_r1 = c, best_r = r;
+        found = true;
+      }
+    }
+    if (!found || best_min < -1e-9) return false;
+    w[l] += std::max(0.0, mu_l);
+    w[best_r] += std::max(0.0, mu_r);
+    w[(best_r + 1) % n] += std::max(0.0, mu_r1);
+  }
+  for (size_t k = 0; k < n; ++k) {
+    w[k] /= static_cast<double>(n);
+    if (!(w[k] > 0)) return false;  // a zero weight would break strict positivity
+  }
+  return true;
+}
+
+}  // namespace
+
+Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, WeightKind kind) {
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
+  std::vector<Eigen::Vector3d> spokes;
+  std::vector<double> ring;
+  for (int v = 0; v < conn.n_vertices(); ++v) {
+    if (conn.out_halfedge(v) < 0 || conn.is_boundary_vertex(v)) continue;
+    const std::vector<int> out = conn.outgoing(v);
+    spokes.resize(out.size());
+    ring.resize(out.size());
+    for (size_t k = 0; k < out.size(); ++k)
+      spokes[k] = disk.V.row(conn.to(out[k])) - disk.V.row(v);
+    switch (kind) {
+      case WeightKind::Tutte: std::fill(ring.begin(), ring.end(), 1.0); break;
+      case WeightKind::MeanValue: mean_value_ring(spokes, ring.data()); break;
+      case WeightKind::Floater:
+        // Degenerate rings (nearly flat fans folded onto themselves) fall back to mean value,
+        // which is positive for any ring with non-zero angles.
+        if (!floater_ring(spokes, ring.data())) mean_value_ring(spokes, ring.data());
+        break;
+    }
+    for (size_t k = 0; k < out.size(); ++k) w(out[k]) = ring[k];
+  }
+  return w;
+}
+
+struct ConvexMapSolver::Impl {
+  const Connectivity* conn = nullptr;
+  std::vector<int> row_of;         // vertex -> interior row, -1 on the boundary
+  std::vector<int> loop_pos;       // vertex -> position in loop, -1 inside
+  std::vector<int> rows;           // interior vertices in row order
+  std::vector<std::vector<int>> out;  // outgoing half-edges per row
+  std::vector<int> value_index;    // half-edge -> index into A's values (-1: boundary target)
+  std::vector<int> diag_index;     // row -> index of its diagonal entry
+  Eigen::SparseMatrix<double> A;
+  SparseLuSolver lu;
+  Eigen::MatrixXd rhs, x;
+  int n_factorizations = 0;
+  double residual = 0;
+  explicit Impl(LuBackend b) : lu(b) {}
+};
+
+ConvexMapSolver::ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
+                                 LuBackend backend)
+    : impl_(std::make_unique<Impl>(backend)) {
+  Impl& m = *impl_;
+  m.conn = &conn;
+  const int nv = conn.n_vertices();
+  require(disk.n_vertices() == nv, "ConvexMapSolver", "mesh and connectivity differ in vertex count");
+  m.loop_pos.assign(nv, -1);
+  for (size_t i = 0; i < loop.size(); ++i) m.loop_pos[loop[i]] = static_cast<int>(i);
+  m.row_of.assign(nv, -1);
+  for (int v = 0; v < nv; ++v) {
+    if (conn.out_halfedge(v) < 0 || m.loop_pos[v] >= 0) continue;
+    if (conn.is_boundary_vertex(v))
+      throw InvalidInput("ConvexMapSolver: boundary vertex " + std::to_string(v) + " is not in the loop");
+    m.row_of[v] = static_cast<int>(m.rows.size());
+    m.rows.push_back(v);
+  }
+  const int n = static_cast<int>(m.rows.size());
+  std::vector<Eigen::Triplet<double>> trip;
+  m.out.resize(n);
+  for (int r = 0; r < n; ++r) {
+    m.out[r] = conn.outgoing(m.rows[r]);
+    trip.emplace_back(r, r, 1.0);
+    for (int h : m.out[r])
+      if (m.row_of[conn.to(h)] >= 0) trip.emplace_back(r, m.row_of[conn.to(h)], -1.0);
+  }
+  m.A.resize(n, n);
+  m.A.setFromTriplets(trip.begin(), trip.end());
+  m.A.makeCompressed();
+  // Locate each entry once, so that refills touch values only.
+  auto index_of = [&](int r, int c) {
+    const int* inner = m.A.innerIndexPtr();
+    const int begin = m.A.outerIndexPtr()[c], end = m.A.outerIndexPtr()[c + 1];
+    return static_cast<int>(std::lower_bound(inner + begin, inner + end, r) - inner);
+  };
+  m.value_index.assign(conn.n_halfedges(), -1);
+  m.diag_index.resize(n);
+  for (int r = 0; r < n; ++r) {
+    m.diag_index[r] = index_of(r, r);
+    for (int h : m.out[r])
+      if (m.row_of[conn.to(h)] >= 0) m.value_index[h] = index_of(r, m.row_of[conn.to(h)]);
+  }
+  if (n > 0) m.lu.analyze(m.A);
+  m.rhs.resize(n, 2);
+}
+
+ConvexMapSolver::~ConvexMapSolver() = default;
+ConvexMapSolver::ConvexMapSolver(ConvexMapSolver&&) noexcept = default;
+ConvexMapSolver& ConvexMapSolver::operator=(ConvexMapSolver&&) noexcept = default;
+
+int ConvexMapSolver::n_interior() const { return static_cast<int>(impl_->rows.size()); }
+int ConvexMapSolver::n_factorizations() const { return impl_->n_factorizations; }
+double ConvexMapSolver::last_residual() const { return impl_->residual; }
+
+Eigen::MatrixX2d ConvexMapSolver::solve(const Eigen::VectorXd& w, const Eigen::MatrixX2d& boundary_uv) {
+  Impl& m = *impl_;
+  const Connectivity& conn = *m.conn;
+  require(w.size() == conn.n_halfedges(), "ConvexMapSolver::solve", "weights must be per half-edge");
+  Eigen::MatrixX2d uv = Eigen::MatrixX2d::Zero(conn.n_vertices(), 2);
+  for (int v = 0; v < conn.n_vertices(); ++v)
+    if (m.loop_pos[v] >= 0) uv.row(v) = boundary_uv.row(m.loop_pos[v]);
+  const int n = static_cast<int>(m.rows.size());
+  if (n == 0) return uv;
+  double* values = m.A.valuePtr();
+  m.rhs.setZero();
+  for (int r = 0; r < n; ++r) {
+    double sum = 0;
+    for (int h : m.out[r]) sum += w(h);
+    if (!(sum > 0) || !std::isfinite(sum))
+      throw SolverFailure("convex map: non-positive weights at vertex " + std::to_string(m.rows[r]));
+    values[m.diag_index[r]] = 1.0;
+    for (int h : m.out[r]) {
+      const double lambda = w(h) / sum;
+      if (m.value_index[h] >= 0) {
+        values[m.value_index[h]] = -lambda;
+      } else {
+        m.rhs(r, 0) += lambda * uv(conn.to(h), 0);
+        m.rhs(r, 1) += lambda * uv(conn.to(h), 1);
+      }
+    }
+  }
+  m.lu.factorize(m.A);
+  ++m.n_factorizations;
+  m.x = m.lu.solve(m.rhs);
+  const double bmax = std::max(1e-300, m.rhs.cwiseAbs().maxCoeff());
+  m.residual = (m.A * m.x - m.rhs).cwiseAbs().maxCoeff() / bmax;
+  for (int r = 0; r < n; ++r) uv.row(m.rows[r]) = m.x.row(r);
+  return uv;
+}
+
+}  // namespace uvbrush

@@ -1,0 +1,125 @@
+#include "uvbrush/param/stretch.h"
+
+#include <cmath>
+#include <limits>
+#include <string>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush {
+namespace {
+
+// Per-face 3D area and squared L2 stretch (a + c) / 2 (Sander et al. 2001); returns false on
+// a non-positive UV area.
+bool face_l2_squared(const TriMesh& m, const Eigen::MatrixX2d& uv, int f, double* A3, double* L2sq, double* A2) {
+  const int i = m.F(f, 0), j = m.F(f, 1), k = m.F(f, 2);
+  const double s1 = uv(i, 0), t1 = uv(i, 1), s2 = uv(j, 0), t2 = uv(j, 1), s3 = uv(k, 0), t3 = uv(k, 1);
+  *A2 = ((s2 - s1) * (t3 - t1) - (s3 - s1) * (t2 - t1)) / 2;
+  const Eigen::Vector3d q1 = m.V.row(i), q2 = m.V.row(j), q3 = m.V.row(k);
+  *A3 = 0.5 * (q2 - q1).cross(q3 - q1).norm();
+  if (!(*A2 > 0)) return false;
+  const Eigen::Vector3d Ss = (q1 * (t2 - t3) + q2 * (t3 - t1) + q3 * (t1 - t2)) / (2 * *A2);
+  const Eigen::Vector3d St = (q1 * (s3 - s2) + q2 * (s1 - s3) + q3 * (s2 - s1)) / (2 * *A2);
+  *L2sq = (Ss.squaredNorm() + St.squaredNorm()) / 2;
+  return true;
+}
+
+// Normalised L2 stretch of a per-vertex map, +inf if any face is invalid.
+double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
+  double sA3 = 0, sA2 = 0, sL = 0;
+  for (int f = 0; f < m.n_faces(); ++f) {
+    double A3, L2sq, A2;
+    if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) return std::numeric_limits<double>::infinity();
+    sA3 += A3, sA2 += A2, sL += A3 * L2sq;
+  }
+  return std::sqrt(sL / sA3) * std::sqrt(sA2 / sA3);
+}
+
+void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* where) {
+  const int bad = count_invalid_faces(disk, uv);
+  if (bad > 0)
+    throw SolverFailure(std::string(where) + ": " + std::to_string(bad) +
+                        " flipped or degenerate UV triangle(s) after a convex-combination solve; the boundary "
+                        "has chords on a side or the mesh has degenerate faces");
+}
+
+}  // namespace
+
+Eigen::VectorXd vertex_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
+  const double inf = std::numeric_limits<double>::infinity();
+  for (int f = 0; f < disk.n_faces(); ++f) {
+    double A3, L2sq, A2;
+    const bool ok = face_l2_squared(disk, uv, f, &A3, &L2sq, &A2);
+    for (int k = 0; k < 3; ++k) {
+      num(disk.F(f, k)) += ok ? A3 * L2sq : inf;
+      den(disk.F(f, k)) += A3;
+    }
+  }
+  Eigen::VectorXd s(disk.n_vertices());
+  for (int v = 0; v < disk.n_vertices(); ++v) s(v) = den(v) > 0 ? std::sqrt(num(v) / den(v)) : 0.0;
+  return s;
+}
+
+int count_invalid_faces(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
+  int bad = 0;
+  for (int f = 0; f < disk.n_faces(); ++f) {
+    const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
+    const double A2 = (uv(j, 0) - uv(i, 0)) * (uv(k, 1) - uv(i, 1)) - (uv(k, 0) - uv(i, 0)) * (uv(j, 1) - uv(i, 1));
+    if (!(A2 > 0)) ++bad;
+  }
+  return bad;
+}
+
+StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, const Eigen::VectorXd& start_weights,
+                               const Eigen::MatrixX2d& boundary_uv, const StretchOptions& o,
+                               const Connectivity& conn) {
+  require(o.max_iterations >= 0, "minimize_stretch", "max_iterations must be >= 0");
+  require(o.eta > 0 && o.eta <= 1, "minimize_stretch", "eta must be in (0, 1], got " + std::to_string(o.eta));
+  StretchResult r;
+  r.weights = start_weights;
+  r.uv = solver.solve(r.weights, boundary_uv);
+  r.max_residual = solver.last_residual();
+  check_valid(disk, r.uv, "minimize_stretch");
+  r.l2_stretch = map_l2(disk, r.uv);
+  r.l2_history.push_back(r.l2_stretch);
+  if (o.on_round) o.on_round(0, r.l2_stretch, true);
+  double eta = o.eta;
+  Eigen::VectorXd trial(r.weights.size());
+  for (int k = 1; k <= o.max_iterations; ++k) {
+    // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
+    const Eigen::VectorXd sigma = vertex_stretch(disk, r.uv);
+    for (int h = 0; h < conn.n_halfedges(); ++h)
+      trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / std::pow(sigma(conn.to(h)), eta);
+    const Eigen::MatrixX2d uv = solver.solve(trial, boundary_uv);
+    r.max_residual = std::max(r.max_residual, solver.last_residual());
+    check_valid(disk, uv, "minimize_stretch");
+    const double l2 = map_l2(disk, uv);
+    ++r.rounds;
+    const bool accept = l2 < r.l2_stretch * (1 - o.relative_tolerance);
+    if (o.on_round) o.on_round(k, l2, accept);
+    if (accept) {
+      r.uv = uv;
+      r.weights = trial;
+      r.l2_stretch = l2;
+      r.l2_history.push_back(l2);
+      ++r.accepted_rounds;
+    } else if (o.damping && eta / 2 >= 1.0 / 16) {
+      eta /= 2;  // a damped step from the accepted weights (measured: lowers L2 further)
+    } else {
+      break;
+    }
+  }
+  r.factorizations = solver.n_factorizations();
+  return r;
+}
+
+StretchResult minimize_stretch(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
+                               const Eigen::MatrixX2d& boundary_uv, const StretchOptions& options) {
+  require(static_cast<int>(boundary_uv.rows()) == static_cast<int>(loop.size()), "minimize_stretch",
+          "boundary_uv must have one row per loop vertex");
+  ConvexMapSolver solver(disk, conn, loop, options.backend);
+  return minimize_stretch(disk, solver, convex_weights(disk, conn, options.start), boundary_uv, options, conn);
+}
+
+}  // namespace uvbrush

@@ -1,0 +1,46 @@
+#pragma once
+
+#include "uvbrush/mesh/tri_mesh.h"
+#include "uvbrush/param/uv_map.h"
+
+#include <optional>
+#include <string>
+
+namespace uvbrush::io {
+
+/// A mesh as read from a file, with what the reader did to it.
+struct LoadedMesh {
+  TriMesh mesh;
+  std::optional<UvMap> uv;      ///< per-corner UVs when every face has them (OBJ vt)
+  std::string format;           ///< "obj", "off", "ply", "stl", "gltf", "glb"
+  int welded_vertices = 0;      ///< vertices merged with an earlier one at the same position
+  int polygons_split = 0;       ///< polygons with more than 3 corners fan-triangulated
+};
+
+/// Reads OBJ and OFF with our own order-preserving readers (the output keeps the file's vertex
+/// order), and PLY (ascii, binary), STL (ascii, binary), glTF and GLB through Assimp. Vertices at
+/// bitwise-identical positions are welded (first occurrence kept). Throws IoError naming the
+/// problem: missing/empty/unreadable file, unknown format, syntax errors with the line, NaN/Inf
+/// coordinates, out-of-range indices, faces with fewer than 3 corners, no faces.
+LoadedMesh load_mesh(const std::string& path);
+
+/// Parses an OBJ from memory (`name` is used in messages). Same rules as load_mesh().
+LoadedMesh parse_obj(const std::string& text, const std::string& name = "<obj>");
+/// Parses an OFF from memory.
+LoadedMesh parse_off(const std::string& text, const std::string& name = "<off>");
+
+/// Shortest round-trip decimal form of a double (std::to_chars).
+std::string format_double(double x);
+
+/// Writes `content` to `path` through a temporary file in the same folder and a rename, so the
+/// destination is never half-written. Throws IoError.
+void write_file_atomic(const std::string& path, const std::string& content);
+
+/// OBJ text: `v` lines, `vt` lines and `f v/vt` faces when `uv` is given, else `f v`.
+std::string obj_text(const TriMesh& mesh, const UvMap* uv);
+/// Writes OBJ atomically.
+void write_obj(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
+/// ASCII PLY with one RGB colour per face (#F by 3, 0..255), written atomically.
+void write_ply_face_colors(const std::string& path, const TriMesh& mesh, const Eigen::MatrixX3i& colors);
+
+}  // namespace uvbrush::io

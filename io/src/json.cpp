@@ -1,0 +1,35 @@
+#include "uvbrush/io/json.h"
+
+#include "uvbrush/mesh/geometry.h"
+
+namespace uvbrush::io {
+
+nlohmann::json to_json(const UvMetrics& m) {
+  return {{"faces", m.faces},
+          {"L2_stretch", m.l2_stretch},
+          {"Linf_stretch", m.linf_stretch},
+          {"flipped", m.flipped},
+          {"degenerate_uv", m.degenerate_uv},
+          {"edge_distortion", m.edge_distortion},
+          {"angle_distortion", m.angle_distortion},
+          {"area_distortion", m.area_distortion},
+          {"mips", m.mips}};
+}
+
+nlohmann::json to_json(const TriMesh& mesh, const MeshReport& r) {
+  nlohmann::json j;
+  j["vertices"] = mesh.n_vertices();
+  j["faces"] = mesh.n_faces();
+  j["components"] = r.components;
+  j["boundary_loops"] = r.boundary_loops ? nlohmann::json(*r.boundary_loops) : nlohmann::json(nullptr);
+  j["genus"] = r.genus ? nlohmann::json(*r.genus) : nlohmann::json(nullptr);
+  j["euler_characteristic"] = r.euler_characteristic ? nlohmann::json(*r.euler_characteristic) : nlohmann::json(nullptr);
+  j["manifold"] = r.manifold;
+  j["bbox_diagonal"] = bbox_diagonal(mesh);
+  nlohmann::json problems = nlohmann::json::array();
+  for (const MeshProblem& p : r.problems) problems.push_back(p.message);
+  j["problems"] = problems;
+  return j;
+}
+
+}  // namespace uvbrush::io

@@ -1,0 +1,485 @@
+#include "uvbrush/io/mesh_io.h"
+
+#include <assimp/Importer.hpp>
+#include <assimp/postprocess.h>
+#include <assimp/scene.h>
+
+#include <algorithm>
+#include <array>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdint>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <sstream>
+#include <unordered_map>
+#include <unistd.h>
+#include <vector>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush::io {
+namespace {
+
+std::string lower_ext(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext.empty() ? ext : ext.substr(1);
+}
+
+std::string read_file(const std::string& path) {
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw IoError(path + ": file not found");
+  if (std::filesystem::is_directory(path, ec)) throw IoError(path + ": is a directory, not a mesh file");
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  if (in.bad()) throw IoError(path + ": read error");
+  return ss.str();
+}
+
+struct PosKey {
+  std::array<double, 3> p;
+  bool operator==(const PosKey& o) const { return std::memcmp(p.data(), o.p.data(), sizeof p) == 0; }
+};
+struct PosHash {
+  size_t operator()(const PosKey& k) const {
+    size_t h = 1469598103934665603ull;
+    const auto* b = reinterpret_cast<const unsigned char*>(k.p.data());
+    for (size_t i = 0; i < sizeof k.p; ++i) h = (h ^ b[i]) * 1099511628211ull;
+    return h;
+  }
+};
+
+// Builds the mesh from raw arrays, checking values, welding identical positions.
+void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, const std::string& name) {
+  const size_t nv = pos.size() / 3;
+  for (size_t v = 0; v < nv; ++v)
+    for (int k = 0; k < 3; ++k)
+      if (!std::isfinite(pos[3 * v + k]))
+        throw IoError(name + ": vertex " + std::to_string(v) + " has a NaN or Inf coordinate");
+  if (tri.empty()) throw IoError(name + ": no faces");
+  for (size_t i = 0; i < tri.size(); ++i)
+    if (tri[i] < 0 || static_cast<size_t>(tri[i]) >= nv)
+      throw IoError(name + ": face " + std::to_string(i / 3) + " has vertex index " + std::to_string(tri[i]) +
+                    " out of range [0, " + std::to_string(nv) + ")");
+  // Position classes: pid[v] = first vertex at v's exact position.
+  std::unordered_map<PosKey, int, PosHash> first;
+  first.reserve(nv);
+  std::vector<int> pid(nv);
+  bool any_duplicate = false;
+  for (size_t v = 0; v < nv; ++v) {
+    PosKey key{{pos[3 * v], pos[3 * v + 1], pos[3 * v + 2]}};
+    for (double& c : key.p) if (c == 0) c = 0;  // -0.0 and 0.0 are the same point
+    auto [it, inserted] = first.try_emplace(key, static_cast<int>(v));
+    pid[v] = it->second;
+    any_duplicate = any_duplicate || !inserted;
+  }
+  // Weld along edges, not points: two open (single-face) edges whose end positions coincide are
+  // one seam split by the exporter (UV seams, STL triangle soup), so their ends are merged.
+  // Vertices that merely touch at a point (a pinched boundary) are left apart, because merging
+  // them would manufacture a non-manifold vertex.
+  std::vector<int> parent(nv);
+  for (size_t v = 0; v < nv; ++v) parent[v] = static_cast<int>(v);
+  auto root = [&](int x) {
+    while (parent[x] != x) x = parent[x] = parent[parent[x]];
+    return x;
+  };
+  auto unite = [&](int x, int y) {
+    x = root(x), y = root(y);
+    if (x != y) parent[std::max(x, y)] = std::min(x, y);  // the earlier vertex survives
+  };
+  if (any_duplicate) {
+    std::vector<std::pair<std::uint64_t, std::pair<int, int>>> edges;  // vertex-index key -> (a, b)
+    edges.reserve(tri.size());
+    auto key = [](int a, int b) { return std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b)); };
+    for (size_t f = 0; f < tri.size() / 3; ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int a = tri[3 * f + k], b = tri[3 * f + (k + 1) % 3];
+        edges.push_back({key(a, b), {a, b}});
+      }
+    std::sort(edges.begin(), edges.end());
+    std::vector<std::pair<std::uint64_t, std::pair<int, int>>> open;  // position key -> (a, b)
+    for (size_t i = 0; i < edges.size();) {
+      size_t j = i;
+      while (j < edges.size() && edges[j].first == edges[i].first) ++j;
+      if (j - i == 1) {
+        const auto [a, b] = edges[i].second;
+        open.push_back({key(pid[a], pid[b]), {a, b}});
+      }
+      i = j;
+    }
+    std::sort(open.begin(), open.end());
+    for (size_t i = 0; i < open.size();) {
+      size_t j = i;
+      while (j < open.size() && open[j].first == open[i].first) ++j;
+      for (size_t k = i + 1; k < j; ++k) {
+        const auto [a0, b0] = open[i].second;
+        const auto [a1, b1] = open[k].second;
+        if (pid[a0] == pid[a1]) unite(a0, a1), unite(b0, b1);
+        else unite(a0, b1), unite(b0, a1);
+      }
+      i = j;
+    }
+  }
+  std::vector<int> remap(nv);
+  std::vector<size_t> kept;
+  for (size_t v = 0; v < nv; ++v) {
+    const int r = root(static_cast<int>(v));
+    if (r == static_cast<int>(v)) {
+      remap[v] = static_cast<int>(kept.size());
+      kept.push_back(v);
+    } else {
+      remap[v] = remap[r];
+    }
+  }
+  out.welded_vertices = static_cast<int>(nv - kept.size());
+  out.mesh.V.resize(static_cast<Eigen::Index>(kept.size()), 3);
+  for (size_t i = 0; i < kept.size(); ++i)
+    for (int k = 0; k < 3; ++k) out.mesh.V(static_cast<Eigen::Index>(i), k) = pos[3 * kept[i] + k];
+  out.mesh.F.resize(static_cast<Eigen::Index>(tri.size() / 3), 3);
+  for (size_t i = 0; i < tri.size(); ++i) out.mesh.F(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = remap[tri[i]];
+}
+
+bool parse_number(const char*& p, const char* end, double* x) {
+  while (p < end && (*p == ' ' || *p == '\t' || *p == '\r')) ++p;
+  if (p >= end) return false;
+  const char* start = p;
+  if (*p == '+') ++start, ++p;
+  auto [q, ec] = std::from_chars(start, end, *x);
+  if (ec == std::errc::result_out_of_range) {  // denormals or 1e400: treat as the limit value
+    *x = std::strtod(std::string(start, q).c_str(), nullptr);
+  } else if (ec != std::errc()) {
+    // nan/inf spellings are caught by from_chars; anything else is a syntax error
+    return false;
+  }
+  p = q;
+  return true;
+}
+
+}  // namespace
+
+std::string format_double(double x) {
+  char buf[64];
+  auto [p, ec] = std::to_chars(buf, buf + sizeof buf, x);
+  return std::string(buf, p);
+}
+
+LoadedMesh parse_obj(const std::string& text, const std::string& name) {
+  LoadedMesh out;
+  out.format = "obj";
+  std::vector<double> pos, tex;
+  std::vector<int> tri, tri_uv;
+  bool all_uv = true;
+  size_t line_no = 0;
+  const char* p = text.data();
+  const char* end = p + text.size();
+  std::vector<int> fv, ft;
+  while (p < end) {
+    const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
+    if (!eol) eol = end;
+    ++line_no;
+    const char* q = p;
+    while (q < eol && (*q == ' ' || *q == '\t')) ++q;
+    auto err = [&](const std::string& what) { return IoError(name + ":" + std::to_string(line_no) + ": " + what); };
+    if (q + 1 < eol && q[0] == 'v' && (q[1] == ' ' || q[1] == '\t')) {
+      q += 2;
+      for (int k = 0; k < 3; ++k) {
+        double x;
+        if (!parse_number(q, eol, &x)) throw err("vertex needs 3 numeric coordinates");
+        pos.push_back(x);
+      }
+    } else if (q + 2 < eol && q[0] == 'v' && q[1] == 't' && (q[2] == ' ' || q[2] == '\t')) {
+      q += 3;
+      for (int k = 0; k < 2; ++k) {
+        double x;
+        if (!parse_number(q, eol, &x)) throw err("texture coordinate needs 2 numbers");
+        tex.push_back(x);
+      }
+    } else if (q + 1 < eol && q[0] == 'f' && (q[1] == ' ' || q[1] == '\t')) {
+      q += 2;
+      fv.clear();
+      ft.clear();
+      const long nv = static_cast<long>(pos.size() / 3), nt = static_cast<long>(tex.size() / 2);
+      while (true) {
+        while (q < eol && (*q == ' ' || *q == '\t' || *q == '\r')) ++q;
+        if (q >= eol) break;
+        long idx[3] = {0, 0, 0};
+        bool has[3] = {false, false, false};
+        for (int slot = 0; slot < 3; ++slot) {
+          if (slot > 0) {
+            if (q < eol && *q == '/') ++q; else break;
+          }
+          if (q < eol && (*q == '-' || (*q >= '0' && *q <= '9'))) {
+            auto [r, ec] = std::from_chars(q, eol, idx[slot]);
+            if (ec != std::errc()) throw err("bad face index");
+            q = r;
+            has[slot] = true;
+          }
+        }
+        if (!has[0]) throw err("bad face corner (expected v, v/vt, v//vn or v/vt/vn)");
+        if (q < eol && !(*q == ' ' || *q == '\t' || *q == '\r')) throw err("bad character in face");
+        auto resolve = [&](long i, long n, const char* what) -> int {
+          const long r = i > 0 ? i - 1 : n + i;
+          if (i == 0 || r < 0 || r >= n)
+            throw err(std::string(what) + " index " + std::to_string(i) + " out of range (have " + std::to_string(n) + ")");
+          return static_cast<int>(r);
+        };
+        fv.push_back(resolve(idx[0], nv, "vertex"));
+        if (has[1]) ft.push_back(resolve(idx[1], nt, "texture"));
+      }
+      if (fv.size() < 3) throw err("face with " + std::to_string(fv.size()) + " vertices (need at least 3)");
+      const bool uv_here = ft.size() == fv.size();
+      all_uv = all_uv && uv_here;
+      if (fv.size() > 3) ++out.polygons_split;
+      for (size_t k = 1; k + 1 < fv.size(); ++k) {
+        tri.insert(tri.end(), {fv[0], fv[k], fv[k + 1]});
+        if (uv_here) tri_uv.insert(tri_uv.end(), {ft[0], ft[k], ft[k + 1]});
+      }
+    }
+    p = eol + 1;
+  }
+  finish(out, pos, tri, name);
+  if (all_uv && !tex.empty()) {
+    UvMap uv;
+    uv.uv.resize(static_cast<Eigen::Index>(tex.size() / 2), 2);
+    for (size_t i = 0; i < tex.size() / 2; ++i) {
+      if (!std::isfinite(tex[2 * i]) || !std::isfinite(tex[2 * i + 1]))
+        throw IoError(name + ": texture coordinate " + std::to_string(i) + " is NaN or Inf");
+      uv.uv.row(static_cast<Eigen::Index>(i)) << tex[2 * i], tex[2 * i + 1];
+    }
+    uv.F_uv.resize(out.mesh.F.rows(), 3);
+    for (size_t i = 0; i < tri_uv.size(); ++i) uv.F_uv(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = tri_uv[i];
+    out.uv = std::move(uv);
+  }
+  return out;
+}
+
+LoadedMesh parse_off(const std::string& text, const std::string& name) {
+  LoadedMesh out;
+  out.format = "off";
+  // Tokenise, dropping comments.
+  std::vector<std::string> tok;
+  std::vector<size_t> tok_line;
+  {
+    size_t line = 1;
+    std::string cur;
+    bool comment = false;
+    for (char c : text) {
+      if (c == '\n') {
+        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
+        comment = false;
+        ++line;
+      } else if (comment) {
+      } else if (c == '#') {
+        comment = true;
+        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
+      } else if (c == ' ' || c == '\t' || c == '\r') {
+        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
+      } else {
+        cur += c;
+      }
+    }
+    if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line);
+  }
+  size_t t = 0;
+  auto err = [&](const std::string& what) {
+    const size_t line = t < tok_line.size() ? tok_line[t] : (tok_line.empty() ? 1 : tok_line.back());
+    return IoError(name + ":" + std::to_string(line) + ": " + what);
+  };
+  if (tok.empty()) throw IoError(name + ": file is empty");
+  const std::string head = tok[0];
+  if (head.size() < 3 || head.compare(head.size() - 3, 3, "OFF") != 0) throw err("missing OFF header");
+  if (head != "OFF" && head != "COFF" && head != "NOFF" && head != "CNOFF")
+    throw err("unsupported OFF variant '" + head + "'");
+  ++t;
+  auto next_long = [&](const char* what) {
+    if (t >= tok.size()) throw err(std::string("file ends early, expected ") + what);
+    long x = 0;
+    const std::string& s = tok[t];
+    auto [r, ec] = std::from_chars(s.data(), s.data() + s.size(), x);
+    if (ec != std::errc() || r != s.data() + s.size()) throw err(std::string("expected ") + what + ", got '" + s + "'");
+    ++t;
+    return x;
+  };
+  auto next_double = [&](const char* what) {
+    if (t >= tok.size()) throw err(std::string("file ends early, expected ") + what);
+    const std::string& s = tok[t];
+    const char* p = s.data();
+    double x;
+    if (!parse_number(p, s.data() + s.size(), &x) || p != s.data() + s.size())
+      throw err(std::string("expected ") + what + ", got '" + s + "'");
+    ++t;
+    return x;
+  };
+  const long nv = next_long("vertex count"), nf = next_long("face count");
+  next_long("edge count");
+  if (nv < 0 || nf < 0) throw err("negative counts");
+  // Each vertex needs at least 3 tokens and each face 4: counts beyond that are a truncated
+  // or corrupt file, refused before allocating anything.
+  if (static_cast<size_t>(nv) * 3 + static_cast<size_t>(nf) * 4 > tok.size())
+    throw err("header promises " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
+              " faces but the file is too short (truncated?)");
+  const bool color = head.find('C') != std::string::npos, normal = head.find('N') != std::string::npos;
+  std::vector<double> pos;
+  pos.reserve(static_cast<size_t>(nv) * 3);
+  for (long v = 0; v < nv; ++v) {
+    for (int k = 0; k < 3; ++k) pos.push_back(next_double("vertex coordinate"));
+    if (normal) for (int k = 0; k < 3; ++k) next_double("normal");
+    if (color) {
+      // colours may be 3 or 4 values; skip until the next line start (token on a new line)
+      const size_t line = tok_line[t - 1];
+      while (t < tok.size() && tok_line[t] == line) ++t;
+    }
+  }
+  std::vector<int> tri;
+  tri.reserve(static_cast<size_t>(nf) * 3);
+  std::vector<int> fv;
+  for (long f = 0; f < nf; ++f) {
+    const long n = next_long("face size");
+    const size_t line = tok_line[t - 1];
+    if (n < 3) throw err("face " + std::to_string(f) + " with " + std::to_string(n) + " vertices (need at least 3)");
+    if (n > 1000000) throw err("face " + std::to_string(f) + " claims " + std::to_string(n) + " vertices");
+    fv.clear();
+    for (long k = 0; k < n; ++k) {
+      const long i = next_long("vertex index");
+      if (i < 0 || i >= nv) throw err("face " + std::to_string(f) + " has vertex index " + std::to_string(i) +
+                                      " out of range [0, " + std::to_string(nv) + ")");
+      fv.push_back(static_cast<int>(i));
+    }
+    while (t < tok.size() && tok_line[t] == line) ++t;  // optional face colour
+    if (n > 3) ++out.polygons_split;
+    for (size_t k = 1; k + 1 < fv.size(); ++k) tri.insert(tri.end(), {fv[0], fv[k], fv[k + 1]});
+  }
+  finish(out, pos, tri, name);
+  return out;
+}
+
+namespace {
+
+LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, const std::string& bytes) {
+  Assimp::Importer importer;
+  // Only validation: Assimp 5.2's post-processing steps crash on some truncated files (a
+  // truncated binary PLY), and we fan-triangulate polygons ourselves.
+  const unsigned flags = aiProcess_ValidateDataStructure;
+  // A .gltf may reference external buffers, so Assimp reads it from its folder; other formats
+  // are parsed from the buffer we already read.
+  const aiScene* scene = ext == "gltf" ? importer.ReadFile(path, flags)
+                                       : importer.ReadFileFromMemory(bytes.data(), bytes.size(), flags, ext.c_str());
+  if (!scene || !scene->mRootNode) {
+    std::string why = importer.GetErrorString();
+    if (why.empty()) why = "unreadable";
+    std::replace(why.begin(), why.end(), '\n', ' ');
+    throw IoError(path + ": cannot read " + ext + " file (" + why + ")");
+  }
+  LoadedMesh out;
+  out.format = ext;
+  std::vector<double> pos;
+  std::vector<int> tri;
+  std::function<void(const aiNode*, aiMatrix4x4)> visit = [&](const aiNode* node, aiMatrix4x4 T) {
+    T = T * node->mTransformation;
+    for (unsigned i = 0; i < node->mNumMeshes; ++i) {
+      const aiMesh* m = scene->mMeshes[node->mMeshes[i]];
+      const int base = static_cast<int>(pos.size() / 3);
+      for (unsigned v = 0; v < m->mNumVertices; ++v) {
+        const aiVector3D p = T * m->mVertices[v];
+        pos.insert(pos.end(), {double(p.x), double(p.y), double(p.z)});
+      }
+      for (unsigned f = 0; f < m->mNumFaces; ++f) {
+        const aiFace& face = m->mFaces[f];
+        if (face.mNumIndices < 3) continue;  // points and lines carry no surface
+        if (face.mNumIndices > 3) ++out.polygons_split;
+        for (unsigned k = 1; k + 1 < face.mNumIndices; ++k)
+          tri.insert(tri.end(), {base + int(face.mIndices[0]), base + int(face.mIndices[k]), base + int(face.mIndices[k + 1])});
+      }
+    }
+    for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], T);
+  };
+  visit(scene->mRootNode, aiMatrix4x4());
+  finish(out, pos, tri, path);
+  return out;
+}
+
+}  // namespace
+
+LoadedMesh load_mesh(const std::string& path) {
+  const std::string ext = lower_ext(path);
+  static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
+  if (std::find(std::begin(known), std::end(known), ext) == std::end(known))
+    throw IoError(path + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl, .gltf or .glb)");
+  const std::string bytes = read_file(path);
+  if (bytes.empty()) throw IoError(path + ": file is empty");
+  if (ext == "obj") return parse_obj(bytes, path);
+  if (ext == "off") return parse_off(bytes, path);
+  return load_with_assimp(path, ext, bytes);
+}
+
+void write_file_atomic(const std::string& path, const std::string& content) {
+  namespace fs = std::filesystem;
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IoError(path + ": folder " + dir.string() + " does not exist");
+  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw IoError(path + ": cannot create " + tmp.string());
+    out.write(content.data(), static_cast<std::streamsize>(content.size()));
+    out.flush();
+    if (!out) {
+      fs::remove(tmp, ec);
+      throw IoError(path + ": write failed (disk full?)");
+    }
+  }
+  fs::rename(tmp, target, ec);
+  if (ec) {
+    fs::remove(tmp, ec);
+    throw IoError(path + ": cannot rename temporary file into place");
+  }
+}
+
+std::string obj_text(const TriMesh& mesh, const UvMap* uv) {
+  std::string s;
+  s.reserve(static_cast<size_t>(mesh.n_vertices()) * 60 + static_cast<size_t>(mesh.n_faces()) * 40);
+  s += "# uvbrush\n";
+  for (int v = 0; v < mesh.n_vertices(); ++v)
+    s += "v " + format_double(mesh.V(v, 0)) + " " + format_double(mesh.V(v, 1)) + " " + format_double(mesh.V(v, 2)) + "\n";
+  if (uv)
+    for (Eigen::Index t = 0; t < uv->uv.rows(); ++t)
+      s += "vt " + format_double(uv->uv(t, 0)) + " " + format_double(uv->uv(t, 1)) + "\n";
+  for (int f = 0; f < mesh.n_faces(); ++f) {
+    s += "f";
+    for (int k = 0; k < 3; ++k) {
+      s += " " + std::to_string(mesh.F(f, k) + 1);
+      if (uv) s += "/" + std::to_string(uv->F_uv(f, k) + 1);
+    }
+    s += "\n";
+  }
+  return s;
+}
+
+void write_obj(const std::string& path, const TriMesh& mesh, const UvMap* uv) {
+  write_file_atomic(path, obj_text(mesh, uv));
+}
+
+void write_ply_face_colors(const std::string& path, const TriMesh& mesh, const Eigen::MatrixX3i& colors) {
+  if (colors.rows() != mesh.F.rows()) throw InvalidInput("write_ply_face_colors: need one colour per face");
+  std::string s = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(mesh.n_vertices()) +
+                  "\nproperty double x\nproperty double y\nproperty double z\nelement face " +
+                  std::to_string(mesh.n_faces()) +
+                  "\nproperty list uchar int vertex_indices\nproperty uchar red\nproperty uchar green\nproperty uchar blue\nend_header\n";
+  for (int v = 0; v < mesh.n_vertices(); ++v)
+    s += format_double(mesh.V(v, 0)) + " " + format_double(mesh.V(v, 1)) + " " + format_double(mesh.V(v, 2)) + "\n";
+  for (int f = 0; f < mesh.n_faces(); ++f) {
+    s += "3 " + std::to_string(mesh.F(f, 0)) + " " + std::to_string(mesh.F(f, 1)) + " " + std::to_string(mesh.F(f, 2));
+    for (int k = 0; k < 3; ++k) s += " " + std::to_string(std::clamp(colors(f, k), 0, 255));
+    s += "\n";
+  }
+  write_file_atomic(path, s);
+}
+
+}  // namespace uvbrush::io

@@ -1,0 +1,9 @@
+#include <gtest/gtest.h>
+
+#include "uvbrush/solver/sparse_lu.h"
+
+int main(int argc, char** argv) {
+  uvbrush::tune_allocator_for_factorizations();
+  ::testing::InitGoogleTest(&argc, argv);
+  return RUN_ALL_TESTS();
+}

@@ -1,0 +1,72 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "test_meshes.h"
+#include "uvbrush/io/mesh_io.h"
+
+namespace uvbrush {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::string cli() { return test::cli_path(); }
+
+TEST(Cli, InfoJsonHasTheContractKeys) {
+  const std::string p = test::shared_mesh_path("fandisk.obj");
+  if (p.empty()) {
+    if (test::under_ci()) FAIL() << "shared meshes missing under CI";
+    GTEST_SKIP() << "*** SKIPPED: ../shared/meshes absent ***";
+  }
+  std::string out;
+  ASSERT_EQ(test::run(cli() + " info " + p + " --json", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  for (const char* k : {"vertices", "faces", "components", "boundary_loops", "genus", "manifold", "bbox_diagonal", "problems"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_EQ(j["vertices"], 6475);
+  EXPECT_EQ(j["genus"], 0);
+  EXPECT_EQ(j["manifold"], true);
+  const std::string truck = test::shared_mesh_path("truck.obj");
+  ASSERT_EQ(test::run(cli() + " info " + truck + " --json", &out), 0);
+  EXPECT_EQ(nlohmann::json::parse(out)["manifold"], false);
+}
+
+TEST(Cli, UnreadableFileExitsNonZeroWithOneLine) {
+  const std::string dir = test::temp_dir("cli");
+  std::ofstream(dir + "/bad.off") << "OFF\n3 1 0\n0 0 0\n1 0 nan\n0 1 0\n3 0 1 2\n";
+  std::string err;
+  const int code = test::run(cli() + " info " + dir + "/bad.off 2>&1 >/dev/null", &err);
+  EXPECT_EQ(code, 4);
+  EXPECT_THAT(err, HasSubstr("NaN"));
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1);
+  EXPECT_EQ(test::run(cli() + " info --bogus-flag x 2>/dev/null"), 2);
+  EXPECT_EQ(test::run(cli() + " generate cube --n 0 -o " + dir + "/c.obj 2>/dev/null"), 2);
+}
+
+TEST(Cli, GenerateThenParamKeepsTheVertexList) {
+  const std::string dir = test::temp_dir("cli");
+  ASSERT_EQ(test::run(cli() + " generate grid --n 10 -o " + dir + "/g.obj 2>/dev/null"), 0);
+  std::string out;
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/g.obj -o " + dir + "/p.obj --json", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  for (const char* k : {"L2_stretch", "Linf_stretch", "flipped", "method", "domain", "iterations", "time_ms"})
+    EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_NEAR(j["L2_stretch"].get<double>(), 1.0, 1e-9);
+  const io::LoadedMesh a = io::load_mesh(dir + "/g.obj"), b = io::load_mesh(dir + "/p.obj");
+  EXPECT_TRUE(a.mesh.V == b.mesh.V);
+  ASSERT_TRUE(b.uv.has_value());
+  std::string metrics;
+  ASSERT_EQ(test::run(cli() + " metrics " + dir + "/p.obj --json", &metrics), 0);
+  EXPECT_NEAR(nlohmann::json::parse(metrics)["L2_stretch"].get<double>(), j["L2_stretch"].get<double>(), 1e-12);
+  // A closed mesh is not a disk (until the cutting stage): exit 3, clear message, no output.
+  ASSERT_EQ(test::run(cli() + " generate torus --n 12 -o " + dir + "/t.obj 2>/dev/null"), 0);
+  std::string err;
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/tp.obj 2>&1", &err), 3);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/tp.obj"));
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -1,0 +1,126 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+#include <random>
+
+#include "test_meshes.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/generate.h"
+
+namespace uvbrush {
+namespace {
+
+using ::testing::HasSubstr;
+
+void write_bytes(const std::string& path, const std::string& bytes) {
+  std::ofstream(path, std::ios::binary) << bytes;
+}
+
+std::string load_error(const std::string& path) {
+  try {
+    io::load_mesh(path);
+  } catch (const IoError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(BadInput, EachFileGivesItsClearError) {
+  const std::string dir = test::temp_dir("bad");
+  struct Case {
+    std::string name, bytes, expect;
+  };
+  std::string binary_ply =
+      "ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\n"
+      "element face 1\nproperty list uchar int vertex_indices\nend_header\n";
+  binary_ply += std::string(12, '\0');  // truncated: 1 of 3 vertices, no face
+  std::mt19937 rng(7);
+  std::string noise(4000, '\0');
+  for (char& c : noise) c = static_cast<char>(rng() & 0xff);
+  const std::vector<Case> cases = {
+      {"empty.obj", "", "file is empty"},
+      {"truncated.ply", binary_ply, "cannot read ply"},
+      {"nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"},
+      {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "out of range"},
+      {"index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "out of range"},
+      {"two.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "face with 2 vertices"},
+      {"noise.stl", noise, "cannot read stl"},
+      {"nofaces.obj", "v 0 0 0\nv 1 0 0\n", "no faces"},
+      {"garbage.off", "OFF\n3 1 0\n0 0 zero\n1 0 0\n0 1 0\n3 0 1 2\n", "expected vertex coordinate"},
+      {"huge.off", "OFF\n2000000000 2000000000 0\n0 0 0\n", "truncated"},
+      {"mesh.xyz", "v 0 0 0\n", "unknown mesh format"},
+  };
+  for (const Case& c : cases) {
+    const std::string path = dir + "/" + c.name;
+    write_bytes(path, c.bytes);
+    const std::string err = load_error(path);
+    EXPECT_THAT(err, HasSubstr(c.expect)) << c.name;
+    EXPECT_EQ(err.find('\n'), std::string::npos) << "one line: " << c.name;
+  }
+  EXPECT_THAT(load_error(dir + "/missing.obj"), HasSubstr("file not found"));
+}
+
+TEST(Io, ObjRoundTripIsExact) {
+  const std::string dir = test::temp_dir("obj");
+  TriMesh m = generate_sphere(3);
+  UvMap uv;
+  uv.uv = m.V.leftCols(2) * (1.0 / 3.0);
+  uv.F_uv = m.F;
+  io::write_obj(dir + "/a.obj", m, &uv);
+  const io::LoadedMesh back = io::load_mesh(dir + "/a.obj");
+  ASSERT_TRUE(back.uv.has_value());
+  EXPECT_TRUE(back.mesh.V == m.V);  // bitwise: shortest round-trip formatting
+  EXPECT_TRUE(back.mesh.F == m.F);
+  EXPECT_TRUE(back.uv->uv == uv.uv);
+  // No temporary files left next to the output.
+  int files = 0;
+  for (const auto& e : std::filesystem::directory_iterator(dir)) files += e.is_regular_file();
+  EXPECT_EQ(files, 1);
+}
+
+TEST(Io, SeamSplitObjIsWeldedIntoOneSurface) {
+  // Two triangles sharing an edge whose vertices were duplicated by a UV seam.
+  const std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 4 6 5\n";
+  const io::LoadedMesh m = io::parse_obj(text);
+  EXPECT_EQ(m.welded_vertices, 2);
+  EXPECT_EQ(m.mesh.n_vertices(), 4);
+  EXPECT_EQ(m.mesh.F(1, 0), 1);
+  EXPECT_EQ(m.mesh.F(1, 2), 2);
+}
+
+TEST(Io, PointTouchingVerticesAreNotWelded) {
+  // Two triangles meeting at one point (a bow-tie if welded): kept apart.
+  const std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 0\nv -1 0 0\nv 0 -1 0\nf 1 2 3\nf 4 5 6\n";
+  EXPECT_EQ(io::parse_obj(text).welded_vertices, 0);
+}
+
+TEST(Io, PolygonsAreTriangulatedAndNegativeIndicesResolve) {
+  const io::LoadedMesh m = io::parse_obj("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf -4 -3 -2 -1\n");
+  EXPECT_EQ(m.mesh.n_faces(), 2);
+  EXPECT_EQ(m.polygons_split, 1);
+  const io::LoadedMesh off = io::parse_off("OFF\n# comment\n4 1 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n4 0 1 2 3\n");
+  EXPECT_EQ(off.mesh.n_faces(), 2);
+}
+
+TEST(Io, AssimpFormatsLoad) {
+  const std::string dir = test::temp_dir("assimp");
+  // ASCII STL of one quad as two facets: welded back to 4 vertices.
+  write_bytes(dir + "/q.stl",
+              "solid q\nfacet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 0 0\nvertex 1 1 0\nendloop\nendfacet\n"
+              "facet normal 0 0 1\nouter loop\nvertex 0 0 0\nvertex 1 1 0\nvertex 0 1 0\nendloop\nendfacet\nendsolid q\n");
+  const io::LoadedMesh stl = io::load_mesh(dir + "/q.stl");
+  EXPECT_EQ(stl.mesh.n_faces(), 2);
+  EXPECT_EQ(stl.mesh.n_vertices(), 4);
+  const TriMesh cube = generate_cube(2);
+  const Eigen::MatrixX3i colors = Eigen::MatrixX3i::Constant(cube.n_faces(), 3, 200);
+  io::write_ply_face_colors(dir + "/c.ply", cube, colors);
+  const io::LoadedMesh ply = io::load_mesh(dir + "/c.ply");
+  EXPECT_EQ(ply.mesh.n_faces(), cube.n_faces());
+  EXPECT_EQ(ply.mesh.n_vertices(), cube.n_vertices());
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -1,0 +1,110 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "test_meshes.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/param/boundary.h"
+#include "uvbrush/param/stretch.h"
+#include "uvbrush/pipeline.h"
+
+namespace uvbrush {
+namespace {
+
+TEST(Param, PlanarGridMapsToTheSquareIsometrically) {
+  // A unit-square grid: corners must land on the grid's corners and the map is the identity.
+  const TriMesh g = generate_grid(12);
+  for (Method m : {Method::Yoshizawa, Method::Floater, Method::MeanValue, Method::Tutte}) {
+    const ParamResult r = parameterize_disk(g, {.method = m});
+    EXPECT_NEAR(r.metrics.l2_stretch, 1.0, 1e-9) << to_string(m);
+    EXPECT_EQ(r.metrics.flipped, 0);
+    if (m != Method::Tutte) {  // Tutte has no linear precision
+      for (int v = 0; v < g.n_vertices(); ++v) {
+        EXPECT_NEAR(r.uv.uv(v, 0), g.V(v, 0), 1e-10);
+        EXPECT_NEAR(r.uv.uv(v, 1), g.V(v, 1), 1e-10);
+      }
+    }
+  }
+}
+
+TEST(Param, FloaterAndMeanValueReproduceAPlanarMeshWithItsOwnBoundary) {
+  TriMesh g = generate_grid(8);
+  std::mt19937_64 rng(1);
+  std::uniform_real_distribution<double> jitter(-0.02, 0.02);
+  const Connectivity conn(g.F, g.n_vertices());
+  for (int v = 0; v < g.n_vertices(); ++v)
+    if (!conn.is_boundary_vertex(v)) g.V(v, 0) += jitter(rng), g.V(v, 1) += jitter(rng);
+  const std::vector<int>& loop = conn.boundary_loops()[0];
+  Eigen::MatrixX2d b(loop.size(), 2);
+  for (size_t i = 0; i < loop.size(); ++i) b.row(i) = g.V.row(loop[i]).leftCols(2);
+  for (WeightKind k : {WeightKind::Floater, WeightKind::MeanValue}) {
+    const StretchResult r = minimize_stretch(g, conn, loop, b, {.start = k, .max_iterations = 0});
+    EXPECT_NEAR((r.uv - g.V.leftCols(2)).cwiseAbs().maxCoeff(), 0.0, 1e-10) << to_string(k);
+    EXPECT_LE(r.max_residual, 1e-10);
+  }
+  // Yoshizawa stops at once on an isometric map and returns it.
+  const StretchResult y = minimize_stretch(g, conn, loop, b, {.start = WeightKind::Floater});
+  EXPECT_EQ(y.accepted_rounds, 0);
+  EXPECT_NEAR(y.l2_stretch, 1.0, 1e-9);
+}
+
+TEST(Param, NonDiskGetsAClearError) {
+  try {
+    parameterize_disk(generate_torus(12));
+    FAIL();
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("genus 1"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("0 loop(s)"));
+  }
+}
+
+class SharedDisks : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SharedDisks, EveryMethodIsFlipFreeAndYoshizawaBeatsFloater) {
+  UVBRUSH_LOAD_SHARED(in, GetParam());
+  double floater_l2 = 0;
+  for (Method m : {Method::Floater, Method::MeanValue, Method::Tutte, Method::Yoshizawa}) {
+    const ParamResult r = parameterize_disk(in.mesh, {.method = m});
+    EXPECT_EQ(r.metrics.flipped, 0) << to_string(m);
+    EXPECT_EQ(r.metrics.degenerate_uv, 0) << to_string(m);
+    EXPECT_EQ(r.chords_on_a_side, 0);
+    EXPECT_GE(r.uv.uv.minCoeff(), 0.0);
+    EXPECT_LE(r.uv.uv.maxCoeff(), 1.0);
+    if (m == Method::Floater) floater_l2 = r.metrics.l2_stretch;
+    if (m == Method::Yoshizawa) {
+      EXPECT_LT(r.metrics.l2_stretch, floater_l2);
+      for (size_t i = 1; i < r.l2_history.size(); ++i) EXPECT_LT(r.l2_history[i], r.l2_history[i - 1]);
+      EXPECT_NEAR(r.metrics.l2_stretch, r.l2_history.back(), 1e-9);  // optimiser agrees with metrics
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Disks, SharedDisks, ::testing::Values("camelhead.off", "face.obj", "lilium.obj"),
+                         [](const auto& info) { return std::string(info.param).substr(0, std::string(info.param).find('.')); });
+
+TEST(Param, LiliumRegressionAndDeterminism) {
+  UVBRUSH_LOAD_SHARED(in, "lilium.obj");
+  const ParamResult a = parameterize_disk(in.mesh);
+  const ParamResult b = parameterize_disk(in.mesh);
+  EXPECT_TRUE(a.uv.uv == b.uv.uv);  // bit-identical
+  EXPECT_LT(a.metrics.l2_stretch, 1.03);  // measured 1.018; CGAL's iterative authalic: 1.133
+}
+
+TEST(Param, SolverBackendsAgree) {
+  UVBRUSH_LOAD_SHARED(in, "lilium.obj");
+  ParamOptions o;
+  o.stretch.max_iterations = 3;
+  const ParamResult u = parameterize_disk(in.mesh, o);
+  o.stretch.backend = LuBackend::Klu;
+  const ParamResult k = parameterize_disk(in.mesh, o);
+  o.stretch.backend = LuBackend::EigenLu;
+  const ParamResult e = parameterize_disk(in.mesh, o);
+  EXPECT_LT((u.uv.uv - k.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
+  EXPECT_LT((u.uv.uv - e.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -1,3 +1,5 @@
+#include <unistd.h>
+
 #include <chrono>
 
 #include "common.h"
@@ -60,6 +62,10 @@ void add_param(CLI::App& app, Action& action) {
       o.stretch.backend = parse_lu_backend(a->backend);
       o.corner_candidates = a->corner_candidates;
       if (!a->json) o.on_progress = progress_line;
+      o.stretch.on_round = [](int round, double l2, bool accepted) {
+        static const bool tty = ::isatty(2);
+        if (tty) std::cerr << "\ryoshizawa round " << round << "  L2 " << l2 << (accepted ? "" : " (rejected)") << "      " << std::flush;
+      };
       const ParamResult r = parameterize_disk(prepared.mesh, o);
       io::write_obj(a->out, prepared.mesh, &r.uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();

@@ -52,6 +52,8 @@ SparseLuSolver::SparseLuSolver(LuBackend backend) : backend_(backend), impl_(std
   const char* ordering = std::getenv("UVBRUSH_UMFPACK_ORDERING");
   impl_->umf.umfpackControl()(UMFPACK_STRATEGY) = strategy ? std::atof(strategy) : UMFPACK_STRATEGY_SYMMETRIC;
   if (ordering) impl_->umf.umfpackControl()(UMFPACK_ORDERING) = std::atof(ordering);
+  // No iterative refinement: the relative residual is checked by the caller (<= 1e-10 measured).
+  impl_->umf.umfpackControl()(UMFPACK_IRSTEP) = 0;
 }
 SparseLuSolver::~SparseLuSolver() = default;
 SparseLuSolver::SparseLuSolver(SparseLuSolver&&) noexcept = default;

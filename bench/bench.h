@@ -1,0 +1,16 @@
+#pragma once
+
+#include <chrono>
+#include <string>
+#include <vector>
+
+namespace uvbrush::bench {
+
+inline double now_ms() {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now().time_since_epoch()).count();
+}
+
+/// `uvbrush-bench param [MESHES...]`: our parameterizers and CGAL's on the same square border.
+int param_bench(const std::vector<std::string>& meshes, int repeats);
+
+}  // namespace uvbrush::bench

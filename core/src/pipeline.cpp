@@ -5,6 +5,7 @@
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/cut/cut_to_disk.h"
 #include "uvbrush/param/boundary.h"
 
 namespace uvbrush {
@@ -41,14 +42,13 @@ const char* to_string(Method m) {
   return "?";
 }
 
-ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
+namespace {
+
+// Boundary + interior on a given disk; fills everything but the cut figures.
+void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
   require(o.corner_candidates >= 1, "parameterize", "corner_candidates must be >= 1");
-  ParamResult r;
   auto t0 = std::chrono::steady_clock::now();
-  const Connectivity conn(mesh.F, mesh.n_vertices());
-  r.disk = disk_from_mesh(mesh, conn);
   const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
-  r.time_ms["connectivity"] = ms_since(t0);
 
   t0 = std::chrono::steady_clock::now();
   StretchOptions so = o.stretch;
@@ -88,6 +88,31 @@ ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
   t0 = std::chrono::steady_clock::now();
   r.metrics = uv_metrics(mesh, r.uv);
   r.time_ms["metrics"] = ms_since(t0);
+}
+
+}  // namespace
+
+ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
+  ParamResult r;
+  auto t0 = std::chrono::steady_clock::now();
+  const Connectivity conn(mesh.F, mesh.n_vertices());
+  r.disk = disk_from_mesh(mesh, conn);
+  r.time_ms["connectivity"] = ms_since(t0);
+  map_disk(mesh, o, r);
+  return r;
+}
+
+ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o) {
+  auto t0 = std::chrono::steady_clock::now();
+  const Connectivity conn(mesh.F, mesh.n_vertices());
+  const bool is_disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
+  if (is_disk && o.cut.augment <= 0) return parameterize_disk(mesh, o);
+  ParamResult r;
+  r.cut = cut_to_disk(mesh, conn, o.cut);
+  r.was_cut = true;
+  r.disk = r.cut.disk;
+  r.time_ms["cut"] = ms_since(t0);
+  map_disk(mesh, o, r);
   return r;
 }
 

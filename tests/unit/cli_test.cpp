@@ -61,10 +61,11 @@ TEST(Cli, GenerateThenParamKeepsTheVertexList) {
   std::string metrics;
   ASSERT_EQ(test::run(cli() + " metrics " + dir + "/p.obj --json", &metrics), 0);
   EXPECT_NEAR(nlohmann::json::parse(metrics)["L2_stretch"].get<double>(), j["L2_stretch"].get<double>(), 1e-12);
-  // A closed mesh is not a disk (until the cutting stage): exit 3, clear message, no output.
-  ASSERT_EQ(test::run(cli() + " generate torus --n 12 -o " + dir + "/t.obj 2>/dev/null"), 0);
+  // A mesh with several components is refused: exit 3, clear message, no output file.
+  std::ofstream(dir + "/two.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf 1 2 3\nf 4 5 6\n";
   std::string err;
-  EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/tp.obj 2>&1", &err), 3);
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/two.obj -o " + dir + "/tp.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("2 connected components"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/tp.obj"));
 }
 

@@ -1,5 +1,6 @@
 #pragma once
 
+#include "uvbrush/cut/cut_to_disk.h"
 #include "uvbrush/mesh/tri_mesh.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 #include "uvbrush/param/disk.h"
@@ -29,6 +30,7 @@ struct ParamOptions {
   StretchOptions stretch = {};   ///< Yoshizawa settings (start weights are taken from `method`
                                  ///< for plain maps and stay Floater's for Yoshizawa)
   int corner_candidates = 1;     ///< square corner phases to try, keeping the lowest L2; >= 1
+  CutOptions cut = {};           ///< topological surgery for meshes that are not disks
   /// Progress: (stage, fraction done in [0, 1]). Optional; called on the calling thread.
   std::function<void(const std::string&, double)> on_progress = {};
 };
@@ -43,11 +45,17 @@ struct ParamResult {
   std::vector<double> l2_history;  ///< Yoshizawa's accepted L2 sequence
   int iterations = 0;              ///< Yoshizawa solves after the first
   int chords_on_a_side = 0;
+  bool was_cut = false;            ///< false when the input already was a disk
+  CutResult cut;                   ///< cut figures when was_cut
   std::map<std::string, double> time_ms;  ///< stage timings
 };
 
 /// Maps a disk-topology mesh (one boundary loop, chi = 1) onto the unit square or circle.
 /// Throws InvalidInput for other topologies, naming genus and loop count.
 ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& options = {});
+
+/// Maps any connected manifold mesh: a disk directly (unless options.cut.augment = 1), any other
+/// mesh (closed, any genus, several boundary loops) after cut_to_disk().
+ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {});
 
 }  // namespace uvbrush

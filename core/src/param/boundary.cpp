@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <string>
 #include <utility>
@@ -162,6 +163,33 @@ BoundaryUv square_boundary(const TriMesh& disk, const Connectivity& conn, const 
     if (seen++ == candidate) return square_boundary_with_corners(disk, conn, loop, p.corners);
   }
   require(fallback != nullptr, "square_boundary", "no corner placement found");
+  // No equal-arc placement is chord-free (typical of sliced closed meshes, whose loops carry
+  // faces with two cut edges): search the neighbourhood of the best placements, moving each
+  // corner by up to +-r loop positions, for the cheapest chord-free one.
+  if (!ch.empty()) {
+    const int r = std::min(12, m / 8);
+    const size_t tries = std::min<size_t>(unique.size(), 64);
+    double best_cost = std::numeric_limits<double>::infinity();
+    std::array<int, 4> best{};
+    for (size_t u = 0; u < tries; ++u) {
+      const std::array<int, 4> base = unique[u].corners;
+      for (int d0 = -r; d0 <= r; ++d0)
+        for (int d1 = -r; d1 <= r; ++d1)
+          for (int d2 = -r; d2 <= r; ++d2)
+            for (int d3 = -r; d3 <= r; ++d3) {
+              std::array<int, 4> c{(base[0] + d0 + m) % m, (base[1] + d1 + m) % m, (base[2] + d2 + m) % m,
+                                   (base[3] + d3 + m) % m};
+              std::sort(c.begin(), c.end());
+              if (c[0] == c[1] || c[1] == c[2] || c[2] == c[3]) continue;
+              const double cost = unique[u].cost + (std::abs(d0) + std::abs(d1) + std::abs(d2) + std::abs(d3)) * L / m / L;
+              if (cost >= best_cost || count_bad_chords(ch, c) > 0) continue;
+              best_cost = cost;
+              best = c;
+            }
+      if (best_cost < std::numeric_limits<double>::infinity() && u >= 4) break;
+    }
+    if (best_cost < std::numeric_limits<double>::infinity()) return square_boundary_with_corners(disk, conn, loop, best);
+  }
   // Every placement leaves a chord on a side: return the best one and report the chords.
   return square_boundary_with_corners(disk, conn, loop, fallback->corners);
 }

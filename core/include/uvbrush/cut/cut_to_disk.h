@@ -1,0 +1,47 @@
+#pragma once
+
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/tri_mesh.h"
+#include "uvbrush/param/disk.h"
+
+#include <functional>
+#include <vector>
+
+namespace uvbrush {
+
+/// Settings of cut_to_disk().
+struct CutOptions {
+  int seed_face = 0;           ///< face the peeling starts from
+  /// Cut augmentation (Gu, Gortler, Hoppe 2002 with Yoshizawa on the circle, seed thesis 3.2):
+  /// -1 = automatic (on for closed meshes and for g > 0 or several loops), 0 = off, 1 = on.
+  int augment = -1;
+  int max_augment = 50;        ///< augmentation steps at most
+  int augment_iterations = 5;  ///< Yoshizawa rounds inside the augmentation loop
+  int candidates = 16;         ///< worst-stretch vertices tried per step
+  /// Called after each accepted augmentation step (step, circle L2). Optional.
+  std::function<void(int, double)> on_augment = {};
+};
+
+/// A cut of a mesh into one disk and the sliced disk itself.
+struct CutResult {
+  std::vector<char> is_cut;        ///< per edge of the input connectivity (input boundary edges included)
+  Disk disk;                       ///< the opened mesh: wedges, faces over wedges, boundary loop
+  int cut_edges = 0;               ///< non-boundary cut edges
+  double cut_percent = 0;          ///< cut length / total edge length x 100 (seed thesis Table 4.1)
+  int cut_nodes = 0;               ///< cut vertices of cut-degree != 2 (input boundary edges count)
+  int cut_paths = 0;               ///< boundary paths of the disk between node wedges
+  int augment_iterations = 0;      ///< accepted augmentation steps
+  std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
+};
+
+/// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops
+/// into one topological disk (Gu et al. 2002: face peeling + pruning, two edges at the most
+/// curved vertex for a closed genus-0 mesh, then augmentation toward the worst stretch) and
+/// slices it open. Throws InvalidInput for several components.
+CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& options = {});
+
+/// Slices `mesh` along the edges marked in `is_cut` (one wedge per fan sector) and returns the
+/// opened mesh. Throws InvalidInput when the result is not one disk.
+Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut);
+
+}  // namespace uvbrush

@@ -1,0 +1,280 @@
+#include "uvbrush/cut/cut_to_disk.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numeric>
+#include <queue>
+#include <string>
+
+#include "uvbrush/errors.h"
+#include "uvbrush/mesh/geometry.h"
+#include "uvbrush/param/boundary.h"
+#include "uvbrush/param/convex_map.h"
+#include "uvbrush/param/stretch.h"
+
+namespace uvbrush {
+namespace {
+
+double edge_length(const TriMesh& m, const Connectivity& c, int e) {
+  const int h = c.edge_halfedge(e);
+  return (m.V.row(c.from(h)) - m.V.row(c.to(h))).norm();
+}
+
+// Edges incident to each vertex.
+std::vector<std::vector<int>> vertex_edges(const Connectivity& c) {
+  std::vector<std::vector<int>> ve(c.n_vertices());
+  for (int e = 0; e < c.n_edges(); ++e) {
+    const int h = c.edge_halfedge(e);
+    ve[c.from(h)].push_back(e);
+    ve[c.to(h)].push_back(e);
+  }
+  return ve;
+}
+
+// Face peeling by dual geodesic distance from the seed face, then pruning of dangling edges.
+std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int seed) {
+  const int nf = m.n_faces();
+  Eigen::MatrixX3d centroid(nf, 3);
+  for (int f = 0; f < nf; ++f)
+    centroid.row(f) = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))) / 3;
+  std::vector<char> in_disk(nf, 0), cut(c.n_edges(), 1);
+  using Item = std::pair<double, int>;  // (key, half-edge leaving the disk)
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+  auto push_face = [&](int f, double d) {
+    for (int k = 0; k < 3; ++k) {
+      const int h = 3 * f + k, o = c.opposite(h);
+      if (o >= 0 && !in_disk[Connectivity::face(o)])
+        pq.push({d + (centroid.row(f) - centroid.row(Connectivity::face(o))).norm(), h});
+    }
+  };
+  in_disk[seed] = 1;
+  push_face(seed, 0);
+  while (!pq.empty()) {
+    const auto [d, h] = pq.top();
+    pq.pop();
+    const int g = Connectivity::face(c.opposite(h));
+    if (in_disk[g]) continue;
+    in_disk[g] = 1;
+    cut[c.edge(h)] = 0;
+    push_face(g, d);
+  }
+  // Prune: remove non-boundary edges with an endpoint of cut-degree 1, repeatedly.
+  const auto ve = vertex_edges(c);
+  std::vector<int> deg(c.n_vertices(), 0);
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+  std::vector<int> stack;
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (deg[v] == 1) stack.push_back(v);
+  while (!stack.empty()) {
+    const int v = stack.back();
+    stack.pop_back();
+    if (deg[v] != 1) continue;
+    for (int e : ve[v]) {
+      if (!cut[e] || c.is_boundary_edge(e)) continue;
+      cut[e] = 0;
+      const int h = c.edge_halfedge(e);
+      const int w = c.from(h) == v ? c.to(h) : c.from(h);
+      --deg[v];
+      if (--deg[w] == 1) stack.push_back(w);
+      break;
+    }
+  }
+  return cut;
+}
+
+// Closed genus 0: two edges at the vertex of largest angle defect, spanning the widest angle
+// between non-adjacent neighbours (ALGORITHMS.md decision 11).
+void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut) {
+  const Eigen::VectorXd K = angle_defect(m, c);
+  int best = -1;
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (c.out_halfedge(v) >= 0 && c.valence(v) >= 4 && (best < 0 || K(v) > K(best))) best = v;
+  if (best < 0) throw InvalidInput("cut_to_disk: no vertex of valence >= 4 for the genus-0 seed cut");
+  const std::vector<int> out = c.outgoing(best);
+  const int d = static_cast<int>(out.size());
+  double widest = -1;
+  int ea = -1, eb = -1;
+  for (int i = 0; i < d; ++i)
+    for (int j = i + 2; j < d; ++j) {
+      if (i == 0 && j == d - 1) continue;  // adjacent around the fan
+      const Eigen::Vector3d p = m.V.row(best);
+      const double ang = std::acos(std::clamp(
+          (Eigen::Vector3d(m.V.row(c.to(out[i]))) - p).normalized().dot((Eigen::Vector3d(m.V.row(c.to(out[j]))) - p).normalized()),
+          -1.0, 1.0));
+      if (ang > widest + 1e-12) widest = ang, ea = c.edge(out[i]), eb = c.edge(out[j]);
+    }
+  cut[ea] = cut[eb] = 1;
+}
+
+// Clearance rule R1 (ALGORITHMS.md 3.3): a degree-2 cut vertex c whose two cut edges (c,x),
+// (c,y) span a face (c,x,y) is bypassed by the edge (x,y). Such faces would have all three
+// corners on the disk boundary and force a chord on a side of the square. Repeats to a fixed point.
+void shortcut_cut(const Connectivity& c, std::vector<char>& cut) {
+  const auto ve = vertex_edges(c);
+  std::vector<int> deg(c.n_vertices(), 0);
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+  bool changed = true;
+  while (changed) {
+    changed = false;
+    for (int f = 0; f < c.n_faces(); ++f)
+      for (int k = 0; k < 3; ++k) {
+        const int h_in = 3 * f + k, h_out = Connectivity::next(h_in), h_opp = Connectivity::prev(h_in);
+        // corner vertex v = to(h_in) = from(h_out); the third edge h_opp joins the other two
+        const int v = c.to(h_in);
+        const int e1 = c.edge(h_in), e2 = c.edge(h_out), e3 = c.edge(h_opp);
+        if (deg[v] != 2 || !cut[e1] || !cut[e2] || cut[e3] || c.is_boundary_vertex(v)) continue;
+        if (c.is_boundary_edge(e1) || c.is_boundary_edge(e2)) continue;
+        cut[e1] = cut[e2] = 0;
+        cut[e3] = 1;
+        deg[v] = 0;
+        changed = true;
+      }
+  }
+}
+
+}  // namespace
+
+Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut) {
+  const int nv = mesh.n_vertices();
+  Disk d;
+  // corner_wedge[h] = wedge of the corner of face(h) at from(h).
+  std::vector<int> corner_wedge(conn.n_halfedges(), -1);
+  for (int v = 0; v < nv; ++v) {
+    if (conn.out_halfedge(v) < 0) continue;
+    const std::vector<int> out = conn.outgoing(v);
+    const int n = static_cast<int>(out.size());
+    int start = 0;
+    if (!conn.is_boundary_vertex(v))
+      for (int i = 0; i < n; ++i)
+        if (is_cut[conn.edge(out[i])]) { start = i; break; }
+    int wedge = -1;
+    for (int k = 0; k < n; ++k) {
+      const int h = out[(start + k) % n];
+      if (k == 0 || is_cut[conn.edge(h)]) {
+        wedge = static_cast<int>(d.wedge_vertex.size());
+        d.wedge_vertex.push_back(v);
+      }
+      corner_wedge[h] = wedge;
+    }
+  }
+  d.mesh.V.resize(static_cast<Eigen::Index>(d.wedge_vertex.size()), 3);
+  for (size_t w = 0; w < d.wedge_vertex.size(); ++w) d.mesh.V.row(static_cast<Eigen::Index>(w)) = mesh.V.row(d.wedge_vertex[w]);
+  d.mesh.F.resize(mesh.n_faces(), 3);
+  for (int f = 0; f < mesh.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k) d.mesh.F(f, k) = corner_wedge[3 * f + k];
+  const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
+  if (dc.n_boundary_loops() != 1 || dc.euler_characteristic() != 1 || dc.n_components() != 1)
+    throw InvalidInput("slice: the cut does not open the mesh into one disk (got " + std::to_string(dc.n_boundary_loops()) +
+                       " loops, chi " + std::to_string(dc.euler_characteristic()) + ")");
+  d.loop = dc.boundary_loops()[0];
+  return d;
+}
+
+CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& o) {
+  require(conn.n_components() == 1, "cut_to_disk",
+          "mesh has " + std::to_string(conn.n_components()) + " connected components (expected 1)");
+  require(o.seed_face >= 0 && o.seed_face < mesh.n_faces(), "cut_to_disk", "seed face out of range");
+  CutResult r;
+  r.is_cut = peel_and_prune(mesh, conn, o.seed_face);
+  const int b = conn.n_boundary_loops(), g = conn.genus();
+  const int n_cut = static_cast<int>(std::count(r.is_cut.begin(), r.is_cut.end(), 1));
+  if (b == 0 && n_cut == 0) two_edge_cut(mesh, conn, r.is_cut);
+  else shortcut_cut(conn, r.is_cut);
+  r.disk = slice_along(mesh, conn, r.is_cut);
+
+  const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;
+  if (augment) {
+    // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
+    // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
+    auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv) {
+      const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
+      const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
+      StretchOptions so;
+      so.max_iterations = o.augment_iterations;
+      const StretchResult s = minimize_stretch(d.mesh, dc, d.loop, bu.uv, so);
+      *uv = s.uv;
+      return s.l2_stretch;
+    };
+    const auto ve = vertex_edges(conn);
+    Eigen::MatrixX2d uv;
+    double S = circle_l2(r.disk, &uv);
+    r.augment_l2.push_back(S);
+    for (int step = 0; step < o.max_augment; ++step) {
+      std::vector<char> on_cut(mesh.n_vertices(), 0);
+      for (int e = 0; e < conn.n_edges(); ++e)
+        if (r.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
+      const Eigen::VectorXd sigma = vertex_stretch(r.disk.mesh, uv);
+      std::vector<int> order;
+      for (int w = 0; w < r.disk.mesh.n_vertices(); ++w)
+        if (!on_cut[r.disk.wedge_vertex[w]]) order.push_back(w);
+      std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
+      if (order.empty()) break;
+      const int start = r.disk.wedge_vertex[order[0]];
+      // Dijkstra from `start` through uncut vertices to the first cut vertex.
+      std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+      std::vector<int> via(mesh.n_vertices(), -1);
+      using Item = std::pair<double, int>;
+      std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+      dist[start] = 0;
+      pq.push({0, start});
+      int hit = -1;
+      while (!pq.empty()) {
+        const auto [dv, v] = pq.top();
+        pq.pop();
+        if (dv > dist[v]) continue;
+        if (on_cut[v]) { hit = v; break; }
+        for (int e : ve[v]) {
+          const int h = conn.edge_halfedge(e);
+          const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
+          const double nd = dv + edge_length(mesh, conn, e);
+          if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+        }
+      }
+      if (hit < 0) break;
+      std::vector<char> trial = r.is_cut;
+      for (int v = hit; v != start;) {
+        const int e = via[v];
+        trial[e] = 1;
+        const int h = conn.edge_halfedge(e);
+        v = conn.from(h) == v ? conn.to(h) : conn.from(h);
+      }
+      Disk d2;
+      try {
+        d2 = slice_along(mesh, conn, trial);
+      } catch (const InvalidInput&) {
+        break;
+      }
+      Eigen::MatrixX2d uv2;
+      const double S2 = circle_l2(d2, &uv2);
+      if (!(S2 < S * (1 - 1e-4))) break;
+      r.is_cut = std::move(trial);
+      r.disk = std::move(d2);
+      uv = std::move(uv2);
+      S = S2;
+      r.augment_l2.push_back(S);
+      ++r.augment_iterations;
+      if (o.on_augment) o.on_augment(r.augment_iterations, S);
+    }
+  }
+
+  // Figures: cut edges, cut % (boundary edges excluded), nodes and paths.
+  double cut_len = 0;
+  const double total = total_edge_length(mesh, conn);
+  std::vector<int> deg(mesh.n_vertices(), 0);
+  for (int e = 0; e < conn.n_edges(); ++e) {
+    if (!r.is_cut[e]) continue;
+    ++deg[conn.from(conn.edge_halfedge(e))], ++deg[conn.to(conn.edge_halfedge(e))];
+    if (conn.is_boundary_edge(e)) continue;
+    ++r.cut_edges;
+    cut_len += edge_length(mesh, conn, e);
+  }
+  r.cut_percent = total > 0 ? 100 * cut_len / total : 0;
+  for (int v = 0; v < mesh.n_vertices(); ++v) r.cut_nodes += deg[v] > 0 && deg[v] != 2;
+  for (int w : r.disk.loop) r.cut_paths += deg[r.disk.wedge_vertex[w]] != 2;
+  return r;
+}
+
+}  // namespace uvbrush

@@ -63,6 +63,7 @@ void add_param(CLI::App& app, Action& action) {
   cmd->callback([&action, a] {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
+      io::require_output_folder(a->out);
       const io::LoadedMesh in = io::load_mesh(a->path);
       const RepairResult prepared = prepare_mesh(in.mesh);
       for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";

@@ -418,12 +418,21 @@ LoadedMesh load_mesh(const std::string& path) {
   return load_with_assimp(path, ext, bytes);
 }
 
-void write_file_atomic(const std::string& path, const std::string& content) {
+void require_output_folder(const std::string& path) {
   namespace fs = std::filesystem;
   const fs::path target(path);
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IoError(path + ": folder " + dir.string() + " does not exist");
+  if (fs::is_directory(target, ec)) throw IoError(path + ": is a directory");
+}
+
+void write_file_atomic(const std::string& path, const std::string& content) {
+  namespace fs = std::filesystem;
+  require_output_folder(path);
+  const fs::path target(path);
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  std::error_code ec;
   const fs::path tmp = dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);

@@ -36,6 +36,9 @@ std::string format_double(double x);
 /// destination is never half-written. Throws IoError.
 void write_file_atomic(const std::string& path, const std::string& content);
 
+/// Throws IoError when the folder of `path` does not exist, so long runs fail before working.
+void require_output_folder(const std::string& path);
+
 /// OBJ text: `v` lines, `vt` lines and `f v/vt` faces when `uv` is given, else `f v`.
 std::string obj_text(const TriMesh& mesh, const UvMap* uv);
 /// Writes OBJ atomically.

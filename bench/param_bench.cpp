@@ -171,6 +171,11 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
     single.note = "yoshizawa / this = " + std::to_string(ours.ms / single.ms);
     rows.push_back(ours);
     rows.push_back(single);
+    // The same Yoshizawa run on the other sparse LU backends (UMFPACK is the default).
+    for (LuBackend be : {LuBackend::Klu, LuBackend::EigenLu})
+      rows.push_back(measure(std::string("  yoshizawa on ") + to_string(be), d.mesh, repeats, [&, be = be] {
+        return minimize_stretch(d.mesh, conn, d.loop, border.uv, {.backend = be}).uv;
+      }));
 #ifdef UVBRUSH_WITH_CGAL
     using Border = GivenBorder;
     Border b{&border_per_vertex};

@@ -1,5 +1,6 @@
 #include "uvbrush/pipeline.h"
 
+#include <array>
 #include <chrono>
 #include <limits>
 
@@ -66,10 +67,12 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
   const int candidates = o.domain == Domain::Square ? o.corner_candidates : 1;
   StretchResult best;
   best.l2_stretch = std::numeric_limits<double>::infinity();
+  std::array<int, 4> previous_corners{-2, -2, -2, -2};
   for (int c = 0; c < candidates; ++c) {
     const BoundaryUv b = o.domain == Domain::Square ? square_boundary(r.disk.mesh, dconn, r.disk.loop, c)
                                                     : circle_boundary(r.disk.mesh, r.disk.loop);
-    if (c > 0 && b.corners == square_boundary(r.disk.mesh, dconn, r.disk.loop, c - 1).corners) break;
+    if (c > 0 && b.corners == previous_corners) break;  // fewer distinct placements than asked for
+    previous_corners = b.corners;
     StretchResult s = minimize_stretch(r.disk.mesh, solver, w0, b.uv, so, dconn);
     if (s.l2_stretch < best.l2_stretch) {
       best = std::move(s);
@@ -90,23 +93,27 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
   r.time_ms["metrics"] = ms_since(t0);
 }
 
-}  // namespace
-
-ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
+ParamResult map_existing_disk(const TriMesh& mesh, const Connectivity& conn, const ParamOptions& o,
+                              std::chrono::steady_clock::time_point t0) {
   ParamResult r;
-  auto t0 = std::chrono::steady_clock::now();
-  const Connectivity conn(mesh.F, mesh.n_vertices());
   r.disk = disk_from_mesh(mesh, conn);
   r.time_ms["connectivity"] = ms_since(t0);
   map_disk(mesh, o, r);
   return r;
 }
 
+}  // namespace
+
+ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  return map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
+}
+
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o) {
-  auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
   const Connectivity conn(mesh.F, mesh.n_vertices());
   const bool is_disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
-  if (is_disk && o.cut.augment <= 0) return parameterize_disk(mesh, o);
+  if (is_disk && o.cut.augment <= 0) return map_existing_disk(mesh, conn, o, t0);
   ParamResult r;
   r.cut = cut_to_disk(mesh, conn, o.cut);
   r.was_cut = true;

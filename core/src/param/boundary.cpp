@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <numeric>
 #include <string>
 #include <utility>
 
@@ -150,11 +151,19 @@ BoundaryUv square_boundary(const TriMesh& disk, const Connectivity& conn, const 
     for (int c : p.corners) p.cost += 0.05 * std::abs(beta[loop[c]] - std::numbers::pi / 2) / std::numbers::pi;
   std::stable_sort(placements.begin(), placements.end(),
                    [](const Placement& x, const Placement& y) { return x.cost < y.cost; });
-  // Drop repeats (the same corner set is found from each of its four corners).
+  // Drop repeats (the same corner set is found from each of its four corners), keeping the
+  // cheapest copy and the cost order.
   std::vector<Placement> unique;
-  for (const Placement& p : placements)
-    if (std::none_of(unique.begin(), unique.end(), [&](const Placement& q) { return q.corners == p.corners; }))
-      unique.push_back(p);
+  {
+    std::vector<size_t> idx(placements.size());
+    std::iota(idx.begin(), idx.end(), 0);
+    std::stable_sort(idx.begin(), idx.end(), [&](size_t a, size_t b) { return placements[a].corners < placements[b].corners; });
+    std::vector<char> keep(placements.size(), 0);
+    for (size_t i = 0; i < idx.size(); ++i)
+      keep[idx[i]] = i == 0 || placements[idx[i]].corners != placements[idx[i - 1]].corners;
+    for (size_t i = 0; i < placements.size(); ++i)
+      if (keep[i]) unique.push_back(placements[i]);
+  }
   const auto ch = chords(conn, loop);
   int seen = 0;
   const Placement* fallback = unique.empty() ? nullptr : &unique.front();

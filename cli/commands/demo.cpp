@@ -25,7 +25,7 @@ void add_demo(CLI::App& app, Action& action) {
       ParamOptions o;
       o.on_progress = progress_line;
       const ParamResult r = parameterize(cube, o);
-      io::write_obj(*out + "/cube_param.obj", cube, &r.uv);
+      io::write_obj(*out + "/cube_param.obj", r.mesh, &r.uv);
       j["param"] = io::to_json(r.metrics);
       j["param"]["cut_percent"] = r.cut.cut_percent;
       j["param"]["cut_edges"] = r.cut.cut_edges;

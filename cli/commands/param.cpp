@@ -28,6 +28,8 @@ nlohmann::json param_json(const ParamOptions& o, const ParamResult& r, double to
     j["cut_paths"] = r.cut.cut_paths;
     j["augment_iterations"] = r.cut.augment_iterations;
     j["augment_l2"] = r.cut.augment_l2;
+    j["grid_intervals"] = r.grid_intervals;
+    j["inserted_vertices"] = r.inserted_vertices;
   }
   return j;
 }
@@ -40,8 +42,8 @@ void add_param(CLI::App& app, Action& action) {
     int max_iterations = 30, corner_candidates = 1;
     double eta = 0.5;
     bool no_damping = false;
-    int max_augment = 50;
-    bool augment = false, no_augment = false;
+    int max_augment = 50, grid = 257;
+    bool augment = false, no_augment = false, no_insert = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
@@ -56,9 +58,12 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("--solver", a->backend, "sparse LU: umfpack, klu or eigen")->check(CLI::IsMember({"umfpack", "klu", "eigen"}));
   cmd->add_option("--start", a->start, "Yoshizawa's starting weights: floater, meanvalue or tutte")
       ->check(CLI::IsMember({"floater", "meanvalue", "tutte"}));
+  cmd->add_option("--grid", a->grid, "geometry-image size n the boundary is quantised for (G = n - 1)")
+      ->check(CLI::Range(2, 65537));
   cmd->add_option("--max-augment", a->max_augment, "cut augmentation steps at most")->check(CLI::Range(0, 10000));
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
+  cmd->add_flag("--no-insert", a->no_insert, "fail instead of splitting chords the square cannot avoid");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
   cmd->callback([&action, a] {
     action = [a] {
@@ -77,6 +82,8 @@ void add_param(CLI::App& app, Action& action) {
       o.stretch.backend = parse_lu_backend(a->backend);
       o.corner_candidates = a->corner_candidates;
       o.cut.max_augment = a->max_augment;
+      o.grid = a->grid;
+      o.allow_insertion = !a->no_insert;
       o.cut.augment = a->augment ? 1 : a->no_augment ? 0 : -1;
       if (!a->json) o.on_progress = progress_line;
       o.stretch.on_round = [](int round, double l2, bool accepted) {
@@ -84,7 +91,7 @@ void add_param(CLI::App& app, Action& action) {
         if (tty) std::cerr << "\ryoshizawa round " << round << "  L2 " << l2 << (accepted ? "" : " (rejected)") << "      " << std::flush;
       };
       const ParamResult r = parameterize(prepared.mesh, o);
-      io::write_obj(a->out, prepared.mesh, &r.uv);
+      io::write_obj(a->out, r.mesh, &r.uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       const nlohmann::json j = param_json(o, r, total);
       if (a->json) {

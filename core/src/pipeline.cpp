@@ -2,12 +2,14 @@
 
 #include <array>
 #include <chrono>
+#include <numeric>
 #include <limits>
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/cut/cut_to_disk.h"
 #include "uvbrush/param/boundary.h"
+#include "uvbrush/param/gi_boundary.h"
 
 namespace uvbrush {
 namespace {
@@ -45,8 +47,29 @@ const char* to_string(Method m) {
 
 namespace {
 
+// Splits edge (a, b) at its midpoint: the new vertex is appended; each face on the edge keeps
+// its index for the half at `a` and appends the half at `b` (orientation kept).
+void split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b) {
+  const int v = m.n_vertices();
+  m.V.conservativeResize(v + 1, 3);
+  m.V.row(v) = 0.5 * (m.V.row(a) + m.V.row(b));
+  const int nf = m.n_faces();
+  std::vector<Eigen::Vector3i> added;
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int x = m.F(f, k), y = m.F(f, (k + 1) % 3), z = m.F(f, (k + 2) % 3);
+      if (!((x == a && y == b) || (x == b && y == a))) continue;
+      m.F.row(f) << x, v, z;
+      added.emplace_back(v, y, z);
+      face_parent.push_back(face_parent[f]);
+      break;
+    }
+  m.F.conservativeResize(nf + static_cast<int>(added.size()), 3);
+  for (size_t i = 0; i < added.size(); ++i) m.F.row(nf + static_cast<int>(i)) = added[i];
+}
+
 // Boundary + interior on a given disk; fills everything but the cut figures.
-void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
+void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const BoundaryUv* fixed = nullptr) {
   require(o.corner_candidates >= 1, "parameterize", "corner_candidates must be >= 1");
   auto t0 = std::chrono::steady_clock::now();
   const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
@@ -64,13 +87,14 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
   r.time_ms["setup"] = ms_since(t0);
 
   t0 = std::chrono::steady_clock::now();
-  const int candidates = o.domain == Domain::Square ? o.corner_candidates : 1;
+  const int candidates = o.domain == Domain::Square && !fixed ? o.corner_candidates : 1;
   StretchResult best;
   best.l2_stretch = std::numeric_limits<double>::infinity();
   std::array<int, 4> previous_corners{-2, -2, -2, -2};
   for (int c = 0; c < candidates; ++c) {
-    const BoundaryUv b = o.domain == Domain::Square ? square_boundary(r.disk.mesh, dconn, r.disk.loop, c)
-                                                    : circle_boundary(r.disk.mesh, r.disk.loop);
+    const BoundaryUv b = fixed ? *fixed
+                         : o.domain == Domain::Circle ? circle_boundary(r.disk.mesh, r.disk.loop)
+                                                      : square_boundary(r.disk.mesh, dconn, r.disk.loop, c);
     if (c > 0 && b.corners == previous_corners) break;  // fewer distinct placements than asked for
     previous_corners = b.corners;
     StretchResult s = minimize_stretch(r.disk.mesh, solver, w0, b.uv, so, dconn);
@@ -96,6 +120,9 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r) {
 ParamResult map_existing_disk(const TriMesh& mesh, const Connectivity& conn, const ParamOptions& o,
                               std::chrono::steady_clock::time_point t0) {
   ParamResult r;
+  r.mesh = mesh;
+  r.face_parent.resize(mesh.n_faces());
+  std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   r.disk = disk_from_mesh(mesh, conn);
   r.time_ms["connectivity"] = ms_since(t0);
   map_disk(mesh, o, r);
@@ -118,9 +145,51 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o) {
   r.cut = cut_to_disk(mesh, conn, o.cut);
   r.was_cut = true;
   r.disk = r.cut.disk;
+  r.mesh = mesh;
+  r.face_parent.resize(mesh.n_faces());
+  std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   r.time_ms["cut"] = ms_since(t0);
-  map_disk(mesh, o, r);
-  return r;
+  if (o.domain == Domain::Circle) {
+    map_disk(mesh, o, r);
+    return r;
+  }
+  // Square: geometry-image boundary; chords it cannot avoid are split at their midpoints (R4)
+  // and the same cut is sliced again. Splitting never touches a cut edge.
+  const auto t1 = std::chrono::steady_clock::now();
+  std::vector<std::pair<int, int>> cut_pairs;
+  for (int e = 0; e < conn.n_edges(); ++e)
+    if (r.cut.is_cut[e]) cut_pairs.emplace_back(conn.from(conn.edge_halfedge(e)), conn.to(conn.edge_halfedge(e)));
+  std::vector<char> is_cut = r.cut.is_cut;
+  for (int round = 0;; ++round) {
+    const Connectivity wconn(r.mesh.F, r.mesh.n_vertices());
+    if (round > 0) {
+      is_cut.assign(wconn.n_edges(), 0);
+      for (auto [a, b] : cut_pairs)
+        for (int h : wconn.outgoing(a))
+          if (wconn.to(h) == b) is_cut[wconn.edge(h)] = 1;
+      for (auto [a, b] : cut_pairs)
+        for (int h : wconn.outgoing(b))
+          if (wconn.to(h) == a) is_cut[wconn.edge(h)] = 1;
+      r.disk = slice_along(r.mesh, wconn, is_cut);
+    }
+    const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
+    GiBoundary gi = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1);
+    if (gi.feasible) {
+      r.grid_intervals = gi.grid;
+      r.cut.cut_paths = gi.paths;
+      r.time_ms["boundary"] = ms_since(t1);
+      map_disk(r.mesh, o, r, &gi.boundary);
+      return r;
+    }
+    if (!o.allow_insertion || round >= 4)
+      throw InvalidInput(std::to_string(gi.bad_chords.size()) +
+                         " chord(s) cannot be avoided on the square; use --domain circle" +
+                         (o.allow_insertion ? "" : " or allow vertex insertion"));
+    for (auto [a, b] : gi.bad_chords) {
+      split_edge(r.mesh, r.face_parent, a, b);
+      ++r.inserted_vertices;
+    }
+  }
 }
 
 }  // namespace uvbrush

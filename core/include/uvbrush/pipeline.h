@@ -31,6 +31,9 @@ struct ParamOptions {
                                  ///< for plain maps and stay Floater's for Yoshizawa)
   int corner_candidates = 1;     ///< square corner phases to try, keeping the lowest L2; >= 1
   CutOptions cut = {};           ///< topological surgery for meshes that are not disks
+  bool allow_insertion = true;   ///< split unavoidable chords (R4) instead of failing
+  int grid = 257;                ///< geometry-image size n the square boundary is quantised for
+                                 ///< (G = n - 1 intervals per side, ALGORITHMS.md 7.2); >= 2
   /// Progress: (stage, fraction done in [0, 1]). Optional; called on the calling thread.
   std::function<void(const std::string&, double)> on_progress = {};
 };
@@ -47,6 +50,12 @@ struct ParamResult {
   int chords_on_a_side = 0;
   bool was_cut = false;            ///< false when the input already was a disk
   CutResult cut;                   ///< cut figures when was_cut
+  int grid_intervals = 0;          ///< G of the constrained square boundary (0 when not cut)
+  /// The mesh the map is expressed on: the input, plus `inserted_vertices` appended vertices
+  /// (midpoints of split chords, R4) and the faces they create appended after the input's.
+  TriMesh mesh;
+  int inserted_vertices = 0;
+  std::vector<int> face_parent;    ///< input face of every face of `mesh`
   std::map<std::string, double> time_ms;  ///< stage timings
 };
 

@@ -32,6 +32,7 @@ int main(int argc, char** argv) {
   add_info(app, action);
   add_metrics(app, action);
   add_generate(app, action);
+  add_cut(app, action);
   add_param(app, action);
   add_demo(app, action);
   try {

@@ -1,0 +1,59 @@
+#include <chrono>
+
+#include "common.h"
+#include "uvbrush/cut/cut_to_disk.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/validate.h"
+
+namespace uvbrush::cli {
+
+void add_cut(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("cut", "Cut a mesh into one topological disk and write the sliced disk");
+  struct Args {
+    std::string path, out;
+    bool json = false, augment = false, no_augment = false;
+    int max_augment = 50, seed_face = 0;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("MESH", a->path, "input mesh")->required();
+  cmd->add_option("-o,--output", a->out, "output OBJ of the opened disk (wedges as vertices)")->required();
+  cmd->add_option("--max-augment", a->max_augment, "cut augmentation steps at most")->check(CLI::Range(0, 10000));
+  cmd->add_option("--seed-face", a->seed_face, "face the peeling starts from")->check(CLI::NonNegativeNumber);
+  cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
+  cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
+  cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->callback([&action, a] {
+    action = [a] {
+      const auto t0 = std::chrono::steady_clock::now();
+      io::require_output_folder(a->out);
+      const io::LoadedMesh in = io::load_mesh(a->path);
+      const RepairResult prepared = prepare_mesh(in.mesh);
+      for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+      const Connectivity conn(prepared.mesh.F, prepared.mesh.n_vertices());
+      CutOptions o;
+      o.max_augment = a->max_augment;
+      o.seed_face = a->seed_face;
+      o.augment = a->augment ? 1 : a->no_augment ? 0 : -1;
+      if (!a->json) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
+      const CutResult r = cut_to_disk(prepared.mesh, conn, o);
+      io::write_obj(a->out, r.disk.mesh);
+      const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      nlohmann::json j{{"cut_edges", r.cut_edges},       {"cut_percent", r.cut_percent},
+                       {"cut_nodes", r.cut_nodes},       {"cut_paths", r.cut_paths},
+                       {"augment_iterations", r.augment_iterations}, {"augment_l2", r.augment_l2},
+                       {"disk_vertices", r.disk.mesh.n_vertices()}, {"disk_faces", r.disk.mesh.n_faces()},
+                       {"time_ms", ms}};
+      if (a->json) {
+        print_json(j);
+      } else {
+        std::cout << "wrote " << a->out << ": " << r.cut_edges << " cut edges (" << r.cut_percent << "% of edge length), "
+                  << r.cut_nodes << " nodes, " << r.cut_paths << " paths, " << r.augment_iterations
+                  << " augmentation steps, " << ms << " ms\n";
+      }
+      return kOk;
+    };
+  });
+}
+
+}  // namespace uvbrush::cli

@@ -34,6 +34,7 @@ int main(int argc, char** argv) {
   add_generate(app, action);
   add_cut(app, action);
   add_param(app, action);
+  add_assist(app, action);
   add_demo(app, action);
   try {
     app.parse(argc, argv);

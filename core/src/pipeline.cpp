@@ -1,6 +1,7 @@
 #include "uvbrush/pipeline.h"
 
 #include <array>
+#include <algorithm>
 #include <chrono>
 #include <numeric>
 #include <limits>
@@ -190,6 +191,88 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o) {
       ++r.inserted_vertices;
     }
   }
+}
+
+ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning) {
+  require(uv.F_uv.rows() == mesh.F.rows(), "chart_from_uv", "UV faces and mesh faces differ in number");
+  ParamResult r;
+  r.mesh = mesh;
+  r.face_parent.resize(mesh.n_faces());
+  std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
+  const int nw = static_cast<int>(uv.uv.rows());
+  const Connectivity chart(uv.F_uv, nw);
+  require(chart.n_components() == 1 && chart.n_boundary_loops() == 1 && chart.euler_characteristic() == 1, "init map",
+          "the UV chart is not one disk (" + std::to_string(chart.n_components()) + " chart(s), " +
+              std::to_string(chart.n_boundary_loops()) + " boundary loop(s)); expected one square chart from uvbrush param");
+  r.disk.wedge_vertex.assign(nw, -1);
+  for (int f = 0; f < mesh.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k) r.disk.wedge_vertex[uv.F_uv(f, k)] = mesh.F(f, k);
+  r.disk.mesh.V = Eigen::MatrixX3d::Zero(nw, 3);
+  for (int w = 0; w < nw; ++w)
+    if (r.disk.wedge_vertex[w] >= 0) r.disk.mesh.V.row(w) = mesh.V.row(r.disk.wedge_vertex[w]);
+  r.disk.mesh.F = uv.F_uv;
+  r.disk.loop = chart.boundary_loops()[0];
+  for (int w : r.disk.loop) {
+    const double s = uv.uv(w, 0), t = uv.uv(w, 1);
+    require(std::min({s, 1 - s, t, 1 - t}) <= 1e-9 && s >= -1e-12 && t >= -1e-12 && s <= 1 + 1e-12 && t <= 1 + 1e-12,
+            "init map", "boundary UV " + std::to_string(w) + " is not on the unit square's perimeter");
+  }
+  r.disk_uv = uv.uv;
+  require(count_invalid_faces(r.disk.mesh, r.disk_uv) == 0, "init map", "the UV map has flipped or degenerate triangles");
+  r.uv = uv;
+  r.was_cut = true;
+  // Recover the spring constants: Yoshizawa inside the given boundary.
+  const Connectivity dconn(r.disk.mesh.F, nw);
+  Eigen::MatrixX2d b(static_cast<Eigen::Index>(r.disk.loop.size()), 2);
+  for (size_t i = 0; i < r.disk.loop.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = uv.uv.row(r.disk.loop[i]);
+  const StretchResult s = minimize_stretch(r.disk.mesh, dconn, r.disk.loop, b);
+  if ((s.uv - uv.uv).cwiseAbs().maxCoeff() <= 1e-8) {
+    r.weights = s.weights;
+  } else {
+    r.weights = convex_weights(r.disk.mesh, dconn, WeightKind::MeanValue);
+    if (warning) *warning = "the init map is not one uvbrush reproduces; the spring solver starts from mean value weights";
+  }
+  r.metrics = uv_metrics(mesh, uv);
+  return r;
+}
+
+AssistSolver parse_assist_solver(const std::string& s) {
+  if (s == "descent") return AssistSolver::Descent;
+  if (s == "spring") return AssistSolver::Spring;
+  throw InvalidInput("solver: unknown '" + s + "' (expected descent or spring)");
+}
+
+AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
+                    const AssistOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const TriMesh& mesh = initial.mesh;
+  require(static_cast<int>(labels.size()) == mesh.n_faces(), "assist", "need one region label per face");
+  const Connectivity conn(mesh.F, mesh.n_vertices());
+  const Eigen::VectorXd w = face_weights(mesh, conn, labels, o.strength, n_input_vertices);
+  const TriMesh& disk = initial.disk.mesh;
+  const Connectivity dconn(disk.F, disk.n_vertices());
+  AssistResult r;
+  r.weighted_before = weighted_stretch(disk, initial.disk_uv, w).mesh;
+  Eigen::MatrixX2d uv;
+  if (o.solver == AssistSolver::Descent) {
+    const DescentResult d = descent_reparameterize(disk, dconn, initial.disk_uv, w, labels, o.descent);
+    uv = d.uv;
+    r.iterations = d.sweeps;
+  } else {
+    if (std::count(labels.begin(), labels.end(), Region::Fixed) > 0)
+      r.warnings.push_back("the spring solver cannot keep R_f fixed; the fixed faces are treated as unselected");
+    SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring);
+    uv = spring.run(w);
+    r.iterations = spring.last_iterations();
+  }
+  r.weighted_after = weighted_stretch(disk, uv, w).mesh;
+  r.uv.uv = uv;
+  r.uv.F_uv = initial.uv.F_uv;
+  r.metrics = uv_metrics(mesh, r.uv);
+  r.adjust = region_report(mesh, r.uv.F_uv, initial.uv.uv, uv, labels, Region::Adjust);
+  r.fixed = region_report(mesh, r.uv.F_uv, initial.uv.uv, uv, labels, Region::Fixed);
+  r.time_ms = ms_since(t0);
+  return r;
 }
 
 }  // namespace uvbrush

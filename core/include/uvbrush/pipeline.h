@@ -1,5 +1,7 @@
 #pragma once
 
+#include "uvbrush/assist/regions.h"
+#include "uvbrush/assist/reparam.h"
 #include "uvbrush/cut/cut_to_disk.h"
 #include "uvbrush/mesh/tri_mesh.h"
 #include "uvbrush/metrics/stretch_metrics.h"
@@ -66,5 +68,41 @@ ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& options =
 /// Maps any connected manifold mesh: a disk directly (unless options.cut.augment = 1), any other
 /// mesh (closed, any genus, several boundary loops) after cut_to_disk().
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {});
+
+/// Rebuilds a ParamResult from a UV map on `mesh` (e.g. an OBJ written by `uvbrush param`): its
+/// chart must be one disk with every boundary UV on the unit square's perimeter. The spring
+/// constants are recovered by re-running Yoshizawa inside the given boundary; if that does not
+/// reproduce the given UVs to 1e-8, `*warning` says so and the mean value weights are used.
+/// Throws InvalidInput when the chart is not one square disk or has flipped triangles.
+ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning = nullptr);
+
+/// Which re-parameterization of the seed thesis to run.
+enum class AssistSolver { Descent, Spring };
+AssistSolver parse_assist_solver(const std::string& s);
+
+/// Settings of assist().
+struct AssistOptions {
+  AssistSolver solver = AssistSolver::Descent;
+  double strength = 1.0;         ///< multiplies the eq. 3.4 weight of R_a faces; > 0
+  DescentOptions descent = {};
+  SpringOptions spring = {};
+};
+
+/// An assisted map and how it compares with the initial one.
+struct AssistResult {
+  UvMap uv;                       ///< per-corner UVs on initial.mesh (same F_uv as the initial map)
+  UvMetrics metrics;              ///< of the assisted map
+  RegionReport adjust, fixed;     ///< per region; fixed.max_uv_change is 0 for the descent
+  double weighted_before = 0, weighted_after = 0;  ///< Lw(M)
+  int iterations = 0;             ///< descent sweeps or spring re-solves
+  std::vector<std::string> warnings;
+  double time_ms = 0;
+};
+
+/// Re-parameterizes `initial` so that R_a gets more samples (seed thesis 3.4-3.6). `labels` has
+/// one entry per face of initial.mesh; `n_input_vertices` is |V| of the input mesh for eq. 3.4.
+/// The spring solver ignores R_f (with a warning); an empty R_a returns the initial map.
+AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
+                    const AssistOptions& options = {});
 
 }  // namespace uvbrush

@@ -1,0 +1,199 @@
+#include <unistd.h>
+
+#include <chrono>
+#include <sstream>
+
+#include "common.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/json.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/validate.h"
+#include "uvbrush/pipeline.h"
+
+namespace uvbrush::cli {
+namespace {
+
+Eigen::Vector4d parse_sphere(const std::string& s, const char* flag) {
+  std::stringstream ss(s);
+  Eigen::Vector4d v;
+  char comma;
+  if (!(ss >> v(0) >> comma >> v(1) >> comma >> v(2) >> comma >> v(3)) || !v.allFinite() || v(3) <= 0)
+    throw InvalidInput(std::string(flag) + ": expected x,y,z,r with r > 0, got '" + s + "'");
+  return v;
+}
+
+nlohmann::json region_json(const RegionReport& r) {
+  return {{"faces", r.faces},
+          {"L2_stretch", r.l2_stretch},
+          {"density_before", r.density_before},
+          {"density_after", r.density_after},
+          {"max_uv_change", r.max_uv_change}};
+}
+
+// Labels for faces appended by chord splits (unknown parents in an init OBJ): the label of an
+// earlier face sharing an edge with them.
+void label_appended_faces(const TriMesh& m, int n_known, std::vector<Region>& labels) {
+  for (int f = n_known; f < m.n_faces(); ++f) {
+    labels[f] = Region::None;
+    for (int g = 0; g < f && labels[f] == Region::None; ++g) {
+      int shared = 0;
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) shared += m.F(f, a) == m.F(g, b);
+      if (shared == 2) labels[f] = labels[g];
+    }
+  }
+}
+
+}  // namespace
+
+void add_assist(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("assist", "Re-parameterize so painted regions get more resolution (R_a) or stay as they are (R_f)");
+  struct Args {
+    std::string path, out, selection, labels, init, solver = "descent";
+    std::vector<int> adjust_labels, fixed_labels;
+    std::vector<std::string> adjust_spheres, fixed_spheres;
+    double adjust_sharp = -1, strength = 1;
+    int grow = 0, sweeps = 20;
+    std::uint64_t seed = 1;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("MESH", a->path, "input mesh")->required();
+  cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
+  cmd->add_option("--selection", a->selection, "selection JSON {\"adjust\": [face ids], \"fixed\": [face ids]}");
+  cmd->add_option("--labels", a->labels, "per-vertex label file (.dmat); a face is in a region when all its vertices are");
+  cmd->add_option("--adjust-labels", a->adjust_labels, "labels that mean R_a (default: every label >= 0)")->delimiter(',');
+  cmd->add_option("--fixed-labels", a->fixed_labels, "labels that mean R_f")->delimiter(',');
+  cmd->add_option("--adjust-sharp", a->adjust_sharp, "R_a += faces at edges whose normals turn by more than DEG degrees")
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--adjust-sphere", a->adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
+  cmd->add_option("--fixed-sphere", a->fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
+  cmd->add_option("--grow", a->grow, "grow R_a by K rings of faces")->check(CLI::Range(0, 1000));
+  cmd->add_option("--init", a->init, "start from this map (an OBJ of uvbrush param on the same mesh)");
+  cmd->add_option("--solver", a->solver, "descent (keeps R_f) or spring (fast, ignores R_f)")
+      ->check(CLI::IsMember({"descent", "spring"}));
+  cmd->add_option("--strength", a->strength, "multiplies the R_a weight of the thesis's eq. 3.4")->check(CLI::Range(1e-6, 1e6));
+  cmd->add_option("--sweeps", a->sweeps, "descent passes at most")->check(CLI::Range(0, 100000));
+  cmd->add_option("--seed", a->seed, "random seed of the descent directions");
+  cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->callback([&action, a] {
+    action = [a] {
+      const auto t0 = std::chrono::steady_clock::now();
+      io::require_output_folder(a->out);
+      const io::LoadedMesh in = io::load_mesh(a->path);
+      const RepairResult prepared = prepare_mesh(in.mesh);
+      for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+      const TriMesh& mesh = prepared.mesh;
+      const Connectivity conn(mesh.F, mesh.n_vertices());
+
+      // Regions on the prepared mesh's faces.
+      std::vector<int> prepared_of_input(in.mesh.n_faces(), -1);
+      for (size_t i = 0; i < prepared.kept_faces.size(); ++i) prepared_of_input[prepared.kept_faces[i]] = static_cast<int>(i);
+      RegionSets sets;
+      auto add_input_ids = [&](const std::vector<int>& ids, std::vector<int>& to, const char* which) {
+        for (int f : ids) {
+          if (f < 0 || f >= in.mesh.n_faces())
+            throw InvalidInput(std::string("selection: ") + which + " face id " + std::to_string(f) + " out of range [0, " +
+                               std::to_string(in.mesh.n_faces()) + ")");
+          if (prepared_of_input[f] >= 0) to.push_back(prepared_of_input[f]);
+        }
+      };
+      if (!a->selection.empty()) {
+        const RegionSets s = io::read_selection(a->selection);
+        add_input_ids(s.adjust, sets.adjust, "adjust");
+        add_input_ids(s.fixed, sets.fixed, "fixed");
+      }
+      if (!a->labels.empty()) {
+        const std::vector<int> vl = io::read_vertex_labels(a->labels, mesh.n_vertices());
+        std::vector<int> adjust = a->adjust_labels;
+        if (adjust.empty())
+          for (int l : vl)
+            if (l >= 0 && std::find(adjust.begin(), adjust.end(), l) == adjust.end() &&
+                std::find(a->fixed_labels.begin(), a->fixed_labels.end(), l) == a->fixed_labels.end())
+              adjust.push_back(l);
+        const RegionSets s = io::sets_from_vertex_labels(mesh, vl, adjust, a->fixed_labels);
+        sets.adjust.insert(sets.adjust.end(), s.adjust.begin(), s.adjust.end());
+        sets.fixed.insert(sets.fixed.end(), s.fixed.begin(), s.fixed.end());
+      }
+      if (a->adjust_sharp >= 0) {
+        const auto f = faces_at_sharp_edges(mesh, conn, a->adjust_sharp);
+        sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
+      }
+      for (const std::string& s : a->adjust_spheres) {
+        const Eigen::Vector4d b = parse_sphere(s, "--adjust-sphere");
+        const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
+        sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
+      }
+      for (const std::string& s : a->fixed_spheres) {
+        const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
+        const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
+        sets.fixed.insert(sets.fixed.end(), f.begin(), f.end());
+      }
+      if (a->grow > 0) sets.adjust = grow_faces(mesh, sets.adjust, a->grow);
+      if (sets.adjust.empty() && sets.fixed.empty())
+        throw InvalidInput("selection is empty: give --selection, --labels or a selector (--adjust-sharp, --adjust-sphere, --fixed-sphere)");
+      int n_both = 0;
+      const std::vector<Region> base_labels = region_labels(sets, mesh.n_faces(), &n_both);
+      if (n_both > 0) std::cerr << "uvbrush: " << n_both << " face(s) are in both regions; they are fixed\n";
+
+      // The initial map: the given one, or exactly what `uvbrush param` computes.
+      ParamResult initial;
+      std::vector<Region> labels;
+      if (!a->init.empty()) {
+        const io::LoadedMesh init = io::load_mesh(a->init);
+        if (!init.uv) throw InvalidInput(a->init + ": has no UV coordinates on every face");
+        if (init.mesh.n_vertices() < mesh.n_vertices() || init.mesh.n_faces() < mesh.n_faces() ||
+            !(init.mesh.V.topRows(mesh.n_vertices()) == mesh.V) || !(init.mesh.F.topRows(mesh.n_faces()) == mesh.F))
+          throw InvalidInput(a->init + ": is not a map of " + a->path + " (vertices or faces differ)");
+        std::string warning;
+        initial = chart_from_uv(init.mesh, *init.uv, &warning);
+        if (!warning.empty()) std::cerr << "uvbrush: " << warning << "\n";
+        labels.assign(init.mesh.n_faces(), Region::None);
+        std::copy(base_labels.begin(), base_labels.end(), labels.begin());
+        label_appended_faces(init.mesh, mesh.n_faces(), labels);
+      } else {
+        initial = parameterize(mesh);
+        labels.resize(initial.mesh.n_faces());
+        for (int f = 0; f < initial.mesh.n_faces(); ++f) labels[f] = base_labels[initial.face_parent[f]];
+      }
+      AssistOptions o;
+      o.solver = parse_assist_solver(a->solver);
+      o.strength = a->strength;
+      o.descent.max_sweeps = a->sweeps;
+      o.descent.seed = a->seed;
+      static const bool tty = ::isatty(2);
+      if (!a->json && tty)
+        o.descent.on_sweep = [](int pass, double E) { std::cerr << "\rdescent sweep " << pass << "  Ew " << E << "      " << std::flush; };
+      const AssistResult r = assist(initial, labels, mesh.n_vertices(), o);
+      if (!a->json && tty) std::cerr << "\n";
+      for (const std::string& w : r.warnings) std::cerr << "uvbrush: warning: " << w << "\n";
+      io::write_obj(a->out, initial.mesh, &r.uv);
+      const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+      nlohmann::json j = io::to_json(r.metrics);
+      j["solver"] = a->solver;
+      j["strength"] = a->strength;
+      j["iterations"] = r.iterations;
+      j["initial"] = io::to_json(initial.metrics);
+      j["weighted_L2_before"] = r.weighted_before;
+      j["weighted_L2_after"] = r.weighted_after;
+      j["adjust"] = region_json(r.adjust);
+      j["fixed"] = region_json(r.fixed);
+      j["max_fixed_uv_change"] = r.fixed.max_uv_change;
+      j["assist_ms"] = r.time_ms;
+      j["time_ms"] = total;
+      if (a->json) {
+        print_json(j);
+      } else {
+        std::cout << "wrote " << a->out << "\n  L2 stretch " << initial.metrics.l2_stretch << " -> " << r.metrics.l2_stretch
+                  << ", flipped " << r.metrics.flipped << "\n  R_a: " << r.adjust.faces << " faces, density "
+                  << r.adjust.density_before << " -> " << r.adjust.density_after << "\n  R_f: " << r.fixed.faces
+                  << " faces, max UV change " << r.fixed.max_uv_change << "\n  " << total << " ms\n";
+      }
+      return kOk;
+    };
+  });
+}
+
+}  // namespace uvbrush::cli

@@ -1,0 +1,37 @@
+#pragma once
+
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/tri_mesh.h"
+
+#include <vector>
+
+namespace uvbrush {
+
+/// Per-face region labels of the seed thesis: R_a ("adjust", more resolution) and R_f ("fixed").
+enum class Region : signed char { None = -1, Adjust = 0, Fixed = 1 };
+
+/// Face sets as 0-based face ids; a face in both is fixed.
+struct RegionSets {
+  std::vector<int> adjust;
+  std::vector<int> fixed;
+};
+
+/// Labels per face (#F) from the sets. Throws InvalidInput on an id outside [0, n_faces).
+/// `*n_both`, when given, receives how many faces were in both sets (they become fixed).
+std::vector<Region> region_labels(const RegionSets& sets, int n_faces, int* n_both = nullptr);
+
+/// Faces touching an edge across which the face normals turn by more than `angle_deg`.
+std::vector<int> faces_at_sharp_edges(const TriMesh& mesh, const Connectivity& conn, double angle_deg);
+/// Faces whose centroid lies in the ball (center, radius).
+std::vector<int> faces_in_sphere(const TriMesh& mesh, const Eigen::Vector3d& center, double radius);
+/// `faces` grown by `rings` rings of faces sharing a vertex; sorted, unique.
+std::vector<int> grow_faces(const TriMesh& mesh, const std::vector<int>& faces, int rings);
+
+/// Face weight of the seed thesis's eq. 3.4 times `strength`: for an R_a face
+/// strength * log|V| * max(1, K(v1) + K(v2) + K(v3)) with K the angle defect of the input mesh;
+/// 1 for every other face. #F. `n_input_vertices` is the |V| of the log (the input mesh before any
+/// vertex insertion); -1 takes the referenced vertices of `mesh`.
+Eigen::VectorXd face_weights(const TriMesh& mesh, const Connectivity& conn, const std::vector<Region>& labels,
+                             double strength = 1.0, int n_input_vertices = -1);
+
+}  // namespace uvbrush

@@ -1,0 +1,96 @@
+#pragma once
+
+#include "uvbrush/assist/regions.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/param/convex_map.h"
+#include "uvbrush/param/disk.h"
+
+#include <cstdint>
+#include <functional>
+#include <memory>
+#include <vector>
+
+namespace uvbrush {
+
+/// Weighted stretch of the seed thesis (eqs. 3.1-3.5) of a per-wedge map of a disk: per-face
+/// Lw(f) = w(f) L2(f), weighted vertex stretch Lw(v), normalised Lw(M) and the energy
+/// Ew = sum w^2 A3 (a + c) / 2 that the descent minimises.
+struct WeightedStretch {
+  Eigen::VectorXd vertex;  ///< Lw(v) per wedge (+inf next to an invalid face)
+  double mesh = 0;         ///< Lw(M), normalised like L2(M)
+  double energy = 0;       ///< Ew (+inf if any face is invalid)
+};
+WeightedStretch weighted_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv, const Eigen::VectorXd& face_weight);
+
+/// Settings of the random-descent re-parameterization (seed thesis 3.5, Sander et al. 2001).
+struct DescentOptions {
+  int max_sweeps = 20;              ///< passes over the movable wedges; >= 0
+  double relative_tolerance = 1e-5; ///< stop when a pass lowers Ew by less than this fraction
+  std::uint64_t seed = 1;           ///< std::mt19937_64 seed of the random directions
+  int max_evaluations = 24;         ///< golden-section evaluations per line search
+  /// Line-search direction: the thesis's random one, or the negative gradient of Ew at the vertex
+  /// (central differences). Gradient is the default: measured on fandisk's creases it doubles
+  /// R_a's density in fewer sweeps (README).
+  bool gradient_direction = true;
+  /// Called after each pass (pass, Ew). Optional.
+  std::function<void(int, double)> on_sweep = {};
+};
+
+/// What the descent did.
+struct DescentResult {
+  Eigen::MatrixX2d uv;            ///< per wedge; frozen wedges bit-identical to the input
+  double energy_before = 0, energy_after = 0;
+  int sweeps = 0;
+  int moved = 0;                  ///< accepted vertex moves over all sweeps
+  int frozen = 0;                 ///< wedges never moved (boundary, or on a fixed face)
+};
+
+/// Minimises Ew vertex by vertex, highest Lw(v) first: a random direction, a golden-section line
+/// search up to the longest incident UV edge inside the region where no incident triangle
+/// flips. Frozen: every boundary wedge (the square and its geometry-image constraints stay) and
+/// every wedge of an R_f face. Deterministic for a seed. `labels` and `face_weight` are per face.
+/// Throws InvalidInput if the start map has a flipped or degenerate face.
+DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& disk_conn, const Eigen::MatrixX2d& uv,
+                                     const Eigen::VectorXd& face_weight, const std::vector<Region>& labels,
+                                     const DescentOptions& options = {});
+
+/// Settings of the spring re-solve (seed thesis 3.6, eq. 3.6).
+struct SpringOptions {
+  int max_iterations = 10;          ///< re-solves at most; the first is always taken
+  double relative_tolerance = 1e-6; ///< continue while Lw(M) drops by more than this fraction
+  LuBackend backend = LuBackend::Umfpack;
+};
+
+/// The spring re-solve as a reusable object: the disk's system is analysed once, so each call
+/// of run() (a brush stroke in the UI) only refills values, refactorises and solves.
+class SpringReparameterizer {
+ public:
+  /// `weights` are the initial map's final per-half-edge spring constants (ParamResult::weights)
+  /// and `uv` that map; the boundary is taken from `uv` and never changes.
+  SpringReparameterizer(const TriMesh& disk, const Connectivity& disk_conn, const std::vector<int>& loop,
+                        const Eigen::VectorXd& weights, const Eigen::MatrixX2d& uv, const SpringOptions& options = {});
+  ~SpringReparameterizer();
+  SpringReparameterizer(SpringReparameterizer&&) noexcept;
+  SpringReparameterizer& operator=(SpringReparameterizer&&) noexcept;
+
+  /// The re-solved map for these face weights (all 1: returns the initial map unchanged).
+  Eigen::MatrixX2d run(const Eigen::VectorXd& face_weight);
+  int last_iterations() const;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The per-region report of an assisted map: faces, L2 stretch of the region, density (UV-area
+/// share / 3D-area share) before and after, and the largest UV change of a wedge of the region.
+struct RegionReport {
+  int faces = 0;
+  double l2_stretch = 0;
+  double density_before = 0, density_after = 0;
+  double max_uv_change = 0;
+};
+RegionReport region_report(const TriMesh& mesh, const Eigen::MatrixX3i& F_uv, const Eigen::MatrixX2d& before,
+                           const Eigen::MatrixX2d& after, const std::vector<Region>& labels, Region which);
+
+}  // namespace uvbrush

@@ -1,0 +1,264 @@
+#include "uvbrush/assist/reparam.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <numeric>
+#include <random>
+#include <string>
+
+#include "uvbrush/errors.h"
+#include "uvbrush/param/stretch.h"
+
+namespace uvbrush {
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// (a + c) / 2 of face f = squared L2 stretch, with signed UV area; false when A2 <= eps.
+inline bool face_l2sq(const Eigen::Vector3d& q1, const Eigen::Vector3d& q2, const Eigen::Vector3d& q3,
+                      const Eigen::Vector2d& p1, const Eigen::Vector2d& p2, const Eigen::Vector2d& p3, double eps,
+                      double* l2sq, double* A2) {
+  *A2 = ((p2.x() - p1.x()) * (p3.y() - p1.y()) - (p3.x() - p1.x()) * (p2.y() - p1.y())) / 2;
+  if (!(*A2 > eps)) return false;
+  const double inv = 1 / (2 * *A2);
+  const Eigen::Vector3d Ss = (q1 * (p2.y() - p3.y()) + q2 * (p3.y() - p1.y()) + q3 * (p1.y() - p2.y())) * inv;
+  const Eigen::Vector3d St = (q1 * (p3.x() - p2.x()) + q2 * (p1.x() - p3.x()) + q3 * (p2.x() - p1.x())) * inv;
+  *l2sq = (Ss.squaredNorm() + St.squaredNorm()) / 2;
+  return true;
+}
+
+double area3(const TriMesh& m, int f) {
+  const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+  return 0.5 * (b - a).cross(c - a).norm();
+}
+
+}  // namespace
+
+WeightedStretch weighted_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv, const Eigen::VectorXd& w) {
+  require(w.size() == disk.n_faces(), "weighted_stretch", "need one weight per face");
+  WeightedStretch r;
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
+  double sA3 = 0, sA2 = 0, sL = 0;
+  bool valid = true;
+  for (int f = 0; f < disk.n_faces(); ++f) {
+    const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
+    double l2sq, A2;
+    const double A3 = area3(disk, f);
+    const bool ok = face_l2sq(disk.V.row(i), disk.V.row(j), disk.V.row(k), uv.row(i), uv.row(j), uv.row(k), 0.0, &l2sq, &A2);
+    const double lw2 = ok ? w(f) * w(f) * l2sq : kInf;
+    valid = valid && ok;
+    for (int c = 0; c < 3; ++c) num(disk.F(f, c)) += A3 * lw2, den(disk.F(f, c)) += A3;
+    sA3 += A3, sA2 += std::abs(A2), sL += A3 * lw2;
+  }
+  r.vertex.resize(disk.n_vertices());
+  for (int v = 0; v < disk.n_vertices(); ++v) r.vertex(v) = den(v) > 0 ? std::sqrt(num(v) / den(v)) : 0.0;
+  r.energy = valid ? sL : kInf;
+  r.mesh = valid ? std::sqrt(sL / sA3) * std::sqrt(sA2 / sA3) : kInf;
+  return r;
+}
+
+DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& conn, const Eigen::MatrixX2d& uv0,
+                                     const Eigen::VectorXd& face_weight, const std::vector<Region>& labels,
+                                     const DescentOptions& o) {
+  const int nf = disk.n_faces(), nv = disk.n_vertices();
+  require(uv0.rows() == nv, "descent_reparameterize", "need one UV per disk vertex");
+  require(static_cast<int>(labels.size()) == nf && face_weight.size() == nf, "descent_reparameterize",
+          "need one label and one weight per face");
+  require(o.max_sweeps >= 0 && o.max_evaluations >= 2, "descent_reparameterize", "bad sweep or evaluation count");
+  if (count_invalid_faces(disk, uv0) > 0)
+    throw InvalidInput("descent_reparameterize: the initial map has flipped or degenerate triangles");
+  DescentResult r;
+  r.uv = uv0;
+  // Per-face constants: w^2 A3, and the vertex-face incidence in CSR form.
+  Eigen::VectorXd wA(nf);
+  for (int f = 0; f < nf; ++f) wA(f) = face_weight(f) * face_weight(f) * area3(disk, f);
+  std::vector<int> start(nv + 1, 0), inc(3 * nf);
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) ++start[disk.F(f, k) + 1];
+  std::partial_sum(start.begin(), start.end(), start.begin());
+  {
+    std::vector<int> fill(start.begin(), start.end() - 1);
+    for (int f = 0; f < nf; ++f)
+      for (int k = 0; k < 3; ++k) inc[fill[disk.F(f, k)]++] = f;
+  }
+  // Frozen: boundary wedges and every wedge of a fixed face.
+  std::vector<char> frozen(nv, 0);
+  for (int v = 0; v < nv; ++v) frozen[v] = conn.out_halfedge(v) < 0 || conn.is_boundary_vertex(v);
+  for (int f = 0; f < nf; ++f)
+    if (labels[f] == Region::Fixed) frozen[disk.F(f, 0)] = frozen[disk.F(f, 1)] = frozen[disk.F(f, 2)] = 1;
+  r.frozen = static_cast<int>(std::count(frozen.begin(), frozen.end(), 1));
+  const double eps = 1e-12 / nf;  // keeps triangles strictly valid (unit-square area per face)
+
+  Eigen::MatrixX2d& U = r.uv;
+  auto local_energy = [&](int v, const Eigen::Vector2d& p) {
+    double E = 0;
+    for (int s = start[v]; s < start[v + 1]; ++s) {
+      const int f = inc[s];
+      const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
+      const Eigen::Vector2d pi = i == v ? p : Eigen::Vector2d(U.row(i));
+      const Eigen::Vector2d pj = j == v ? p : Eigen::Vector2d(U.row(j));
+      const Eigen::Vector2d pk = k == v ? p : Eigen::Vector2d(U.row(k));
+      double l2sq, A2;
+      if (!face_l2sq(disk.V.row(i), disk.V.row(j), disk.V.row(k), pi, pj, pk, eps, &l2sq, &A2)) return kInf;
+      E += wA(f) * l2sq;
+    }
+    return E;
+  };
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> angle(0.0, 2 * std::numbers::pi);
+  double E = weighted_stretch(disk, U, face_weight).energy;
+  r.energy_before = E;
+  std::vector<int> order;
+  for (int v = 0; v < nv; ++v)
+    if (!frozen[v]) order.push_back(v);
+  const double phi = (std::sqrt(5.0) - 1) / 2;
+  for (int pass = 1; pass <= o.max_sweeps; ++pass) {
+    const Eigen::VectorXd lw = weighted_stretch(disk, U, face_weight).vertex;
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return lw(a) > lw(b); });
+    for (int v : order) {
+      const Eigen::Vector2d u = U.row(v);
+      double d = 0;
+      for (int s = start[v]; s < start[v + 1]; ++s)
+        for (int k = 0; k < 3; ++k) d = std::max(d, (U.row(disk.F(inc[s], k)) - u.transpose()).norm());
+      const double theta = angle(rng);  // drawn in both modes, so the sequence does not depend on the mode
+      Eigen::Vector2d dir(d * std::cos(theta), d * std::sin(theta));
+      const double E0 = local_energy(v, u);
+      if (o.gradient_direction) {
+        const double h = 1e-4 * d;
+        const Eigen::Vector2d ex(h, 0), ey(0, h);
+        const double gx = local_energy(v, u + ex) - local_energy(v, u - ex);
+        const double gy = local_energy(v, u + ey) - local_energy(v, u - ey);
+        const double gn = std::hypot(gx, gy);
+        if (std::isfinite(gn) && gn > 0) dir = Eigen::Vector2d(-gx, -gy) * (d / gn);
+      }
+      double t_max = 1, E_max = local_energy(v, u + dir);
+      while (!std::isfinite(E_max) && t_max > std::ldexp(1.0, -30)) t_max /= 2, E_max = local_energy(v, u + t_max * dir);
+      if (!std::isfinite(E_max)) continue;
+      double best_t = t_max, best_E = E_max;
+      double a = 0, b = t_max;
+      double c = b - phi * (b - a), e = a + phi * (b - a);
+      double Ec = local_energy(v, u + c * dir), Ee = local_energy(v, u + e * dir);
+      int evals = 3;
+      auto consider = [&](double t, double Et) {
+        if (Et < best_E) best_E = Et, best_t = t;
+      };
+      consider(c, Ec), consider(e, Ee);
+      while (evals < o.max_evaluations && (b - a) > 1e-4 * t_max) {
+        if (Ec < Ee) {
+          b = e, e = c, Ee = Ec, c = b - phi * (b - a), Ec = local_energy(v, u + c * dir), consider(c, Ec);
+        } else {
+          a = c, c = e, Ec = Ee, e = a + phi * (b - a), Ee = local_energy(v, u + e * dir), consider(e, Ee);
+        }
+        ++evals;
+      }
+      if (best_E < E0 * (1 - 1e-12)) {
+        U.row(v) = u + best_t * dir;
+        ++r.moved;
+      }
+    }
+    const double E_new = weighted_stretch(disk, U, face_weight).energy;
+    r.sweeps = pass;
+    if (o.on_sweep) o.on_sweep(pass, E_new);
+    const bool small = E - E_new < o.relative_tolerance * E;
+    E = E_new;
+    if (small) break;
+  }
+  r.energy_after = E;
+  return r;
+}
+
+struct SpringReparameterizer::Impl {
+  const TriMesh* disk;
+  const Connectivity* conn;
+  ConvexMapSolver solver;
+  Eigen::VectorXd D0, D;
+  Eigen::MatrixX2d U0, boundary;
+  SpringOptions options;
+  int iterations = 0;
+  Impl(const TriMesh& d, const Connectivity& c, const std::vector<int>& loop, LuBackend b)
+      : disk(&d), conn(&c), solver(d, c, loop, b) {}
+};
+
+SpringReparameterizer::SpringReparameterizer(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
+                                             const Eigen::VectorXd& weights, const Eigen::MatrixX2d& uv,
+                                             const SpringOptions& options)
+    : impl_(std::make_unique<Impl>(disk, conn, loop, options.backend)) {
+  require(weights.size() == conn.n_halfedges(), "SpringReparameterizer", "need one weight per half-edge");
+  require(uv.rows() == disk.n_vertices(), "SpringReparameterizer", "need one UV per disk vertex");
+  impl_->D0 = weights;
+  impl_->U0 = uv;
+  impl_->options = options;
+  impl_->boundary.resize(static_cast<Eigen::Index>(loop.size()), 2);
+  for (size_t i = 0; i < loop.size(); ++i) impl_->boundary.row(static_cast<Eigen::Index>(i)) = uv.row(loop[i]);
+}
+SpringReparameterizer::~SpringReparameterizer() = default;
+SpringReparameterizer::SpringReparameterizer(SpringReparameterizer&&) noexcept = default;
+SpringReparameterizer& SpringReparameterizer::operator=(SpringReparameterizer&&) noexcept = default;
+int SpringReparameterizer::last_iterations() const { return impl_->iterations; }
+
+Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
+  Impl& m = *impl_;
+  m.iterations = 0;
+  if ((w.array() == 1.0).all()) return m.U0;  // empty R_a: continuing Yoshizawa would undo its stop
+  Eigen::MatrixX2d U = m.U0;
+  double S = weighted_stretch(*m.disk, U, w).mesh;
+  m.D = m.D0;
+  for (int k = 1; k <= m.options.max_iterations; ++k) {
+    // eq. 3.6: D_ij /= Lw(v_j), the weighted vertex stretch of the current map
+    const Eigen::VectorXd lw = weighted_stretch(*m.disk, U, w).vertex;
+    Eigen::VectorXd trial = m.D;
+    for (int h = 0; h < m.conn->n_halfedges(); ++h)
+      if (trial(h) != 0) trial(h) /= lw(m.conn->to(h));
+    const Eigen::MatrixX2d U2 = m.solver.solve(trial, m.boundary);
+    if (count_invalid_faces(*m.disk, U2) > 0)
+      throw SolverFailure("spring re-solve: a flipped triangle after a solve with positive weights");
+    const double S2 = weighted_stretch(*m.disk, U2, w).mesh;
+    if (k > 1 && !(S2 < S * (1 - m.options.relative_tolerance))) break;
+    U = U2, S = S2, m.D = std::move(trial);
+    m.iterations = k;
+  }
+  return U;
+}
+
+RegionReport region_report(const TriMesh& mesh, const Eigen::MatrixX3i& F_uv, const Eigen::MatrixX2d& before,
+                           const Eigen::MatrixX2d& after, const std::vector<Region>& labels, Region which) {
+  RegionReport r;
+  auto sums = [&](const Eigen::MatrixX2d& uv, double* region_uv, double* total_uv) {
+    *region_uv = *total_uv = 0;
+    for (int f = 0; f < mesh.n_faces(); ++f) {
+      const Eigen::Vector2d a = uv.row(F_uv(f, 0)), b = uv.row(F_uv(f, 1)), c = uv.row(F_uv(f, 2));
+      const double A2 = std::abs((b.x() - a.x()) * (c.y() - a.y()) - (c.x() - a.x()) * (b.y() - a.y())) / 2;
+      *total_uv += A2;
+      if (labels[f] == which) *region_uv += A2;
+    }
+  };
+  double region3 = 0, total3 = 0, sL = 0;
+  for (int f = 0; f < mesh.n_faces(); ++f) {
+    const double A3 = area3(mesh, f);
+    total3 += A3;
+    if (labels[f] != which) continue;
+    ++r.faces;
+    region3 += A3;
+    double l2sq, A2;
+    const int i = mesh.F(f, 0), j = mesh.F(f, 1), k = mesh.F(f, 2);
+    if (face_l2sq(mesh.V.row(i), mesh.V.row(j), mesh.V.row(k), after.row(F_uv(f, 0)), after.row(F_uv(f, 1)),
+                  after.row(F_uv(f, 2)), 0.0, &l2sq, &A2))
+      sL += A3 * l2sq;
+    else
+      sL = kInf;
+    for (int c = 0; c < 3; ++c) r.max_uv_change = std::max(r.max_uv_change, (after.row(F_uv(f, c)) - before.row(F_uv(f, c))).norm());
+  }
+  if (r.faces == 0) return r;
+  double ru, tu;
+  sums(before, &ru, &tu);
+  r.density_before = (ru / tu) / (region3 / total3);
+  sums(after, &ru, &tu);
+  r.density_after = (ru / tu) / (region3 / total3);
+  // Region L2 with the global area normalisation, so it is comparable with L2(M).
+  r.l2_stretch = std::sqrt(sL / region3) * std::sqrt(tu / total3);
+  return r;
+}
+
+}  // namespace uvbrush

@@ -1,0 +1,96 @@
+#include "uvbrush/io/selection.h"
+
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <sstream>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush::io {
+namespace {
+
+std::string slurp(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw IoError(path + ": cannot open file");
+  std::ostringstream ss;
+  ss << in.rdbuf();
+  return ss.str();
+}
+
+std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std::string& name) {
+  if (!j.is_array()) throw IoError(name + ": \"" + key + "\" must be an array of face ids");
+  std::vector<int> out;
+  out.reserve(j.size());
+  for (size_t i = 0; i < j.size(); ++i) {
+    const auto& x = j[i];
+    if (!x.is_number_integer()) throw IoError(name + ": \"" + key + "\"[" + std::to_string(i) + "] is not an integer face id");
+    const auto v = x.get<long long>();
+    if (v < 0 || v > 2147483647LL)
+      throw InvalidInput("selection: " + key + " face id " + std::to_string(v) + " out of range");
+    out.push_back(static_cast<int>(v));
+  }
+  std::sort(out.begin(), out.end());
+  out.erase(std::unique(out.begin(), out.end()), out.end());
+  return out;
+}
+
+}  // namespace
+
+RegionSets parse_selection_json(const std::string& text, const std::string& name) {
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw IoError(name + ": malformed JSON (" + std::string(e.what()).substr(0, 160) + ")");
+  }
+  if (!j.is_object()) throw IoError(name + ": expected an object {\"adjust\": [...], \"fixed\": [...]}");
+  RegionSets s;
+  for (auto it = j.begin(); it != j.end(); ++it) {
+    if (it.key() == "adjust") s.adjust = ids(it.value(), "adjust", name);
+    else if (it.key() == "fixed") s.fixed = ids(it.value(), "fixed", name);
+    else throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust and fixed)");
+  }
+  return s;
+}
+
+RegionSets read_selection(const std::string& path) { return parse_selection_json(slurp(path), path); }
+
+std::string selection_json(const RegionSets& sets) {
+  nlohmann::json j{{"adjust", sets.adjust}, {"fixed", sets.fixed}};
+  return j.dump() + "\n";
+}
+
+std::vector<int> read_vertex_labels(const std::string& path, int n_vertices) {
+  std::istringstream in(slurp(path));
+  long a = 0, b = 0;
+  if (!(in >> a >> b)) throw IoError(path + ": missing .dmat header (two counts)");
+  const long n = a == 1 ? b : a;
+  if ((a != 1 && b != 1) || n <= 0) throw IoError(path + ": expected a single column of labels, header " + std::to_string(a) + " " + std::to_string(b));
+  if (n != n_vertices)
+    throw InvalidInput(path + ": has " + std::to_string(n) + " labels for a mesh of " + std::to_string(n_vertices) + " vertices");
+  std::vector<int> labels(n);
+  for (long i = 0; i < n; ++i) {
+    double x;
+    if (!(in >> x) || x != std::floor(x)) throw IoError(path + ": label " + std::to_string(i) + " is missing or not an integer");
+    labels[i] = static_cast<int>(x);
+  }
+  return labels;
+}
+
+RegionSets sets_from_vertex_labels(const TriMesh& mesh, const std::vector<int>& labels,
+                                   const std::vector<int>& adjust_labels, const std::vector<int>& fixed_labels) {
+  RegionSets s;
+  auto has = [](const std::vector<int>& set, int x) { return std::find(set.begin(), set.end(), x) != set.end(); };
+  for (int f = 0; f < mesh.n_faces(); ++f) {
+    const int l = labels[mesh.F(f, 0)];
+    if (l != labels[mesh.F(f, 1)] || l != labels[mesh.F(f, 2)]) continue;
+    if (has(fixed_labels, l)) s.fixed.push_back(f);
+    else if (has(adjust_labels, l)) s.adjust.push_back(f);
+  }
+  return s;
+}
+
+}  // namespace uvbrush::io

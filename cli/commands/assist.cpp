@@ -54,7 +54,7 @@ void add_assist(CLI::App& app, Action& action) {
     std::string path, out, selection, labels, init, solver = "descent";
     std::vector<int> adjust_labels, fixed_labels;
     std::vector<std::string> adjust_spheres, fixed_spheres;
-    double adjust_sharp = -1, strength = 1;
+    double adjust_sharp = -1, strength = 1, spring_eta = 0.5;
     int grow = 0, sweeps = 20;
     std::uint64_t seed = 1;
     bool json = false;
@@ -75,6 +75,7 @@ void add_assist(CLI::App& app, Action& action) {
   cmd->add_option("--solver", a->solver, "descent (keeps R_f) or spring (fast, ignores R_f)")
       ->check(CLI::IsMember({"descent", "spring"}));
   cmd->add_option("--strength", a->strength, "multiplies the R_a weight of the thesis's eq. 3.4")->check(CLI::Range(1e-6, 1e6));
+  cmd->add_option("--spring-eta", a->spring_eta, "spring exponent: D_ij /= Lw(v_j)^eta")->check(CLI::Range(1e-3, 1.0));
   cmd->add_option("--sweeps", a->sweeps, "descent passes at most")->check(CLI::Range(0, 100000));
   cmd->add_option("--seed", a->seed, "random seed of the descent directions");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
@@ -163,6 +164,7 @@ void add_assist(CLI::App& app, Action& action) {
       o.strength = a->strength;
       o.descent.max_sweeps = a->sweeps;
       o.descent.seed = a->seed;
+      o.spring.eta = a->spring_eta;
       static const bool tty = ::isatty(2);
       if (!a->json && tty)
         o.descent.on_sweep = [](int pass, double E) { std::cerr << "\rdescent sweep " << pass << "  Ew " << E << "      " << std::flush; };

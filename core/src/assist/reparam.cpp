@@ -210,7 +210,7 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
     const Eigen::VectorXd lw = weighted_stretch(*m.disk, U, w).vertex;
     Eigen::VectorXd trial = m.D;
     for (int h = 0; h < m.conn->n_halfedges(); ++h)
-      if (trial(h) != 0) trial(h) /= lw(m.conn->to(h));
+      if (trial(h) != 0) trial(h) /= m.options.eta == 1.0 ? lw(m.conn->to(h)) : std::pow(lw(m.conn->to(h)), m.options.eta);
     const Eigen::MatrixX2d U2 = m.solver.solve(trial, m.boundary);
     if (count_invalid_faces(*m.disk, U2) > 0)
       throw SolverFailure("spring re-solve: a flipped triangle after a solve with positive weights");

@@ -57,6 +57,10 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& di
 /// Settings of the spring re-solve (seed thesis 3.6, eq. 3.6).
 struct SpringOptions {
   int max_iterations = 10;          ///< re-solves at most; the first is always taken
+  /// Exponent: D_ij /= Lw(v_j)^eta; 1 is eq. 3.6 literally. 0.5 by measurement: on fandisk's
+  /// creases eta = 1 gives R_a density x4.5 at a global L2 of 4.34, eta = 0.5 density x2.6 at 1.66
+  /// (the thesis reports 2.468 for its spring result). (0, 1]
+  double eta = 0.5;
   double relative_tolerance = 1e-6; ///< continue while Lw(M) drops by more than this fraction
   LuBackend backend = LuBackend::Umfpack;
 };

@@ -1,0 +1,181 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+
+#include "test_meshes.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/param/stretch.h"
+#include "uvbrush/pipeline.h"
+
+namespace uvbrush {
+namespace {
+
+using ::testing::HasSubstr;
+
+std::vector<Region> labels_for(const ParamResult& p, const RegionSets& sets, int n_input_faces) {
+  const std::vector<Region> base = region_labels(sets, n_input_faces);
+  std::vector<Region> out(p.mesh.n_faces());
+  for (int f = 0; f < p.mesh.n_faces(); ++f) out[f] = base[p.face_parent[f]];
+  return out;
+}
+
+void expect_valid_square_map(const ParamResult& p, const AssistResult& r) {
+  EXPECT_EQ(r.metrics.flipped, 0);
+  EXPECT_EQ(r.metrics.degenerate_uv, 0);
+  EXPECT_EQ(count_invalid_faces(p.disk.mesh, r.uv.uv), 0);
+  // The boundary (with its geometry-image constraints) is untouched, bit for bit.
+  for (int w : p.disk.loop) EXPECT_TRUE(r.uv.uv.row(w) == p.disk_uv.row(w));
+}
+
+TEST(Regions, WeightsFollowEquation34) {
+  const TriMesh g = generate_grid(6);
+  const Connectivity conn(g.F, g.n_vertices());
+  RegionSets s;
+  s.adjust = {0, 1, 2};
+  const std::vector<Region> labels = region_labels(s, g.n_faces());
+  const Eigen::VectorXd w = face_weights(g, conn, labels);
+  RegionSets inner;
+  inner.adjust = {28, 29};  // a cell away from the boundary: flat, K = 0 at its corners
+  const std::vector<Region> li = region_labels(inner, g.n_faces());
+  const Eigen::VectorXd wi = face_weights(g, conn, li);
+  EXPECT_NEAR(wi(28), std::log(49.0), 1e-12);
+  EXPECT_NEAR(face_weights(g, conn, li, 2.0)(29), 2 * std::log(49.0), 1e-12);
+  EXPECT_EQ(wi(10), 1.0);
+  // The corner face touches a boundary corner with angle defect pi - pi/2 > 1: larger weight.
+  EXPECT_GT(w(0), std::log(49.0));
+  for (int f = 0; f < g.n_faces(); ++f) EXPECT_GE(w(f), 1.0);
+  RegionSets bad;
+  bad.adjust = {g.n_faces()};
+  EXPECT_THROW(region_labels(bad, g.n_faces()), InvalidInput);
+  int both = 0;
+  RegionSets twice{{3, 4}, {4}};
+  const auto l2 = region_labels(twice, g.n_faces(), &both);
+  EXPECT_EQ(both, 1);
+  EXPECT_EQ(l2[4], Region::Fixed);
+}
+
+TEST(Regions, SelectionJsonErrors) {
+  EXPECT_EQ(io::parse_selection_json(R"({"adjust":[3,1,3],"fixed":[]})").adjust, (std::vector<int>{1, 3}));
+  EXPECT_THROW(io::parse_selection_json("{\"adjust\": [1,"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"adjust": ["a"]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"adjust": [1.5]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"paint": [1]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"([1, 2])"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"adjust": [-1]})"), InvalidInput);
+}
+
+TEST(Regions, KnightLabelsBecomeFaceSets) {
+  UVBRUSH_LOAD_SHARED(in, "decimated-knight.off");
+  const std::string p = test::shared_mesh_path("decimated-knight-selection.dmat");
+  const std::vector<int> labels = io::read_vertex_labels(p, in.mesh.n_vertices());
+  const RegionSets s = io::sets_from_vertex_labels(in.mesh, labels, {0, 1}, {2});
+  EXPECT_GT(s.adjust.size(), 0u);
+  EXPECT_GT(s.fixed.size(), 0u);
+  EXPECT_THROW(io::read_vertex_labels(p, 10), InvalidInput);
+}
+
+TEST(Assist, EmptyRegionsChangeNothingBad) {
+  UVBRUSH_LOAD_SHARED(in, "lilium.obj");
+  const ParamResult p = parameterize(in.mesh);
+  const std::vector<Region> none(p.mesh.n_faces(), Region::None);
+  const AssistResult spring = assist(p, none, in.mesh.n_vertices(), {.solver = AssistSolver::Spring});
+  EXPECT_TRUE(spring.uv.uv == p.uv.uv);  // empty R_a: the initial map, unchanged
+  const AssistResult descent = assist(p, none, in.mesh.n_vertices(), {.descent = {.max_sweeps = 3}});
+  EXPECT_LE(descent.metrics.l2_stretch, p.metrics.l2_stretch + 1e-12);  // plain L2 not increased
+  expect_valid_square_map(p, descent);
+}
+
+class CreaseAssist : public ::testing::TestWithParam<AssistSolver> {};
+
+TEST_P(CreaseAssist, FandiskCreasesGetTwiceTheDensity) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  const ParamResult p = parameterize(in.mesh);
+  const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(in.mesh, conn, 30);
+  const AssistResult r = assist(p, labels_for(p, s, in.mesh.n_faces()), in.mesh.n_vertices(), {.solver = GetParam()});
+  expect_valid_square_map(p, r);
+  EXPECT_GE(r.adjust.density_after, 2 * r.adjust.density_before);
+  // Descent minimises Ew inside a fixed boundary, so Lw(M) drops; the spring step is a heuristic
+  // re-weighting whose first step is always taken (ALGORITHMS.md decision 7) and may raise it.
+  if (GetParam() == AssistSolver::Descent) EXPECT_LT(r.weighted_after, r.weighted_before);
+  EXPECT_GT(r.metrics.l2_stretch, p.metrics.l2_stretch);  // the global price (thesis: 1.257 -> 2.468)
+}
+
+TEST_P(CreaseAssist, GeneratedCubeEdgesGetTwiceTheDensity) {
+  const TriMesh cube = generate_cube(30);
+  const ParamResult p = parameterize(cube);
+  const Connectivity conn(cube.F, cube.n_vertices());
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(cube, conn, 30);
+  EXPECT_GT(s.adjust.size(), 700u);
+  const AssistResult r = assist(p, labels_for(p, s, cube.n_faces()), cube.n_vertices(), {.solver = GetParam()});
+  expect_valid_square_map(p, r);
+  EXPECT_GE(r.adjust.density_after, 2 * r.adjust.density_before);
+}
+
+INSTANTIATE_TEST_SUITE_P(Solvers, CreaseAssist, ::testing::Values(AssistSolver::Descent, AssistSolver::Spring),
+                         [](const auto& info) { return info.param == AssistSolver::Descent ? "descent" : "spring"; });
+
+TEST(Assist, FixedRegionIsBitIdenticalAndRunsAreDeterministic) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  const ParamResult p = parameterize(in.mesh);
+  const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(in.mesh, conn, 30);
+  s.fixed = faces_in_sphere(in.mesh, Eigen::Vector3d(2.6, 15, -0.9), 1.5);
+  ASSERT_GT(s.fixed.size(), 1000u);
+  const std::vector<Region> labels = labels_for(p, s, in.mesh.n_faces());
+  const AssistOptions o{.descent = {.max_sweeps = 5, .seed = 7}};
+  const AssistResult a = assist(p, labels, in.mesh.n_vertices(), o);
+  const AssistResult b = assist(p, labels, in.mesh.n_vertices(), o);
+  EXPECT_TRUE(a.uv.uv == b.uv.uv);
+  EXPECT_EQ(a.fixed.max_uv_change, 0.0);
+  for (int f = 0; f < p.mesh.n_faces(); ++f)
+    if (labels[f] == Region::Fixed)
+      for (int k = 0; k < 3; ++k) ASSERT_TRUE(a.uv.uv.row(p.uv.F_uv(f, k)) == p.uv.uv.row(p.uv.F_uv(f, k)));
+  expect_valid_square_map(p, a);
+  EXPECT_GT(a.adjust.density_after, a.adjust.density_before);
+  // Through the CLI files: written UVs of fixed faces are the same decimal strings as the init map's.
+}
+
+TEST(Assist, InitMapFromFileReproducesTheSpringWeights) {
+  UVBRUSH_LOAD_SHARED(in, "lilium.obj");
+  const ParamResult p = parameterize(in.mesh);
+  std::string warning;
+  const ParamResult q = chart_from_uv(p.mesh, p.uv, &warning);
+  EXPECT_TRUE(warning.empty()) << warning;
+  EXPECT_LT((q.weights - p.weights).cwiseAbs().maxCoeff() / p.weights.cwiseAbs().maxCoeff(), 1e-9);
+}
+
+TEST(AssistCli, BadSelectionsFailWithoutOutput) {
+  const std::string dir = test::temp_dir("assist");
+  const std::string cli = test::cli_path();
+  ASSERT_EQ(test::run(cli + " generate grid --n 8 -o " + dir + "/g.obj 2>/dev/null"), 0);
+  std::ofstream(dir + "/range.json") << R"({"adjust": [100000]})";
+  std::ofstream(dir + "/broken.json") << R"({"adjust": [1, 2)";
+  std::string err;
+  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --selection " + dir + "/range.json 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("out of range"));
+  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --selection " + dir + "/broken.json 2>&1", &err), 4);
+  EXPECT_THAT(err, HasSubstr("malformed JSON"));
+  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("selection is empty"));
+  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --adjust-sphere 1,2 2>&1", &err), 3);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/o.obj"));
+  std::string out;
+  ASSERT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --adjust-sphere 0.5,0.5,0,0.2 --json", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  for (const char* k : {"L2_stretch", "flipped", "adjust", "fixed", "max_fixed_uv_change"}) EXPECT_TRUE(j.contains(k)) << k;
+  EXPECT_GT(j["adjust"]["density_after"].get<double>(), j["adjust"]["density_before"].get<double>());
+}
+
+}  // namespace
+}  // namespace uvbrush

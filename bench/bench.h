@@ -12,5 +12,7 @@ inline double now_ms() {
 
 /// `uvbrush-bench param [MESHES...]`: our parameterizers and CGAL's on the same square border.
 int param_bench(const std::vector<std::string>& meshes, int repeats);
+/// `uvbrush-bench assist [MESHES...]`: spring re-solve and 10 descent sweeps (default: fandisk).
+int assist_bench(const std::vector<std::string>& meshes, int repeats);
 
 }  // namespace uvbrush::bench

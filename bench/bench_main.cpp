@@ -1,5 +1,6 @@
 // uvbrush-bench: prints tables of timings and quality. Usage:
 //   uvbrush-bench param [--repeats N] [mesh files...]   (default: camelhead, face, lilium)
+//   uvbrush-bench assist [--repeats N] [mesh files...]  (default: fandisk)
 #include <cstring>
 #include <iostream>
 #include <string>
@@ -11,8 +12,10 @@
 
 int main(int argc, char** argv) {
   uvbrush::tune_allocator_for_factorizations();
-  if (argc < 2 || std::strcmp(argv[1], "param") != 0) {
-    std::cerr << "usage: uvbrush-bench param [--repeats N] [MESH...]\n";
+  const bool param = argc >= 2 && std::strcmp(argv[1], "param") == 0;
+  const bool assist = argc >= 2 && std::strcmp(argv[1], "assist") == 0;
+  if (!param && !assist) {
+    std::cerr << "usage: uvbrush-bench param|assist [--repeats N] [MESH...]\n";
     return 2;
   }
   int repeats = 3;
@@ -21,10 +24,11 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--repeats") == 0 && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     else meshes.emplace_back(argv[i]);
   }
-  if (meshes.empty())
+  if (meshes.empty() && param)
     for (const char* m : {"camelhead.off", "face.obj", "lilium.obj"}) meshes.push_back(std::string(UVBRUSH_MESH_DIR) + "/" + m);
+  if (meshes.empty() && assist) meshes.push_back(std::string(UVBRUSH_MESH_DIR) + "/fandisk.obj");
   try {
-    return uvbrush::bench::param_bench(meshes, repeats);
+    return param ? uvbrush::bench::param_bench(meshes, repeats) : uvbrush::bench::assist_bench(meshes, repeats);
   } catch (const std::exception& e) {
     std::cerr << "uvbrush-bench: " << e.what() << "\n";
     return 1;

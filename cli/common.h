@@ -22,6 +22,7 @@ void add_generate(CLI::App& app, Action& action);
 void add_param(CLI::App& app, Action& action);
 void add_cut(CLI::App& app, Action& action);
 void add_assist(CLI::App& app, Action& action);
+void add_remesh(CLI::App& app, Action& action);
 void add_demo(CLI::App& app, Action& action);
 
 /// Prints one JSON object on stdout (and nothing else there).

@@ -35,6 +35,7 @@ int main(int argc, char** argv) {
   add_cut(app, action);
   add_param(app, action);
   add_assist(app, action);
+  add_remesh(app, action);
   add_demo(app, action);
   try {
     app.parse(argc, argv);

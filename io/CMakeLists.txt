@@ -1,5 +1,6 @@
 file(GLOB_RECURSE UVBRUSH_IO_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(uvbrush_io ${UVBRUSH_IO_SOURCES})
 target_include_directories(uvbrush_io PUBLIC include)
-target_link_libraries(uvbrush_io PUBLIC uvbrush_core nlohmann_json::nlohmann_json PRIVATE assimp::assimp)
+find_package(PNG REQUIRED)
+target_link_libraries(uvbrush_io PUBLIC uvbrush_core nlohmann_json::nlohmann_json PRIVATE assimp::assimp PNG::PNG)
 uvbrush_warnings(uvbrush_io)

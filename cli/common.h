@@ -1,6 +1,8 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+
+#include "uvbrush/metrics/hausdorff.h"
 #include <nlohmann/json.hpp>
 
 #include <functional>
@@ -23,6 +25,8 @@ void add_param(CLI::App& app, Action& action);
 void add_cut(CLI::App& app, Action& action);
 void add_assist(CLI::App& app, Action& action);
 void add_remesh(CLI::App& app, Action& action);
+void add_hausdorff(CLI::App& app, Action& action);
+nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
 
 /// Prints one JSON object on stdout (and nothing else there).

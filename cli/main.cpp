@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   add_param(app, action);
   add_assist(app, action);
   add_remesh(app, action);
+  add_hausdorff(app, action);
   add_demo(app, action);
   try {
     app.parse(argc, argv);

@@ -1,5 +1,6 @@
 file(GLOB_RECURSE UVBRUSH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(uvbrush_core ${UVBRUSH_CORE_SOURCES})
 target_include_directories(uvbrush_core PUBLIC include PRIVATE src)
-target_link_libraries(uvbrush_core PUBLIC Eigen3::Eigen PRIVATE SuiteSparse::libs TBB::tbb)
+find_package(CGAL REQUIRED)
+target_link_libraries(uvbrush_core PUBLIC Eigen3::Eigen PRIVATE SuiteSparse::libs TBB::tbb CGAL::CGAL)
 uvbrush_warnings(uvbrush_core)

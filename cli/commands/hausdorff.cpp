@@ -1,0 +1,63 @@
+#include "common.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/metrics/hausdorff.h"
+
+namespace uvbrush::cli {
+
+nlohmann::json hausdorff_json(const HausdorffResult& r) {
+  return {{"max", r.max},
+          {"mean", r.mean},
+          {"rms", r.rms},
+          {"a_to_b_max", r.a_to_b.max},
+          {"a_to_b_mean", r.a_to_b.mean},
+          {"b_to_a_max", r.b_to_a.max},
+          {"b_to_a_mean", r.b_to_a.mean},
+          {"diag", r.diag},
+          {"max_pct_diag", 100 * r.max / r.diag},
+          {"mean_pct_diag", 100 * r.mean / r.diag},
+          {"samples_a", r.a_to_b.samples},
+          {"samples_b", r.b_to_a.samples}};
+}
+
+void add_hausdorff(CLI::App& app, Action& action) {
+  auto* cmd = app.add_subcommand("hausdorff", "Metro-style distances between two meshes");
+  struct Args {
+    std::string a, b, faces_a;
+    long samples = 0;
+    std::uint64_t seed = 1;
+    bool json = false;
+  };
+  auto a = std::make_shared<Args>();
+  cmd->add_option("A", a->a, "first mesh (the original: its diagonal normalises the percentages)")->required();
+  cmd->add_option("B", a->b, "second mesh")->required();
+  cmd->add_option("--faces-a", a->faces_a, "selection JSON: sample A only on its \"adjust\" faces (one-sided A -> B)");
+  cmd->add_option("--samples", a->samples, "area samples per direction (default 10 x max faces)")->check(CLI::Range(0L, 2000000000L));
+  cmd->add_option("--seed", a->seed, "sampling seed");
+  cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->callback([&action, a] {
+    action = [a] {
+      const io::LoadedMesh A = io::load_mesh(a->a), B = io::load_mesh(a->b);
+      HausdorffOptions o;
+      o.samples = a->samples;
+      o.seed = a->seed;
+      if (!a->faces_a.empty()) {
+        o.faces_a = io::read_selection(a->faces_a).adjust;
+        if (o.faces_a.empty()) throw InvalidInput(a->faces_a + ": has no \"adjust\" faces to sample");
+      }
+      const HausdorffResult r = hausdorff(A.mesh, B.mesh, o);
+      const nlohmann::json j = hausdorff_json(r);
+      if (a->json) {
+        print_json(j);
+      } else {
+        std::cout << "max " << r.max << " (" << 100 * r.max / r.diag << "% of diag), mean " << r.mean << " ("
+                  << 100 * r.mean / r.diag << "%), rms " << r.rms << "\n  A->B max " << r.a_to_b.max << " mean "
+                  << r.a_to_b.mean << "\n  B->A max " << r.b_to_a.max << " mean " << r.b_to_a.mean << "\n";
+      }
+      return kOk;
+    };
+  });
+}
+
+}  // namespace uvbrush::cli

@@ -2,6 +2,7 @@
 
 #include <CLI/CLI.hpp>
 
+#include "uvbrush/assist/reparam.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include <nlohmann/json.hpp>
 
@@ -26,6 +27,8 @@ void add_cut(CLI::App& app, Action& action);
 void add_assist(CLI::App& app, Action& action);
 void add_remesh(CLI::App& app, Action& action);
 void add_hausdorff(CLI::App& app, Action& action);
+void add_run(CLI::App& app, Action& action);
+nlohmann::json region_json(const ::uvbrush::RegionReport& r);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
 

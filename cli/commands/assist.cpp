@@ -4,6 +4,7 @@
 #include <sstream>
 
 #include "common.h"
+#include "region_args.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/json.h"
 #include "uvbrush/io/mesh_io.h"
@@ -13,16 +14,6 @@
 #include "uvbrush/pipeline.h"
 
 namespace uvbrush::cli {
-namespace {
-
-Eigen::Vector4d parse_sphere(const std::string& s, const char* flag) {
-  std::stringstream ss(s);
-  Eigen::Vector4d v;
-  char comma;
-  if (!(ss >> v(0) >> comma >> v(1) >> comma >> v(2) >> comma >> v(3)) || !v.allFinite() || v(3) <= 0)
-    throw InvalidInput(std::string(flag) + ": expected x,y,z,r with r > 0, got '" + s + "'");
-  return v;
-}
 
 nlohmann::json region_json(const RegionReport& r) {
   return {{"faces", r.faces},
@@ -31,6 +22,8 @@ nlohmann::json region_json(const RegionReport& r) {
           {"density_after", r.density_after},
           {"max_uv_change", r.max_uv_change}};
 }
+
+namespace {
 
 // Labels for faces appended by chord splits (unknown parents in an init OBJ): the label of an
 // earlier face sharing an edge with them.
@@ -51,26 +44,17 @@ void label_appended_faces(const TriMesh& m, int n_known, std::vector<Region>& la
 void add_assist(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("assist", "Re-parameterize so painted regions get more resolution (R_a) or stay as they are (R_f)");
   struct Args {
-    std::string path, out, selection, labels, init, solver = "descent";
-    std::vector<int> adjust_labels, fixed_labels;
-    std::vector<std::string> adjust_spheres, fixed_spheres;
-    double adjust_sharp = -1, strength = 1, spring_eta = 0.5;
-    int grow = 0, sweeps = 20;
+    std::string path, out, init, solver = "descent";
+    RegionArgs regions;
+    double strength = 1, spring_eta = 0.5;
+    int sweeps = 20;
     std::uint64_t seed = 1;
     bool json = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
   cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
-  cmd->add_option("--selection", a->selection, "selection JSON {\"adjust\": [face ids], \"fixed\": [face ids]}");
-  cmd->add_option("--labels", a->labels, "per-vertex label file (.dmat); a face is in a region when all its vertices are");
-  cmd->add_option("--adjust-labels", a->adjust_labels, "labels that mean R_a (default: every label >= 0)")->delimiter(',');
-  cmd->add_option("--fixed-labels", a->fixed_labels, "labels that mean R_f")->delimiter(',');
-  cmd->add_option("--adjust-sharp", a->adjust_sharp, "R_a += faces at edges whose normals turn by more than DEG degrees")
-      ->check(CLI::Range(0.0, 180.0));
-  cmd->add_option("--adjust-sphere", a->adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
-  cmd->add_option("--fixed-sphere", a->fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
-  cmd->add_option("--grow", a->grow, "grow R_a by K rings of faces")->check(CLI::Range(0, 1000));
+  a->regions.add_to(cmd);
   cmd->add_option("--init", a->init, "start from this map (an OBJ of uvbrush param on the same mesh)");
   cmd->add_option("--solver", a->solver, "descent (keeps R_f) or spring (fast, ignores R_f)")
       ->check(CLI::IsMember({"descent", "spring"}));
@@ -89,50 +73,7 @@ void add_assist(CLI::App& app, Action& action) {
       const TriMesh& mesh = prepared.mesh;
       const Connectivity conn(mesh.F, mesh.n_vertices());
 
-      // Regions on the prepared mesh's faces.
-      std::vector<int> prepared_of_input(in.mesh.n_faces(), -1);
-      for (size_t i = 0; i < prepared.kept_faces.size(); ++i) prepared_of_input[prepared.kept_faces[i]] = static_cast<int>(i);
-      RegionSets sets;
-      auto add_input_ids = [&](const std::vector<int>& ids, std::vector<int>& to, const char* which) {
-        for (int f : ids) {
-          if (f < 0 || f >= in.mesh.n_faces())
-            throw InvalidInput(std::string("selection: ") + which + " face id " + std::to_string(f) + " out of range [0, " +
-                               std::to_string(in.mesh.n_faces()) + ")");
-          if (prepared_of_input[f] >= 0) to.push_back(prepared_of_input[f]);
-        }
-      };
-      if (!a->selection.empty()) {
-        const RegionSets s = io::read_selection(a->selection);
-        add_input_ids(s.adjust, sets.adjust, "adjust");
-        add_input_ids(s.fixed, sets.fixed, "fixed");
-      }
-      if (!a->labels.empty()) {
-        const std::vector<int> vl = io::read_vertex_labels(a->labels, mesh.n_vertices());
-        std::vector<int> adjust = a->adjust_labels;
-        if (adjust.empty())
-          for (int l : vl)
-            if (l >= 0 && std::find(adjust.begin(), adjust.end(), l) == adjust.end() &&
-                std::find(a->fixed_labels.begin(), a->fixed_labels.end(), l) == a->fixed_labels.end())
-              adjust.push_back(l);
-        const RegionSets s = io::sets_from_vertex_labels(mesh, vl, adjust, a->fixed_labels);
-        sets.adjust.insert(sets.adjust.end(), s.adjust.begin(), s.adjust.end());
-        sets.fixed.insert(sets.fixed.end(), s.fixed.begin(), s.fixed.end());
-      }
-      if (a->adjust_sharp >= 0) {
-        const auto f = faces_at_sharp_edges(mesh, conn, a->adjust_sharp);
-        sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
-      }
-      for (const std::string& s : a->adjust_spheres) {
-        const Eigen::Vector4d b = parse_sphere(s, "--adjust-sphere");
-        const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
-        sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
-      }
-      for (const std::string& s : a->fixed_spheres) {
-        const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
-        const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
-        sets.fixed.insert(sets.fixed.end(), f.begin(), f.end());
-      }
-      if (a->grow > 0) sets.adjust = grow_faces(mesh, sets.adjust, a->grow);
+      const RegionSets sets = a->regions.resolve(in, prepared);
       if (sets.adjust.empty() && sets.fixed.empty())
         throw InvalidInput("selection is empty: give --selection, --labels or a selector (--adjust-sharp, --adjust-sphere, --fixed-sphere)");
       int n_both = 0;

@@ -59,7 +59,7 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("--start", a->start, "Yoshizawa's starting weights: floater, meanvalue or tutte")
       ->check(CLI::IsMember({"floater", "meanvalue", "tutte"}));
   cmd->add_option("--grid", a->grid, "geometry-image size n the boundary is quantised for (G = n - 1)")
-      ->check(CLI::Range(2, 65537));
+      ->check(CLI::Range(2, 4194305));
   cmd->add_option("--max-augment", a->max_augment, "cut augmentation steps at most")->check(CLI::Range(0, 10000));
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");

@@ -137,13 +137,13 @@ ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
   return map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
 }
 
-ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o) {
+ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed) {
   const auto t0 = std::chrono::steady_clock::now();
   const Connectivity conn(mesh.F, mesh.n_vertices());
   const bool is_disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
   if (is_disk && o.cut.augment <= 0) return map_existing_disk(mesh, conn, o, t0);
   ParamResult r;
-  r.cut = cut_to_disk(mesh, conn, o.cut);
+  r.cut = precomputed ? *precomputed : cut_to_disk(mesh, conn, o.cut);
   r.was_cut = true;
   r.disk = r.cut.disk;
   r.mesh = mesh;

@@ -67,7 +67,9 @@ ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& options =
 
 /// Maps any connected manifold mesh: a disk directly (unless options.cut.augment = 1), any other
 /// mesh (closed, any genus, several boundary loops) after cut_to_disk().
-ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {});
+/// `cut`, when given, is a cut_to_disk() result of this mesh to reuse (the surgery does not depend
+/// on the grid size, so maps for several geometry-image sizes share it).
+ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {}, const CutResult* cut = nullptr);
 
 /// Rebuilds a ParamResult from a UV map on `mesh` (e.g. an OBJ written by `uvbrush param`): its
 /// chart must be one disk with every boundary UV on the unit square's perimeter. The spring

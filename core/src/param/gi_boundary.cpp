@@ -40,7 +40,7 @@ Eigen::Vector2d perimeter_uv(double t, int G) {
 
 GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut,
                                    const Disk& disk, const Connectivity& dconn, int G) {
-  require(G >= 1 && G <= 65536, "geometry_image_boundary", "grid intervals must be in [1, 65536]");
+  require(G >= 1 && G <= (1 << 22), "geometry_image_boundary", "grid intervals must be in [1, 4194304]");
   const int m0 = static_cast<int>(disk.loop.size());
   require(m0 >= 3, "geometry_image_boundary", "loop too short");
   const long N = 4L * G;
@@ -184,7 +184,10 @@ GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn
   Layout best;
   int best_r = -1, min_bad = std::numeric_limits<int>::max();
   std::vector<std::pair<int, int>> fewest_bad;
-  for (long r = 0; r < N; ++r) {
+  // Phases are tried on a 1024-step subset for fine grids (e.g. the lcm grid that serves several
+  // remesh sizes at once); every phase for G <= 256.
+  const long phase_step = std::max(1L, N / 1024);
+  for (long r = 0; r < N; r += phase_step) {
     Layout lay;
     lay.paths = paths;
     double cost = 0;

@@ -1,0 +1,90 @@
+#include "region_args.h"
+
+#include <algorithm>
+#include <sstream>
+
+#include "uvbrush/errors.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/connectivity.h"
+
+namespace uvbrush::cli {
+namespace {
+
+Eigen::Vector4d parse_sphere(const std::string& s, const char* flag) {
+  std::stringstream ss(s);
+  Eigen::Vector4d v;
+  char c1 = 0, c2 = 0, c3 = 0;
+  if (!(ss >> v(0) >> c1 >> v(1) >> c2 >> v(2) >> c3 >> v(3)) || c1 != ',' || c2 != ',' || c3 != ',' || !v.allFinite() ||
+      v(3) <= 0)
+    throw InvalidInput(std::string(flag) + ": expected x,y,z,r with r > 0, got '" + s + "'");
+  return v;
+}
+
+}  // namespace
+
+void RegionArgs::add_to(CLI::App* cmd) {
+  cmd->add_option("--selection", selection, "selection JSON {\"adjust\": [face ids], \"fixed\": [face ids]}");
+  cmd->add_option("--labels", labels, "per-vertex label file (.dmat); a face is in a region when all its vertices are");
+  cmd->add_option("--adjust-labels", adjust_labels, "labels that mean R_a (default: every other label >= 0)")->delimiter(',');
+  cmd->add_option("--fixed-labels", fixed_labels, "labels that mean R_f")->delimiter(',');
+  cmd->add_option("--adjust-sharp", adjust_sharp, "R_a += faces at edges whose normals turn by more than DEG degrees")
+      ->check(CLI::Range(0.0, 180.0));
+  cmd->add_option("--adjust-sphere", adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
+  cmd->add_option("--fixed-sphere", fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
+  cmd->add_option("--grow", grow, "grow R_a by K rings of faces")->check(CLI::Range(0, 1000));
+}
+
+bool RegionArgs::given() const {
+  return !selection.empty() || !labels.empty() || adjust_sharp >= 0 || !adjust_spheres.empty() || !fixed_spheres.empty();
+}
+
+RegionSets RegionArgs::resolve(const io::LoadedMesh& in, const RepairResult& prepared) const {
+  const TriMesh& mesh = prepared.mesh;
+  std::vector<int> prepared_of_input(in.mesh.n_faces(), -1);
+  for (size_t i = 0; i < prepared.kept_faces.size(); ++i) prepared_of_input[prepared.kept_faces[i]] = static_cast<int>(i);
+  RegionSets sets;
+  auto add_input_ids = [&](const std::vector<int>& ids, std::vector<int>& to, const char* which) {
+    for (int f : ids) {
+      if (f < 0 || f >= in.mesh.n_faces())
+        throw InvalidInput(std::string("selection: ") + which + " face id " + std::to_string(f) + " out of range [0, " +
+                           std::to_string(in.mesh.n_faces()) + ")");
+      if (prepared_of_input[f] >= 0) to.push_back(prepared_of_input[f]);
+    }
+  };
+  if (!selection.empty()) {
+    const RegionSets s = io::read_selection(selection);
+    add_input_ids(s.adjust, sets.adjust, "adjust");
+    add_input_ids(s.fixed, sets.fixed, "fixed");
+  }
+  if (!labels.empty()) {
+    const std::vector<int> vl = io::read_vertex_labels(labels, mesh.n_vertices());
+    std::vector<int> adjust = adjust_labels;
+    if (adjust.empty())
+      for (int l : vl)
+        if (l >= 0 && std::find(adjust.begin(), adjust.end(), l) == adjust.end() &&
+            std::find(fixed_labels.begin(), fixed_labels.end(), l) == fixed_labels.end())
+          adjust.push_back(l);
+    const RegionSets s = io::sets_from_vertex_labels(mesh, vl, adjust, fixed_labels);
+    sets.adjust.insert(sets.adjust.end(), s.adjust.begin(), s.adjust.end());
+    sets.fixed.insert(sets.fixed.end(), s.fixed.begin(), s.fixed.end());
+  }
+  if (adjust_sharp >= 0) {
+    const Connectivity conn(mesh.F, mesh.n_vertices());
+    const auto f = faces_at_sharp_edges(mesh, conn, adjust_sharp);
+    sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
+  }
+  for (const std::string& s : adjust_spheres) {
+    const Eigen::Vector4d b = parse_sphere(s, "--adjust-sphere");
+    const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
+    sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
+  }
+  for (const std::string& s : fixed_spheres) {
+    const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
+    const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
+    sets.fixed.insert(sets.fixed.end(), f.begin(), f.end());
+  }
+  if (grow > 0) sets.adjust = grow_faces(mesh, sets.adjust, grow);
+  return sets;
+}
+
+}  // namespace uvbrush::cli

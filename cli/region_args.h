@@ -1,0 +1,31 @@
+#pragma once
+
+#include <CLI/CLI.hpp>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "uvbrush/assist/regions.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/validate.h"
+
+namespace uvbrush::cli {
+
+/// The region flags shared by `assist`, `run` and `render`: --selection, --labels,
+/// --adjust-labels, --fixed-labels, --adjust-sharp, --adjust-sphere, --fixed-sphere, --grow.
+struct RegionArgs {
+  std::string selection, labels;
+  std::vector<int> adjust_labels, fixed_labels;
+  std::vector<std::string> adjust_spheres, fixed_spheres;
+  double adjust_sharp = -1;
+  int grow = 0;
+
+  void add_to(CLI::App* cmd);
+  bool given() const;
+  /// Face sets on the prepared mesh (selection ids are of the mesh as loaded and mapped through
+  /// prepared.kept_faces). Throws InvalidInput / IoError with the user's problem in one line.
+  RegionSets resolve(const io::LoadedMesh& in, const RepairResult& prepared) const;
+};
+
+}  // namespace uvbrush::cli

@@ -1,0 +1,156 @@
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include <filesystem>
+#include <fstream>
+
+#include "test_meshes.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/mesh/validate.h"
+#include "uvbrush/metrics/hausdorff.h"
+#include "uvbrush/pipeline.h"
+#include "uvbrush/remesh/geometry_image.h"
+
+namespace uvbrush {
+namespace {
+
+void expect_closed_with_genus(const TriMesh& m, int genus, const std::string& tag) {
+  const MeshReport r = validate(m);
+  EXPECT_TRUE(r.manifold) << tag << (r.problems.empty() ? "" : ": " + r.problems[0].message);
+  EXPECT_EQ(r.components, 1) << tag;
+  ASSERT_TRUE(r.boundary_loops.has_value()) << tag;
+  EXPECT_EQ(*r.boundary_loops, 0) << tag;
+  EXPECT_EQ(*r.genus, genus) << tag;
+  EXPECT_EQ(*r.euler_characteristic, 2 - 2 * genus) << tag;
+}
+
+TEST(Remesh, RawCountsAreTheThesisCounts) {
+  const TriMesh cube = generate_cube(10);
+  for (int n : {23, 32, 45, 64}) {
+    const ParamResult p = parameterize(cube, {.grid = n});
+    const RemeshResult r = remesh_geometry_image(p.mesh, p.uv, n);
+    EXPECT_EQ(r.raw.n_vertices(), n * n);
+    EXPECT_EQ(r.raw.n_faces(), 2 * (n - 1) * (n - 1));
+    EXPECT_EQ(r.image.fallback_samples, 0);
+    expect_closed_with_genus(r.stitched, 0, "cube n=" + std::to_string(n));
+  }
+}
+
+TEST(Remesh, GridThatDoesNotMatchTheQuantumIsRefusedWithAHint) {
+  const ParamResult p = parameterize(generate_cube(8), {.grid = 33});
+  try {
+    remesh_geometry_image(p.mesh, p.uv, 23);
+    FAIL();
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("--grid 23"));
+  }
+  // A multiple of the quantum is fine: G = 32 divides 64.
+  EXPECT_NO_THROW(remesh_geometry_image(p.mesh, p.uv, 65));
+}
+
+TEST(Remesh, PlanarSquareWithIdentityMapIsReproduced) {
+  const TriMesh g = generate_grid(8);
+  const ParamResult p = parameterize_disk(g);
+  const RemeshResult r = remesh_geometry_image(p.mesh, p.uv, 17);
+  for (int j = 0; j < 17; ++j)
+    for (int i = 0; i < 17; ++i) {
+      EXPECT_NEAR(r.image.positions(j * 17 + i, 0), i / 16.0, 1e-12);
+      EXPECT_NEAR(r.image.positions(j * 17 + i, 1), j / 16.0, 1e-12);
+    }
+  const HausdorffResult h = hausdorff(g, r.stitched);
+  EXPECT_LT(h.max, 1e-12);
+  EXPECT_EQ(*validate(r.stitched).boundary_loops, 1);
+}
+
+class SharedRemesh : public ::testing::TestWithParam<std::pair<const char*, int>> {};
+
+TEST_P(SharedRemesh, ClosedManifoldWithTheInputGenusAt64) {
+  UVBRUSH_LOAD_SHARED(in, GetParam().first);
+  const ParamResult p = parameterize(in.mesh, {.grid = 64});
+  const RemeshResult r = remesh_geometry_image(p.mesh, p.uv, 64);
+  EXPECT_EQ(r.raw.n_faces(), 7938);
+  expect_closed_with_genus(r.stitched, GetParam().second, GetParam().first);
+}
+
+INSTANTIATE_TEST_SUITE_P(Meshes, SharedRemesh,
+                         ::testing::Values(std::pair{"fandisk.obj", 0}, std::pair{"rocker-arm.obj", 1},
+                                           std::pair{"3holes.off", 3}, std::pair{"fertility.off", 4},
+                                           std::pair{"bunny.off", 0}),
+                         [](const auto& info) {
+                           std::string s = info.param.first;
+                           return s.substr(0, s.find_first_of(".-"));
+                         });
+
+TEST(Remesh, OpenMeshKeepsItsBoundaryLoops) {
+  UVBRUSH_LOAD_SHARED(in, "halftunnel.off");
+  const ParamResult p = parameterize(in.mesh, {.grid = 64});
+  const RemeshResult r = remesh_geometry_image(p.mesh, p.uv, 64);
+  const MeshReport rep = validate(r.stitched);
+  EXPECT_TRUE(rep.manifold);
+  EXPECT_EQ(*rep.boundary_loops, 3);
+}
+
+TEST(Hausdorff, Identities) {
+  const TriMesh s = generate_sphere(6);
+  EXPECT_LT(hausdorff(s, s).max, 1e-12);
+  TriMesh a = generate_grid(4), b = generate_grid(7);
+  b.V.col(2).array() += 0.25;  // parallel unit squares at distance 0.25
+  const HausdorffResult h = hausdorff(a, b);
+  EXPECT_NEAR(h.a_to_b.max, 0.25, 1e-12);
+  EXPECT_NEAR(h.a_to_b.mean, 0.25, 1e-12);
+  EXPECT_NEAR(h.b_to_a.max, 0.25, 1e-12);
+  EXPECT_NEAR(h.b_to_a.mean, 0.25, 1e-12);
+  const HausdorffResult ab = hausdorff(generate_sphere(4), generate_sphere(7)), ba = hausdorff(generate_sphere(7), generate_sphere(4));
+  EXPECT_NEAR(ab.max, ba.max, 1e-12);
+  // the same surface, finer: a subdivided grid
+  EXPECT_LT(hausdorff(generate_grid(3), generate_grid(9)).max, 1e-12);
+  // deterministic for a seed
+  EXPECT_EQ(hausdorff(generate_sphere(4), generate_sphere(7)).mean, ab.mean);
+  HausdorffOptions bad;
+  bad.faces_a = {100000};
+  EXPECT_THROW(hausdorff(a, b, bad), InvalidInput);
+}
+
+TEST(Thesis, FandiskRemeshErrorAndAssistedCreases) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+  const CutResult cut = cut_to_disk(in.mesh, conn);
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(in.mesh, conn, 30);
+  HausdorffOptions on_creases;
+  on_creases.faces_a = s.adjust;
+  for (int n : {23, 32, 45, 64}) {
+    const ParamResult p = parameterize(in.mesh, {.grid = n}, &cut);
+    const std::vector<Region> base = region_labels(s, in.mesh.n_faces());
+    std::vector<Region> labels(p.mesh.n_faces());
+    for (int f = 0; f < p.mesh.n_faces(); ++f) labels[f] = base[p.face_parent[f]];
+    const AssistResult a = assist(p, labels, in.mesh.n_vertices());
+    const RemeshResult r0 = remesh_geometry_image(p.mesh, p.uv, n), r1 = remesh_geometry_image(p.mesh, a.uv, n);
+    const double crease_init = hausdorff(in.mesh, r0.stitched, on_creases).a_to_b.mean;
+    const double crease_user = hausdorff(in.mesh, r1.stitched, on_creases).a_to_b.mean;
+    EXPECT_LT(crease_user, crease_init) << "n = " << n;  // the thesis's claim
+    if (n == 64) EXPECT_LE(hausdorff(in.mesh, r0.stitched).mean, 0.021);  // Table 4.5; measured 0.0025
+  }
+}
+
+TEST(RunCli, DemoWritesTheReport) {
+  const std::string dir = test::temp_dir("demo");
+  std::string out;
+  ASSERT_EQ(test::run(test::cli_path() + " demo --grids 9,17 --out " + dir + "/d --json 2>/dev/null", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["input"]["vertices"], 5402);
+  EXPECT_EQ(j["remeshes"].size(), 6u);  // 2 grids x (initial, descent, spring)
+  for (const auto& r : j["remeshes"]) {
+    EXPECT_TRUE(r["manifold"].get<bool>());
+    EXPECT_EQ(r["genus"], 0);
+  }
+  EXPECT_TRUE(std::filesystem::exists(dir + "/d/report.html"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/d/checker_descent.png"));
+  EXPECT_GT(j["maps"]["descent"]["adjust"]["density_after"].get<double>(), 2 * j["maps"]["descent"]["adjust"]["density_before"].get<double>());
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -28,6 +28,7 @@ void add_assist(CLI::App& app, Action& action);
 void add_remesh(CLI::App& app, Action& action);
 void add_hausdorff(CLI::App& app, Action& action);
 void add_run(CLI::App& app, Action& action);
+void add_render(CLI::App& app, Action& action);
 nlohmann::json region_json(const ::uvbrush::RegionReport& r);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);

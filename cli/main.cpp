@@ -38,6 +38,7 @@ int main(int argc, char** argv) {
   add_remesh(app, action);
   add_hausdorff(app, action);
   add_run(app, action);
+  add_render(app, action);
   add_demo(app, action);
   try {
     app.parse(argc, argv);

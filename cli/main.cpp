@@ -6,6 +6,7 @@
 
 #include "common.h"
 #include "uvbrush/errors.h"
+#include "uvbrush/io/mesh_io.h"
 #include "uvbrush/solver/sparse_lu.h"
 
 namespace uvbrush::cli {
@@ -25,6 +26,7 @@ void progress_line(const std::string& stage, double fraction) {
 int main(int argc, char** argv) {
   using namespace uvbrush::cli;
   uvbrush::tune_allocator_for_factorizations();
+  uvbrush::io::install_interrupt_cleanup();
   CLI::App app{"uvbrush: user-assisted parameterization of triangle meshes"};
   app.require_subcommand(1);
   app.set_version_flag("--version", "uvbrush 0.1.0");

@@ -16,7 +16,10 @@
 #include <functional>
 #include <sstream>
 #include <unordered_map>
+#include <signal.h>
 #include <unistd.h>
+
+#include <csignal>
 #include <vector>
 
 #include "uvbrush/errors.h"
@@ -406,6 +409,12 @@ LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, con
 
 }  // namespace
 
+LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, const std::string& name) {
+  if (ext != "ply" && ext != "stl" && ext != "glb") throw IoError(name + ": parse_with_assimp takes ply, stl or glb");
+  if (bytes.empty()) throw IoError(name + ": file is empty");
+  return load_with_assimp(name, ext, bytes);
+}
+
 LoadedMesh load_mesh(const std::string& path) {
   const std::string ext = lower_ext(path);
   static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
@@ -416,6 +425,27 @@ LoadedMesh load_mesh(const std::string& path) {
   if (ext == "obj") return parse_obj(bytes, path);
   if (ext == "off") return parse_off(bytes, path);
   return load_with_assimp(path, ext, bytes);
+}
+
+namespace {
+
+// The temporary file being written, for the signal handler (async-signal-safe: a fixed buffer).
+char g_tmp_path[4096] = {0};
+volatile std::sig_atomic_t g_tmp_active = 0;
+
+extern "C" void interrupt_handler(int sig) {
+  if (g_tmp_active) ::unlink(g_tmp_path);
+  ::_exit(sig == SIGINT ? 130 : 143);
+}
+
+}  // namespace
+
+void install_interrupt_cleanup() {
+  struct sigaction sa {};
+  sa.sa_handler = interrupt_handler;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, nullptr);
+  sigaction(SIGTERM, &sa, nullptr);
 }
 
 void require_output_folder(const std::string& path) {
@@ -434,6 +464,15 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
   const fs::path tmp = dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  const std::string tmp_s = tmp.string();
+  if (tmp_s.size() < sizeof g_tmp_path) {
+    g_tmp_active = 0;
+    std::memcpy(g_tmp_path, tmp_s.c_str(), tmp_s.size() + 1);
+    g_tmp_active = 1;
+  }
+  struct Clear {
+    ~Clear() { g_tmp_active = 0; }
+  } clear;
   {
     std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
     if (!out) throw IoError(path + ": cannot create " + tmp.string());

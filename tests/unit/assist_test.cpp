@@ -105,7 +105,9 @@ TEST_P(CreaseAssist, FandiskCreasesGetTwiceTheDensity) {
   EXPECT_GE(r.adjust.density_after, 2 * r.adjust.density_before);
   // Descent minimises Ew inside a fixed boundary, so Lw(M) drops; the spring step is a heuristic
   // re-weighting whose first step is always taken (ALGORITHMS.md decision 7) and may raise it.
-  if (GetParam() == AssistSolver::Descent) EXPECT_LT(r.weighted_after, r.weighted_before);
+  if (GetParam() == AssistSolver::Descent) {
+    EXPECT_LT(r.weighted_after, r.weighted_before);
+  }
   EXPECT_GT(r.metrics.l2_stretch, p.metrics.l2_stretch);  // the global price (thesis: 1.257 -> 2.468)
 }
 
@@ -139,8 +141,9 @@ TEST(Assist, FixedRegionIsBitIdenticalAndRunsAreDeterministic) {
   EXPECT_TRUE(a.uv.uv == b.uv.uv);
   EXPECT_EQ(a.fixed.max_uv_change, 0.0);
   for (int f = 0; f < p.mesh.n_faces(); ++f)
-    if (labels[f] == Region::Fixed)
+    if (labels[f] == Region::Fixed) {
       for (int k = 0; k < 3; ++k) ASSERT_TRUE(a.uv.uv.row(p.uv.F_uv(f, k)) == p.uv.uv.row(p.uv.F_uv(f, k)));
+    }
   expect_valid_square_map(p, a);
   EXPECT_GT(a.adjust.density_after, a.adjust.density_before);
   // Through the CLI files: written UVs of fixed faces are the same decimal strings as the init map's.

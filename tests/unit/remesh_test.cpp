@@ -132,7 +132,9 @@ TEST(Thesis, FandiskRemeshErrorAndAssistedCreases) {
     const double crease_init = hausdorff(in.mesh, r0.stitched, on_creases).a_to_b.mean;
     const double crease_user = hausdorff(in.mesh, r1.stitched, on_creases).a_to_b.mean;
     EXPECT_LT(crease_user, crease_init) << "n = " << n;  // the thesis's claim
-    if (n == 64) EXPECT_LE(hausdorff(in.mesh, r0.stitched).mean, 0.021);  // Table 4.5; measured 0.0025
+    if (n == 64) {
+      EXPECT_LE(hausdorff(in.mesh, r0.stitched).mean, 0.021);  // Table 4.5; measured 0.0025
+    }
   }
 }
 

@@ -29,6 +29,9 @@ LoadedMesh parse_obj(const std::string& text, const std::string& name = "<obj>")
 /// Parses an OFF from memory.
 LoadedMesh parse_off(const std::string& text, const std::string& name = "<off>");
 
+/// Parses PLY, STL or GLB bytes through Assimp (`ext` = "ply", "stl", "glb"). Same rules as load_mesh().
+LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, const std::string& name = "<memory>");
+
 /// Shortest round-trip decimal form of a double (std::to_chars).
 std::string format_double(double x);
 
@@ -38,6 +41,10 @@ void write_file_atomic(const std::string& path, const std::string& content);
 
 /// Throws IoError when the folder of `path` does not exist, so long runs fail before working.
 void require_output_folder(const std::string& path);
+
+/// Installs SIGINT / SIGTERM handlers that delete the temporary file of a write in progress and
+/// exit with 130 / 143, so an interrupted run leaves no partial output (CLI and server mains).
+void install_interrupt_cleanup();
 
 /// OBJ text: `v` lines, `vt` lines and `f v/vt` faces when `uv` is given, else `f v`.
 std::string obj_text(const TriMesh& mesh, const UvMap* uv);

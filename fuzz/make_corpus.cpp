@@ -1,0 +1,67 @@
+// Writes the seed corpora of the fuzz targets from small generated meshes.
+#include <cstring>
+#include <filesystem>
+#include <iostream>
+
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/pipeline.h"
+
+int main(int argc, char** argv) {
+  namespace fs = std::filesystem;
+  using namespace uvbrush;
+  const fs::path root = argc > 1 ? argv[1] : "fuzz-corpus";
+  for (const char* d : {"obj", "off", "assimp_ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels"})
+    fs::create_directories(root / d);
+  const TriMesh shapes[] = {generate_cube(1), generate_grid(2), generate_sphere(1), generate_torus(3)};
+  int k = 0;
+  for (const TriMesh& m : shapes) {
+    const std::string name = std::to_string(k++);
+    io::write_obj((root / "obj" / (name + ".obj")).string(), m);
+    std::string off = "OFF\n" + std::to_string(m.n_vertices()) + " " + std::to_string(m.n_faces()) + " 0\n";
+    for (int v = 0; v < m.n_vertices(); ++v)
+      off += io::format_double(m.V(v, 0)) + " " + io::format_double(m.V(v, 1)) + " " + io::format_double(m.V(v, 2)) + "\n";
+    for (int f = 0; f < m.n_faces(); ++f)
+      off += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " + std::to_string(m.F(f, 2)) + "\n";
+    io::write_file_atomic((root / "off" / (name + ".off")).string(), off);
+    io::write_ply_face_colors((root / "assimp_ply" / (name + ".ply")).string(), m, Eigen::MatrixX3i::Constant(m.n_faces(), 3, 128));
+    std::string stl = "solid s\n";
+    for (int f = 0; f < m.n_faces(); ++f) {
+      stl += "facet normal 0 0 1\nouter loop\n";
+      for (int c = 0; c < 3; ++c)
+        stl += "vertex " + io::format_double(m.V(m.F(f, c), 0)) + " " + io::format_double(m.V(m.F(f, c), 1)) + " " +
+               io::format_double(m.V(m.F(f, c), 2)) + "\n";
+      stl += "endloop\nendfacet\n";
+    }
+    io::write_file_atomic((root / "assimp_stl" / (name + ".stl")).string(), stl + "endsolid s\n");
+  }
+  // A minimal binary glTF (one triangle): header, JSON chunk, BIN chunk.
+  {
+    const std::string json =
+        R"({"asset":{"version":"2.0"},"buffers":[{"byteLength":42}],"bufferViews":[{"buffer":0,"byteOffset":0,"byteLength":36},{"buffer":0,"byteOffset":36,"byteLength":6}],"accessors":[{"bufferView":0,"componentType":5126,"count":3,"type":"VEC3","max":[1,1,0],"min":[0,0,0]},{"bufferView":1,"componentType":5123,"count":3,"type":"SCALAR"}],"meshes":[{"primitives":[{"attributes":{"POSITION":0},"indices":1}]}],"nodes":[{"mesh":0}],"scenes":[{"nodes":[0]}],"scene":0}  )";
+    std::string padded_json = json;
+    while (padded_json.size() % 4) padded_json += ' ';
+    std::string bin(44, '\0');
+    const float pos[9] = {0, 0, 0, 1, 0, 0, 0, 1, 0};
+    const unsigned short idx[3] = {0, 1, 2};
+    std::memcpy(bin.data(), pos, 36);
+    std::memcpy(bin.data() + 36, idx, 6);
+    auto u32 = [](std::uint32_t x) { return std::string(reinterpret_cast<const char*>(&x), 4); };
+    const std::string body = u32(static_cast<std::uint32_t>(padded_json.size())) + "JSON" + padded_json +
+                             u32(static_cast<std::uint32_t>(bin.size())) + std::string("BIN\0", 4) + bin;
+    io::write_file_atomic((root / "assimp_glb" / "tri.glb").string(),
+                          "glTF" + u32(2) + u32(static_cast<std::uint32_t>(12 + body.size())) + body);
+  }
+  io::write_file_atomic((root / "selection" / "a.json").string(), io::selection_json({{1, 2, 3}, {7}}));
+  io::write_file_atomic((root / "selection" / "b.json").string(), "{\"adjust\": [0]}\n");
+  io::write_file_atomic((root / "labels" / "a.dmat").string(), "1 8\n-1\n0\n0\n1\n2\n-1\n0\n1\n");
+  const TriMesh grid = generate_grid(3);
+  const ParamResult p = parameterize_disk(grid);
+  io::write_obj((root / "uv_obj" / "grid.obj").string(), p.mesh, &p.uv);
+  const TriMesh cube = generate_cube(2);
+  const ParamResult pc = parameterize(cube, {.grid = 5});
+  io::write_obj((root / "uv_obj" / "cube.obj").string(), pc.mesh, &pc.uv);
+  std::cout << "corpus written to " << root << "\n";
+  return 0;
+}

@@ -33,7 +33,7 @@ find_package(CLI11 QUIET)
 if(UVBRUSH_FUZZ)
   set(UVBRUSH_BUILD_TESTS OFF)
   set(UVBRUSH_BUILD_BENCH OFF)
-  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer -g)
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -g)
   add_link_options(-fsanitize=address,undefined)
 endif()
 

@@ -12,6 +12,8 @@ cmake --build "$build" -j "$(nproc)"
 corpus=$build/corpus
 "$build/fuzz/make_fuzz_corpus" "$corpus" > /dev/null
 status=0
+export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp:print_suppressions=0"
+export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
 for t in obj off assimp_ply assimp_stl assimp_glb selection uv_obj labels; do
   art=$root/fuzz-artifacts/$t; mkdir -p "$art" "$corpus/$t"
   log=$build/fuzz_$t.log

@@ -43,7 +43,7 @@ RegionSets parse_selection_json(const std::string& text, const std::string& name
   nlohmann::json j;
   try {
     j = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
+  } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for 6e6666
     throw IoError(name + ": malformed JSON (" + std::string(e.what()).substr(0, 160) + ")");
   }
   if (!j.is_object()) throw IoError(name + ": expected an object {\"adjust\": [...], \"fixed\": [...]}");
@@ -74,7 +74,8 @@ std::vector<int> read_vertex_labels(const std::string& path, int n_vertices) {
   std::vector<int> labels(n);
   for (long i = 0; i < n; ++i) {
     double x;
-    if (!(in >> x) || x != std::floor(x)) throw IoError(path + ": label " + std::to_string(i) + " is missing or not an integer");
+    if (!(in >> x) || x != std::floor(x) || std::abs(x) > 1e9)
+      throw IoError(path + ": label " + std::to_string(i) + " is missing, not an integer or out of range");
     labels[i] = static_cast<int>(x);
   }
   return labels;

@@ -8,7 +8,9 @@
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
 #include "uvbrush/mesh/generate.h"
+#include "uvbrush/remesh/geometry_image.h"
 
 namespace uvbrush {
 namespace {
@@ -120,6 +122,31 @@ TEST(Io, AssimpFormatsLoad) {
   const io::LoadedMesh ply = io::load_mesh(dir + "/c.ply");
   EXPECT_EQ(ply.mesh.n_faces(), cube.n_faces());
   EXPECT_EQ(ply.mesh.n_vertices(), cube.n_vertices());
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Inputs found by tools/fuzz.sh; each crashed or hit undefined behaviour before its fix.
+TEST(FuzzRegressions, HugeNumberInSelectionIsMalformedJson) {
+  EXPECT_THROW(io::parse_selection_json("6e6666ss"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"adjust": [1e400]})"), IoError);
+}
+
+TEST(FuzzRegressions, HugeDmatLabelIsAnError) {
+  const std::string dir = test::temp_dir("fuzz");
+  std::ofstream(dir + "/l.dmat") << "1 2\n4100190000\n0\n";
+  EXPECT_THROW(io::read_vertex_labels(dir + "/l.dmat", 2), IoError);
+}
+
+TEST(FuzzRegressions, UvOutsideTheSquareIsRefusedByRemesh) {
+  const io::LoadedMesh m = io::parse_obj(
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nvt 0 0\nvt 1 0\nvt 0 26666666666.6\nf 1/1 2/2 3/3\n");
+  ASSERT_TRUE(m.uv.has_value());
+  EXPECT_THROW(remesh_geometry_image(m.mesh, *m.uv, 5), InvalidInput);
 }
 
 }  // namespace

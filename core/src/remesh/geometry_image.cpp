@@ -40,6 +40,9 @@ RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) 
   const int G = n - 1;
   const long NP = 4L * G;  // perimeter samples
   const int nw = static_cast<int>(uv.uv.rows());
+  for (int w = 0; w < nw; ++w)
+    if (!uv.uv.row(w).allFinite() || uv.uv.row(w).minCoeff() < -1e-9 || uv.uv.row(w).maxCoeff() > 1 + 1e-9)
+      throw InvalidInput("remesh: UV " + std::to_string(w) + " lies outside the unit square (expected a map from uvbrush param)");
   const Connectivity chart(uv.F_uv, nw);
   require(chart.n_components() == 1 && chart.n_boundary_loops() == 1 && chart.euler_characteristic() == 1, "remesh",
           "the UV map is not one disk chart (" + std::to_string(chart.n_boundary_loops()) + " boundary loops)");

@@ -364,7 +364,26 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
 
 namespace {
 
+// Assimp trusts a PLY header's element counts and loops over them: a corrupt header claiming
+// billions of elements costs minutes before it fails. Each element needs at least one byte.
+void check_ply_header(const std::string& path, const std::string& bytes) {
+  const size_t end = bytes.find("end_header");
+  if (end == std::string::npos) throw IoError(path + ": PLY header has no end_header");
+  std::istringstream header(bytes.substr(0, end));
+  std::string line;
+  while (std::getline(header, line)) {
+    std::istringstream ls(line);
+    std::string word, name;
+    long long count = -1;
+    if (ls >> word >> name >> count && word == "element" &&
+        (count < 0 || static_cast<unsigned long long>(count) > bytes.size() - end))
+      throw IoError(path + ": PLY header declares " + std::to_string(count) + " " + name +
+                    " elements but the file is too short (truncated or corrupt)");
+  }
+}
+
 LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, const std::string& bytes) {
+  if (ext == "ply") check_ply_header(path, bytes);
   Assimp::Importer importer;
   // Only validation: Assimp 5.2's post-processing steps crash on some truncated files (a
   // truncated binary PLY), and we fan-triangulate polygons ourselves.

@@ -151,3 +151,30 @@ TEST(FuzzRegressions, UvOutsideTheSquareIsRefusedByRemesh) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(FuzzRegressions, ChartThatDoesNotTileTheSquareIsRefused) {
+  // Every UV triangle degenerate: no grid point is covered (fuzz_uv_obj, heap overflow before).
+  const io::LoadedMesh m = io::parse_obj(
+      "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nvt 0 0\nvt 1 0\nvt 0 1\nvt 1 1\nf 1/1 2/2 4/4\nf 1/1 4/4 3/3\n");
+  ASSERT_TRUE(m.uv.has_value());
+  UvMap flat = *m.uv;
+  flat.uv.col(1).setZero();  // collapse all UVs onto the bottom side
+  EXPECT_THROW(remesh_geometry_image(m.mesh, flat, 9), InvalidInput);
+}
+
+TEST(FuzzRegressions, PlyHeaderWithHugeCountsFailsFast) {
+  const std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\nproperty float x\n"
+                          "property float y\nproperty float z\nend_header\n" + std::string(64, '\1');
+  try {
+    io::parse_with_assimp(ply, "ply");
+    FAIL();
+  } catch (const IoError& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("too short"));
+  }
+}
+
+}  // namespace
+}  // namespace uvbrush

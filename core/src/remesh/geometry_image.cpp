@@ -173,8 +173,11 @@ RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) 
     for (int i = 1; i < G; ++i) {
       const int g = j * n + i;
       if (best_face[g] < 0) {
-        // Not covered (fp noise at a shared edge): nearest triangle, barycentrics clamped.
-        ++img.fallback_samples;
+        // Not covered (fp noise at a shared edge): nearest triangle, barycentrics clamped. A
+        // chart that leaves more than a few points uncovered does not tile the square.
+        if (++img.fallback_samples > std::max(16, (G - 1) * (G - 1) / 100))
+          throw InvalidInput("remesh: the UV chart does not cover the unit square (more than " +
+                             std::to_string(img.fallback_samples - 1) + " grid points outside every triangle)");
         const Eigen::Vector2d q(double(i) / G, double(j) / G);
         double dmin = std::numeric_limits<double>::infinity();
         for (int f = 0; f < mesh.n_faces(); ++f) {
@@ -192,6 +195,7 @@ RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) 
         }
       }
       const int f = best_face[g];
+      if (f < 0) throw InvalidInput("remesh: the UV chart has no triangle of positive area near a grid point");
       const Eigen::Vector3d& l = best_bary[g];
       img.positions.row(g) = l(0) * mesh.V.row(mesh.F(f, 0)) + l(1) * mesh.V.row(mesh.F(f, 1)) + l(2) * mesh.V.row(mesh.F(f, 2));
       img.normals.row(g) = FN.row(f);

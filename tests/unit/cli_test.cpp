@@ -71,3 +71,24 @@ TEST(Cli, GenerateThenParamKeepsTheVertexList) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(Cli, InterruptedRunLeavesNoPartialFile) {
+  const std::string dir = test::temp_dir("kill");
+  std::string out;
+  // SIGTERM a demo mid-way: exit 143, no temporary file left, every written OBJ complete.
+  const int code = test::run("timeout --preserve-status -s TERM 1.5 " + cli() + " demo --grids 65,129 --out " + dir +
+                             "/d > /dev/null 2>&1; echo $?", &out);
+  ASSERT_EQ(code, 0);
+  EXPECT_EQ(std::stoi(out), 143);
+  for (const auto& e : std::filesystem::directory_iterator(dir + "/d")) {
+    const std::string name = e.path().filename().string();
+    EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
+    if (e.path().extension() == ".obj") EXPECT_NO_THROW(io::load_mesh(e.path().string())) << name;
+  }
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -4,6 +4,8 @@
 #include <random>
 
 #include "test_meshes.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/validate.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/generate.h"
@@ -104,6 +106,49 @@ TEST(Param, SolverBackendsAgree) {
   const ParamResult e = parameterize_disk(in.mesh, o);
   EXPECT_LT((u.uv.uv - k.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_LT((u.uv.uv - e.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TriMesh from_text(const std::string& obj) { return io::parse_obj(obj).mesh; }
+
+TEST(Numerics, TinyMeshesGiveAMapOrAClearRefusal) {
+  const TriMesh one = from_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  try {
+    parameterize(one);
+    FAIL();
+  } catch (const InvalidInput& e) {
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("--domain circle"));
+  }
+  const ParamResult c = parameterize(one, {.domain = Domain::Circle});
+  EXPECT_TRUE(c.uv.uv.allFinite());
+  EXPECT_EQ(c.metrics.flipped, 0);
+  const ParamResult strip = parameterize(from_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"));
+  EXPECT_NEAR(strip.metrics.l2_stretch, 1.0, 1e-12);
+  // a duplicated face makes an edge with three faces: refused by validation
+  EXPECT_THROW(prepare_mesh(from_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf 2 4 3\n")), InvalidInput);
+}
+
+TEST(Numerics, HugeTinyAndSliverInputsStayFinite) {
+  const TriMesh g = generate_grid(6);
+  const double base = parameterize(g).metrics.l2_stretch;
+  for (double s : {1e8, 1e-8}) {
+    TriMesh m = g;
+    m.V *= s;
+    const ParamResult r = parameterize(m);
+    EXPECT_TRUE(r.uv.uv.allFinite());
+    EXPECT_NEAR(r.metrics.l2_stretch, base, 1e-9) << s;
+  }
+  // a 1e-12-area sliver next to a fat triangle
+  const ParamResult sliver = parameterize(
+      from_text("v 0 0 0\nv 1 0 0\nv 0.5 1e-12 0\nv 0.5 -1 0\nv 0.5 1 0\nf 1 2 3\nf 1 4 2\nf 1 3 5\nf 3 2 5\n"));
+  EXPECT_TRUE(sliver.uv.uv.allFinite());
+  EXPECT_EQ(sliver.metrics.flipped, 0);
+  EXPECT_EQ(sliver.metrics.degenerate_uv, 0);
 }
 
 }  // namespace

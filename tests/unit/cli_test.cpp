@@ -86,7 +86,9 @@ TEST(Cli, InterruptedRunLeavesNoPartialFile) {
   for (const auto& e : std::filesystem::directory_iterator(dir + "/d")) {
     const std::string name = e.path().filename().string();
     EXPECT_EQ(name.find(".tmp."), std::string::npos) << name;
-    if (e.path().extension() == ".obj") EXPECT_NO_THROW(io::load_mesh(e.path().string())) << name;
+    if (e.path().extension() == ".obj") {
+      EXPECT_NO_THROW(io::load_mesh(e.path().string())) << name;
+    }
   }
 }
 

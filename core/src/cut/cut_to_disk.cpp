@@ -135,6 +135,118 @@ void shortcut_cut(const Connectivity& c, std::vector<char>& cut) {
   }
 }
 
+// Cut straightening (Gu et al. 2002; ALGORITHMS.md 3.4): every cut-path between two nodes, longest
+// first, is replaced by the shortest path between its end nodes inside a two-ring band around it
+// that touches no other cut vertex, when that is shorter and the mesh still slices into one disk.
+// Input-boundary edges are never moved. Returns the number of paths replaced.
+int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut) {
+  const auto ve = vertex_edges(c);
+  auto other = [&](int e, int v) {
+    const int h = c.edge_halfedge(e);
+    return c.from(h) == v ? c.to(h) : c.from(h);
+  };
+  auto degrees = [&] {
+    std::vector<int> deg(c.n_vertices(), 0);
+    for (int e = 0; e < c.n_edges(); ++e)
+      if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+    return deg;
+  };
+  // Collect the paths (as edge lists) between nodes, over non-boundary cut edges.
+  std::vector<int> deg = degrees();
+  std::vector<char> used(c.n_edges(), 0);
+  std::vector<std::vector<int>> paths;
+  for (int v = 0; v < c.n_vertices(); ++v) {
+    if (deg[v] == 0 || deg[v] == 2) continue;
+    for (int e0 : ve[v]) {
+      if (!cut[e0] || used[e0] || c.is_boundary_edge(e0)) continue;
+      std::vector<int> path{e0};
+      used[e0] = 1;
+      int w = other(e0, v);
+      while (deg[w] == 2 && !c.is_boundary_vertex(w)) {
+        int next = -1;
+        for (int e : ve[w])
+          if (cut[e] && !used[e]) next = e;
+        if (next < 0) break;
+        used[next] = 1;
+        path.push_back(next);
+        w = other(next, w);
+      }
+      paths.push_back(std::move(path));
+    }
+  }
+  auto length = [&](const std::vector<int>& p) {
+    double s = 0;
+    for (int e : p) s += edge_length(m, c, e);
+    return s;
+  };
+  std::stable_sort(paths.begin(), paths.end(), [&](const auto& a, const auto& b) { return length(a) > length(b); });
+  int replaced = 0;
+  std::vector<char> in_band(c.n_vertices(), 0), blocked(c.n_vertices(), 0);
+  std::vector<double> dist(c.n_vertices());
+  std::vector<int> via(c.n_vertices());
+  for (const auto& path : paths) {
+    if (path.size() < 2) continue;
+    // end nodes
+    const int h0 = c.edge_halfedge(path.front());
+    int a = c.from(h0);
+    if (path.size() > 1) {
+      const int h1 = c.edge_halfedge(path[1]);
+      if (a == c.from(h1) || a == c.to(h1)) a = c.to(h0);
+    }
+    int b = a;
+    for (int e : path) b = other(e, b);
+    if (a == b) continue;  // a loop: left as it is
+    // band: two rings of faces around the path's vertices
+    std::vector<int> seeds{a};
+    for (int v = a; int e : path) v = other(e, v), seeds.push_back(v);
+    std::vector<int> band = seeds;
+    for (int v : seeds) in_band[v] = 1;
+    for (int ring = 0; ring < 2; ++ring) {
+      const size_t n = band.size();
+      for (size_t i = 0; i < n; ++i)
+        for (int e : ve[band[i]]) {
+          const int w = other(e, band[i]);
+          if (!in_band[w]) in_band[w] = 1, band.push_back(w);
+        }
+    }
+    deg = degrees();
+    for (int v : band) blocked[v] = (deg[v] > 0 || c.is_boundary_vertex(v)) && v != a && v != b;
+    for (size_t i = 1; i + 1 < seeds.size(); ++i) blocked[seeds[i]] = 0;  // the old path's interior may be reused
+    for (int v : band) dist[v] = std::numeric_limits<double>::infinity(), via[v] = -1;
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+    dist[a] = 0;
+    pq.push({0, a});
+    while (!pq.empty()) {
+      const auto [d, v] = pq.top();
+      pq.pop();
+      if (d > dist[v]) continue;
+      if (v == b) break;
+      for (int e : ve[v]) {
+        const int w = other(e, v);
+        if (!in_band[w] || blocked[w] || (cut[e] && std::find(path.begin(), path.end(), e) == path.end())) continue;
+        const double nd = d + edge_length(m, c, e);
+        if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+      }
+    }
+    const double old_len = length(path);
+    if (dist[b] < old_len * (1 - 1e-9)) {
+      std::vector<char> trial = cut;
+      for (int e : path) trial[e] = 0;
+      for (int v = b; v != a; v = other(via[v], v)) trial[via[v]] = 1;
+      bool ok = true;
+      try {
+        slice_along(m, c, trial);
+      } catch (const InvalidInput&) {
+        ok = false;
+      }
+      if (ok) cut = std::move(trial), ++replaced;
+    }
+    for (int v : band) in_band[v] = 0, blocked[v] = 0;
+  }
+  return replaced;
+}
+
 }  // namespace
 
 Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut) {
@@ -181,8 +293,15 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
   r.is_cut = peel_and_prune(mesh, conn, o.seed_face);
   const int b = conn.n_boundary_loops(), g = conn.genus();
   const int n_cut = static_cast<int>(std::count(r.is_cut.begin(), r.is_cut.end(), 1));
-  if (b == 0 && n_cut == 0) two_edge_cut(mesh, conn, r.is_cut);
-  else shortcut_cut(conn, r.is_cut);
+  if (b == 0 && n_cut == 0) {
+    two_edge_cut(mesh, conn, r.is_cut);
+  } else {
+    shortcut_cut(conn, r.is_cut);
+    if (g > 0 || b > 1) {
+      r.straightened_paths = straighten_cut(mesh, conn, r.is_cut);
+      shortcut_cut(conn, r.is_cut);
+    }
+  }
   r.disk = slice_along(mesh, conn, r.is_cut);
 
   const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;

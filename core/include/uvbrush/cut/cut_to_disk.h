@@ -31,6 +31,7 @@ struct CutResult {
   int cut_nodes = 0;               ///< cut vertices of cut-degree != 2 (input boundary edges count)
   int cut_paths = 0;               ///< boundary paths of the disk between node wedges
   int augment_iterations = 0;      ///< accepted augmentation steps
+  int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
 };
 

@@ -3,6 +3,7 @@
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
+#include <nlohmann/json.hpp>
 
 #include <algorithm>
 #include <array>
@@ -364,26 +365,83 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
 
 namespace {
 
-// Assimp trusts a PLY header's element counts and loops over them: a corrupt header claiming
-// billions of elements costs minutes before it fails. Each element needs at least one byte.
-void check_ply_header(const std::string& path, const std::string& bytes) {
-  const size_t end = bytes.find("end_header");
-  if (end == std::string::npos) throw IoError(path + ": PLY header has no end_header");
-  std::istringstream header(bytes.substr(0, end));
+// Assimp 5.2 trusts what it is given: on a malformed file it falls back to trying every other
+// importer, loops forever on some broken ASCII PLY headers and allocates gigabytes for corrupt
+// glTF binaries (all found by tools/fuzz.sh). So each format's container is checked here first.
+void check_ply(const std::string& path, const std::string& bytes) {
+  if (bytes.rfind("ply\n", 0) != 0 && bytes.rfind("ply\r\n", 0) != 0) throw IoError(path + ": not a PLY file (no 'ply' magic line)");
+  std::istringstream in(bytes);
   std::string line;
-  while (std::getline(header, line)) {
+  size_t consumed = 0;
+  int line_no = 0;
+  bool ended = false;
+  while (std::getline(in, line)) {
+    ++line_no;
+    consumed += line.size() + 1;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
     std::istringstream ls(line);
-    std::string word, name;
-    long long count = -1;
-    if (ls >> word >> name >> count && word == "element" &&
-        (count < 0 || static_cast<unsigned long long>(count) > bytes.size() - end))
-      throw IoError(path + ": PLY header declares " + std::to_string(count) + " " + name +
-                    " elements but the file is too short (truncated or corrupt)");
+    std::string word;
+    ls >> word;
+    if (word == "end_header") { ended = true; break; }
+    if (word == "element") {
+      std::string name;
+      long long count = -1;
+      if (!(ls >> name >> count) || count < 0 || static_cast<unsigned long long>(count) > bytes.size())
+        throw IoError(path + ":" + std::to_string(line_no) + ": PLY element line declares " + std::to_string(count) +
+                      " elements but the file is too short (truncated or corrupt)");
+    } else if (word != "ply" && word != "format" && word != "comment" && word != "property" && word != "obj_info") {
+      throw IoError(path + ":" + std::to_string(line_no) + ": malformed PLY header line");
+    }
   }
+  if (!ended) throw IoError(path + ": PLY header has no end_header");
+  (void)consumed;
+}
+
+void check_stl(const std::string& path, const std::string& bytes) {
+  const bool ascii = bytes.rfind("solid", 0) == 0 && bytes.find("facet") != std::string::npos;
+  if (ascii) return;
+  if (bytes.size() < 84) throw IoError(path + ": not an STL file (too short for a binary STL header)");
+  std::uint32_t n = 0;
+  std::memcpy(&n, bytes.data() + 80, 4);
+  if (84 + 50ull * n > bytes.size())
+    throw IoError(path + ": binary STL declares " + std::to_string(n) + " triangles but has " + std::to_string(bytes.size()) +
+                  " bytes (expected " + std::to_string(84 + 50ull * n) + ")");
+}
+
+void check_glb(const std::string& path, const std::string& bytes) {
+  auto u32 = [&](size_t at) {
+    std::uint32_t x = 0;
+    std::memcpy(&x, bytes.data() + at, 4);
+    return x;
+  };
+  if (bytes.size() < 20 || bytes.compare(0, 4, "glTF") != 0) throw IoError(path + ": not a GLB file (no glTF magic)");
+  if (u32(4) != 2) throw IoError(path + ": GLB version " + std::to_string(u32(4)) + " (expected 2)");
+  if (u32(8) != bytes.size()) throw IoError(path + ": GLB header length " + std::to_string(u32(8)) + " differs from the file size " + std::to_string(bytes.size()));
+  const std::uint32_t json_len = u32(12);
+  if (bytes.compare(16, 4, "JSON") != 0 || 20ull + json_len > bytes.size()) throw IoError(path + ": GLB has no valid JSON chunk");
+  nlohmann::json j;
+  try {
+    j = nlohmann::json::parse(bytes.substr(20, json_len));
+  } catch (const nlohmann::json::exception&) {
+    throw IoError(path + ": GLB JSON chunk is malformed");
+  }
+  // Every declared size must fit in the file: a corrupt count would otherwise be allocated.
+  auto small = [&](const nlohmann::json& arr, const char* key) {
+    if (!arr.is_array()) return;
+    for (const auto& x : arr)
+      if (x.is_object() && x.contains(key) && (!x[key].is_number_unsigned() || x[key].get<unsigned long long>() > bytes.size()))
+        throw IoError(path + ": GLB declares a " + key + " larger than the file");
+  };
+  if (!j.is_object()) throw IoError(path + ": GLB JSON chunk is not an object");
+  small(j.value("buffers", nlohmann::json()), "byteLength");
+  small(j.value("bufferViews", nlohmann::json()), "byteLength");
+  small(j.value("accessors", nlohmann::json()), "count");
 }
 
 LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, const std::string& bytes) {
-  if (ext == "ply") check_ply_header(path, bytes);
+  if (ext == "ply") check_ply(path, bytes);
+  if (ext == "stl") check_stl(path, bytes);
+  if (ext == "glb") check_glb(path, bytes);
   Assimp::Importer importer;
   // Only validation: Assimp 5.2's post-processing steps crash on some truncated files (a
   // truncated binary PLY), and we fan-triangulate polygons ourselves.

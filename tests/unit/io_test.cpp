@@ -3,6 +3,7 @@
 
 #include <filesystem>
 #include <fstream>
+#include <cstring>
 #include <random>
 
 #include "test_meshes.h"
@@ -49,7 +50,7 @@ TEST(BadInput, EachFileGivesItsClearError) {
       {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "out of range"},
       {"index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "out of range"},
       {"two.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "face with 2 vertices"},
-      {"noise.stl", noise, "cannot read stl"},
+      {"noise.stl", noise, "binary STL declares"},
       {"nofaces.obj", "v 0 0 0\nv 1 0 0\n", "no faces"},
       {"garbage.off", "OFF\n3 1 0\n0 0 zero\n1 0 0\n0 1 0\n3 0 1 2\n", "expected vertex coordinate"},
       {"huge.off", "OFF\n2000000000 2000000000 0\n0 0 0\n", "truncated"},
@@ -174,6 +175,30 @@ TEST(FuzzRegressions, PlyHeaderWithHugeCountsFailsFast) {
   } catch (const IoError& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("too short"));
   }
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(FuzzRegressions, AssimpContainerChecksRejectHostileFiles) {
+  // A 290-byte ASCII PLY whose header runs into face lines made Assimp loop forever.
+  const std::string ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
+                          "property double z\nelement face 1\nproperty list uchar int vertex_indices\n3 0 1 2\n0 0 0\n"
+                          "1 0 0\n0 1end_header\n";
+  EXPECT_THROW(io::parse_with_assimp(ply, "ply"), IoError);
+  // A GLB whose header length disagrees with its size made Assimp allocate 3.4 GB.
+  std::string glb = "glTF";
+  const std::uint32_t v2 = 2, len = 532;
+  glb.append(reinterpret_cast<const char*>(&v2), 4).append(reinterpret_cast<const char*>(&len), 4).append(128, '\0');
+  EXPECT_THROW(io::parse_with_assimp(glb, "glb"), IoError);
+  // Binary STL shorter than its triangle count.
+  std::string stl(84, '\0');
+  const std::uint32_t n = 1000;
+  std::memcpy(&stl[80], &n, 4);
+  EXPECT_THROW(io::parse_with_assimp(stl, "stl"), IoError);
 }
 
 }  // namespace

@@ -44,7 +44,7 @@ void label_appended_faces(const TriMesh& m, int n_known, std::vector<Region>& la
 void add_assist(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("assist", "Re-parameterize so painted regions get more resolution (R_a) or stay as they are (R_f)");
   struct Args {
-    std::string path, out, init, solver = "descent";
+    std::string path, out, init, solver = "descent", direction = "gradient";
     RegionArgs regions;
     double strength = 1, spring_eta = 0.5;
     int sweeps = 20;
@@ -60,6 +60,8 @@ void add_assist(CLI::App& app, Action& action) {
       ->check(CLI::IsMember({"descent", "spring"}));
   cmd->add_option("--strength", a->strength, "multiplies the R_a weight of the thesis's eq. 3.4")->check(CLI::Range(1e-6, 1e6));
   cmd->add_option("--spring-eta", a->spring_eta, "spring exponent: D_ij /= Lw(v_j)^eta")->check(CLI::Range(1e-3, 1.0));
+  cmd->add_option("--direction", a->direction, "descent line-search direction: gradient (default) or random (the thesis's)")
+      ->check(CLI::IsMember({"gradient", "random"}));
   cmd->add_option("--sweeps", a->sweeps, "descent passes at most")->check(CLI::Range(0, 100000));
   cmd->add_option("--seed", a->seed, "random seed of the descent directions");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
@@ -105,6 +107,7 @@ void add_assist(CLI::App& app, Action& action) {
       o.strength = a->strength;
       o.descent.max_sweeps = a->sweeps;
       o.descent.seed = a->seed;
+      o.descent.gradient_direction = a->direction == "gradient";
       o.spring.eta = a->spring_eta;
       static const bool tty = ::isatty(2);
       if (!a->json && tty)

@@ -3,6 +3,8 @@
 #include <CLI/CLI.hpp>
 
 #include "uvbrush/assist/reparam.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include <nlohmann/json.hpp>
 
@@ -32,6 +34,15 @@ void add_render(CLI::App& app, Action& action);
 nlohmann::json region_json(const ::uvbrush::RegionReport& r);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
+
+/// A mesh file as loaded plus the mesh prepared for the pipeline (repairs said on stderr).
+struct Input {
+  io::LoadedMesh loaded;
+  RepairResult prepared;
+};
+Input load_input(const std::string& path);
+/// The same for a mesh already in memory (generated shapes).
+Input prepare_input(io::LoadedMesh loaded);
 
 /// Prints one JSON object on stdout (and nothing else there).
 inline void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }

@@ -21,6 +21,15 @@ void progress_line(const std::string& stage, double fraction) {
   }
 }
 
+Input prepare_input(io::LoadedMesh loaded) {
+  Input in{std::move(loaded), {}};
+  in.prepared = prepare_mesh(in.loaded.mesh);
+  for (const std::string& s : in.prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+  return in;
+}
+
+Input load_input(const std::string& path) { return prepare_input(io::load_mesh(path)); }
+
 }  // namespace uvbrush::cli
 
 int main(int argc, char** argv) {

@@ -69,9 +69,9 @@ void add_assist(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       io::require_output_folder(a->out);
-      const io::LoadedMesh in = io::load_mesh(a->path);
-      const RepairResult prepared = prepare_mesh(in.mesh);
-      for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+      const Input input = load_input(a->path);
+      const io::LoadedMesh& in = input.loaded;
+      const RepairResult& prepared = input.prepared;
       const TriMesh& mesh = prepared.mesh;
       const Connectivity conn(mesh.F, mesh.n_vertices());
 

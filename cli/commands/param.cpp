@@ -69,9 +69,8 @@ void add_param(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       io::require_output_folder(a->out);
-      const io::LoadedMesh in = io::load_mesh(a->path);
-      const RepairResult prepared = prepare_mesh(in.mesh);
-      for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+      const Input input = load_input(a->path);
+      const RepairResult& prepared = input.prepared;
       ParamOptions o;
       o.domain = parse_domain(a->domain);
       o.method = parse_method(a->method);

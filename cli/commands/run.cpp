@@ -79,11 +79,11 @@ int run_pipeline(const RunArgs& a, const TriMesh* generated, const std::string& 
     if (!a.json || tty) std::cerr << "[" << std::fixed << std::setprecision(1)
                                   << std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count() << " s] " << s << "\n";
   };
-  io::LoadedMesh in;
-  if (generated) in.mesh = *generated, in.format = "generated";
-  else in = io::load_mesh(a.path);
-  const RepairResult prepared = prepare_mesh(in.mesh);
-  for (const std::string& s : prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+  io::LoadedMesh generated_mesh;
+  if (generated) generated_mesh.mesh = *generated, generated_mesh.format = "generated";
+  const Input input = generated ? prepare_input(std::move(generated_mesh)) : load_input(a.path);
+  const io::LoadedMesh& in = input.loaded;
+  const RepairResult& prepared = input.prepared;
   const TriMesh& mesh = prepared.mesh;
   const RegionSets sets = a.regions.resolve(in, prepared);
   int n_both = 0;

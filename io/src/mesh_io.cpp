@@ -389,7 +389,22 @@ void check_ply(const std::string& path, const std::string& bytes) {
       if (!(ls >> name >> count) || count < 0 || static_cast<unsigned long long>(count) > bytes.size())
         throw IoError(path + ":" + std::to_string(line_no) + ": PLY element line declares " + std::to_string(count) +
                       " elements but the file is too short (truncated or corrupt)");
-    } else if (word != "ply" && word != "format" && word != "comment" && word != "property" && word != "obj_info") {
+    } else if (word == "property") {
+      // `property TYPE NAME` or `property list TYPE TYPE NAME`, nothing else: Assimp frees memory
+      // it never allocated on a property line without a name (fuzz finding).
+      static const char* types[] = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double", "int8",
+                                    "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
+      auto is_type = [&](const std::string& s) { return std::find(std::begin(types), std::end(types), s) != std::end(types); };
+      std::vector<std::string> w;
+      for (std::string x; ls >> x;) w.push_back(x);
+      const bool ok = (w.size() == 2 && is_type(w[0])) || (w.size() == 4 && w[0] == "list" && is_type(w[1]) && is_type(w[2]));
+      if (!ok) throw IoError(path + ":" + std::to_string(line_no) + ": malformed PLY property line");
+    } else if (word == "format") {
+      std::string kind, version;
+      ls >> kind >> version;
+      if ((kind != "ascii" && kind != "binary_little_endian" && kind != "binary_big_endian") || version != "1.0")
+        throw IoError(path + ":" + std::to_string(line_no) + ": unsupported PLY format line");
+    } else if (word != "ply" && word != "comment" && word != "obj_info") {
       throw IoError(path + ":" + std::to_string(line_no) + ": malformed PLY header line");
     }
   }

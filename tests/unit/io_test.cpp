@@ -189,6 +189,9 @@ TEST(FuzzRegressions, AssimpContainerChecksRejectHostileFiles) {
                           "property double z\nelement face 1\nproperty list uchar int vertex_indices\n3 0 1 2\n0 0 0\n"
                           "1 0 0\n0 1end_header\n";
   EXPECT_THROW(io::parse_with_assimp(ply, "ply"), IoError);
+  // A property line without a name made Assimp free memory it never allocated.
+  EXPECT_THROW(io::parse_with_assimp("ply\nformat ascii 1.0\nelement vertex 1\nproperty double\nend_header\n0\n", "ply"),
+               IoError);
   // A GLB whose header length disagrees with its size made Assimp allocate 3.4 GB.
   std::string glb = "glTF";
   const std::uint32_t v2 = 2, len = 532;

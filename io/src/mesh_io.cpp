@@ -10,6 +10,7 @@
 #include <charconv>
 #include <cmath>
 #include <cstdio>
+#include <cctype>
 #include <cstdint>
 #include <cstring>
 #include <filesystem>
@@ -409,7 +410,16 @@ void check_ply(const std::string& path, const std::string& bytes) {
     }
   }
   if (!ended) throw IoError(path + ": PLY header has no end_header");
-  (void)consumed;
+  // ASCII bodies must be numbers only: Assimp's ASCII reader grows without bound on stray text
+  // (fuzz: 878 bytes took 12 GB).
+  if (bytes.find("format ascii") != std::string::npos) {
+    for (size_t i = consumed; i < bytes.size(); ++i) {
+      const char ch = bytes[i];
+      if (!(std::isdigit(static_cast<unsigned char>(ch)) || ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t' || ch == '-' ||
+            ch == '+' || ch == '.' || ch == 'e' || ch == 'E'))
+        throw IoError(path + ": PLY body has a non-numeric character at byte " + std::to_string(i));
+    }
+  }
 }
 
 void check_stl(const std::string& path, const std::string& bytes) {

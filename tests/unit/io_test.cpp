@@ -192,6 +192,10 @@ TEST(FuzzRegressions, AssimpContainerChecksRejectHostileFiles) {
   // A property line without a name made Assimp free memory it never allocated.
   EXPECT_THROW(io::parse_with_assimp("ply\nformat ascii 1.0\nelement vertex 1\nproperty double\nend_header\n0\n", "ply"),
                IoError);
+  // Stray text in an ASCII PLY body made Assimp grow to 12 GB.
+  EXPECT_THROW(io::parse_with_assimp("ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nend_header\n3] 3 4 vertex\n",
+                                     "ply"),
+               IoError);
   // A GLB whose header length disagrees with its size made Assimp allocate 3.4 GB.
   std::string glb = "glTF";
   const std::uint32_t v2 = 2, len = 532;

@@ -39,6 +39,8 @@ endif()
 
 add_subdirectory(core)
 add_subdirectory(io)
+add_subdirectory(server)
+add_subdirectory(web)
 if(UVBRUSH_FUZZ)
   add_subdirectory(fuzz)
 else()

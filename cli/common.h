@@ -34,6 +34,7 @@ void add_render(CLI::App& app, Action& action);
 nlohmann::json region_json(const ::uvbrush::RegionReport& r);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
+void add_serve(CLI::App& app, Action& action);
 
 /// A mesh file as loaded plus the mesh prepared for the pipeline (repairs said on stderr).
 struct Input {

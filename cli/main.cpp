@@ -51,6 +51,7 @@ int main(int argc, char** argv) {
   add_run(app, action);
   add_render(app, action);
   add_demo(app, action);
+  add_serve(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -15,13 +15,7 @@
 
 namespace uvbrush::cli {
 
-nlohmann::json region_json(const RegionReport& r) {
-  return {{"faces", r.faces},
-          {"L2_stretch", r.l2_stretch},
-          {"density_before", r.density_before},
-          {"density_after", r.density_after},
-          {"max_uv_change", r.max_uv_change}};
-}
+nlohmann::json region_json(const RegionReport& r) { return io::to_json(r); }
 
 namespace {
 

@@ -1,4 +1,5 @@
 #include "common.h"
+#include "uvbrush/io/json.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/io/selection.h"
@@ -6,20 +7,7 @@
 
 namespace uvbrush::cli {
 
-nlohmann::json hausdorff_json(const HausdorffResult& r) {
-  return {{"max", r.max},
-          {"mean", r.mean},
-          {"rms", r.rms},
-          {"a_to_b_max", r.a_to_b.max},
-          {"a_to_b_mean", r.a_to_b.mean},
-          {"b_to_a_max", r.b_to_a.max},
-          {"b_to_a_mean", r.b_to_a.mean},
-          {"diag", r.diag},
-          {"max_pct_diag", 100 * r.max / r.diag},
-          {"mean_pct_diag", 100 * r.mean / r.diag},
-          {"samples_a", r.a_to_b.samples},
-          {"samples_b", r.b_to_a.samples}};
-}
+nlohmann::json hausdorff_json(const HausdorffResult& r) { return io::to_json(r); }
 
 void add_hausdorff(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("hausdorff", "Metro-style distances between two meshes");

@@ -58,11 +58,23 @@ std::string png16(int w, int h, const std::vector<std::uint16_t>& rgb) {
 
 }  // namespace
 
-void write_geometry_image(const std::string& path, const GeometryImage& gi) {
+std::string geometry_image_png(const GeometryImage& gi) {
   const int n = gi.n;
   const Eigen::RowVector3d lo = gi.positions.colwise().minCoeff(), hi = gi.positions.colwise().maxCoeff();
   const Eigen::RowVector3d span = (hi - lo).cwiseMax(1e-300);
   std::vector<std::uint16_t> rgb(static_cast<size_t>(n) * n * 3);
+  for (int j = 0; j < n; ++j)
+    for (int i = 0; i < n; ++i)
+      for (int c = 0; c < 3; ++c) {
+        const double t = (gi.positions(j * n + i, c) - lo(c)) / span(c);
+        rgb[(static_cast<size_t>(n - 1 - j) * n + i) * 3 + c] = static_cast<std::uint16_t>(std::lround(std::clamp(t, 0.0, 1.0) * 65535));
+      }
+  return png16(n, n, rgb);
+}
+
+void write_geometry_image(const std::string& path, const GeometryImage& gi) {
+  const int n = gi.n;
+  const Eigen::RowVector3d lo = gi.positions.colwise().minCoeff(), hi = gi.positions.colwise().maxCoeff();
   Image normals(n, n);
   std::string raw(static_cast<size_t>(n) * n * 12, '\0');
   for (int j = 0; j < n; ++j)
@@ -70,14 +82,12 @@ void write_geometry_image(const std::string& path, const GeometryImage& gi) {
       const int g = j * n + i;
       const int y = n - 1 - j;  // image rows from the top; UV v grows upwards
       for (int c = 0; c < 3; ++c) {
-        const double t = (gi.positions(g, c) - lo(c)) / span(c);
-        rgb[(static_cast<size_t>(y) * n + i) * 3 + c] = static_cast<std::uint16_t>(std::lround(std::clamp(t, 0.0, 1.0) * 65535));
         normals.at(i, y)[c] = static_cast<std::uint8_t>(std::lround(std::clamp(0.5 + 0.5 * gi.normals(g, c), 0.0, 1.0) * 255));
         const float f = static_cast<float>(gi.positions(g, c));
         std::memcpy(&raw[(static_cast<size_t>(g) * 3 + c) * 4], &f, 4);
       }
     }
-  write_file_atomic(path, png16(n, n, rgb));
+  write_file_atomic(path, geometry_image_png(gi));
   nlohmann::json side{{"n", n},
                       {"bbox_min", {lo(0), lo(1), lo(2)}},
                       {"bbox_max", {hi(0), hi(1), hi(2)}},

@@ -16,6 +16,29 @@ nlohmann::json to_json(const UvMetrics& m) {
           {"mips", m.mips}};
 }
 
+nlohmann::json to_json(const RegionReport& r) {
+  return {{"faces", r.faces},
+          {"L2_stretch", r.l2_stretch},
+          {"density_before", r.density_before},
+          {"density_after", r.density_after},
+          {"max_uv_change", r.max_uv_change}};
+}
+
+nlohmann::json to_json(const HausdorffResult& r) {
+  return {{"max", r.max},
+          {"mean", r.mean},
+          {"rms", r.rms},
+          {"a_to_b_max", r.a_to_b.max},
+          {"a_to_b_mean", r.a_to_b.mean},
+          {"b_to_a_max", r.b_to_a.max},
+          {"b_to_a_mean", r.b_to_a.mean},
+          {"diag", r.diag},
+          {"max_pct_diag", 100 * r.max / r.diag},
+          {"mean_pct_diag", 100 * r.mean / r.diag},
+          {"samples_a", r.a_to_b.samples},
+          {"samples_b", r.b_to_a.samples}};
+}
+
 nlohmann::json to_json(const TriMesh& mesh, const MeshReport& r) {
   nlohmann::json j;
   j["vertices"] = mesh.n_vertices();

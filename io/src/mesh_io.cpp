@@ -517,6 +517,17 @@ LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, c
   return load_with_assimp(name, ext, bytes);
 }
 
+LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name) {
+  const std::string ext = lower_ext(name);
+  static const char* known[] = {"obj", "off", "ply", "stl", "glb"};
+  if (std::find(std::begin(known), std::end(known), ext) == std::end(known))
+    throw IoError(name + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl or .glb; a .gltf needs its folder)");
+  if (bytes.empty()) throw IoError(name + ": file is empty");
+  if (ext == "obj") return parse_obj(bytes, name);
+  if (ext == "off") return parse_off(bytes, name);
+  return load_with_assimp(name, ext, bytes);
+}
+
 LoadedMesh load_mesh(const std::string& path) {
   const std::string ext = lower_ext(path);
   static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
@@ -524,9 +535,8 @@ LoadedMesh load_mesh(const std::string& path) {
     throw IoError(path + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl, .gltf or .glb)");
   const std::string bytes = read_file(path);
   if (bytes.empty()) throw IoError(path + ": file is empty");
-  if (ext == "obj") return parse_obj(bytes, path);
-  if (ext == "off") return parse_off(bytes, path);
-  return load_with_assimp(path, ext, bytes);
+  if (ext == "gltf") return load_with_assimp(path, ext, bytes);
+  return load_mesh_bytes(bytes, path);
 }
 
 namespace {

@@ -26,5 +26,7 @@ std::string png_bytes(const Image& image);
 /// PATH + ".json" (the box and n), PATH + ".f32" (raw little-endian float32 xyz, n^2 samples,
 /// row-major from UV (0,0)) and PATH + ".normals.png" (8-bit normal map). Throws IoError.
 void write_geometry_image(const std::string& path, const GeometryImage& image);
+/// The PATH part of write_geometry_image() in memory: 16-bit RGB PNG of the positions.
+std::string geometry_image_png(const GeometryImage& image);
 
 }  // namespace uvbrush::io

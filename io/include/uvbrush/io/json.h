@@ -2,7 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include "uvbrush/assist/reparam.h"
 #include "uvbrush/mesh/validate.h"
+#include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 
 namespace uvbrush::io {
@@ -14,5 +16,11 @@ nlohmann::json to_json(const UvMetrics& m);
 /// JSON of a mesh report: vertices, faces, components, boundary_loops, genus, manifold,
 /// bbox_diagonal, problems (list of strings), plus euler_characteristic and repairs.
 nlohmann::json to_json(const TriMesh& mesh, const MeshReport& r);
+
+/// JSON of a region report: faces, L2_stretch, density_before, density_after, max_uv_change.
+nlohmann::json to_json(const RegionReport& r);
+
+/// JSON of Metro distances: max, mean, rms, a_to_b_*, b_to_a_*, diag, *_pct_diag, samples_*.
+nlohmann::json to_json(const HausdorffResult& r);
 
 }  // namespace uvbrush::io

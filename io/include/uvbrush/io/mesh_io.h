@@ -24,6 +24,10 @@ struct LoadedMesh {
 /// coordinates, out-of-range indices, faces with fewer than 3 corners, no faces.
 LoadedMesh load_mesh(const std::string& path);
 
+/// A mesh file's bytes already in memory (an upload); the format is taken from `name`'s extension
+/// (obj, off, ply, stl, glb). Same rules as load_mesh().
+LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name);
+
 /// Parses an OBJ from memory (`name` is used in messages). Same rules as load_mesh().
 LoadedMesh parse_obj(const std::string& text, const std::string& name = "<obj>");
 /// Parses an OFF from memory.

@@ -1,0 +1,72 @@
+#pragma once
+
+// The JSON + binary API of `uvbrush serve`, independent of the HTTP library: a request in, a
+// response out. Every route calls the same pipeline functions as the CLI (parameterize, assist,
+// remesh_geometry_image, hausdorff, the selection parser); nothing here re-implements a rule.
+// Thread-safe: handle() may be called from any number of threads at once.
+
+#include <atomic>
+#include <condition_variable>
+#include <cstdint>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <string>
+
+namespace uvbrush::server {
+
+/// One HTTP request as the API sees it.
+struct ApiRequest {
+  std::string method;                          ///< "GET", "POST", ...
+  std::string path;                            ///< e.g. "/api/state" (no query)
+  std::map<std::string, std::string> params;   ///< query parameters
+  std::string body;
+};
+
+/// One response: JSON ({"error": message} for every 4xx), or bytes with their content type.
+struct ApiResponse {
+  int status = 200;
+  std::string content_type = "application/json";
+  std::string body;
+  std::string filename;  ///< when set, sent as an attachment (downloads)
+};
+
+/// Limits and defaults of a server.
+struct ApiOptions {
+  std::size_t max_upload_bytes = std::size_t(512) << 20;  ///< a mesh upload at most
+  std::size_t max_json_bytes = std::size_t(64) << 20;     ///< a JSON body at most
+  int max_faces = 4'000'000;     ///< faces of an uploaded or generated mesh at most
+  int max_sessions = 64;         ///< browser tabs (sessions) kept; the least recently used idle one goes
+  int max_jobs = 2;              ///< jobs running at once over all sessions (429 beyond)
+  double job_time_limit_s = 900; ///< a job is cancelled after this long
+  double session_idle_s = 3600;  ///< a session unused this long is dropped
+  std::string initial_mesh;      ///< mesh named on the command line: every new session starts with it
+};
+
+class Api {
+ public:
+  explicit Api(ApiOptions options = {});
+  ~Api();  ///< cancels every job and waits for them
+  Api(const Api&) = delete;
+  Api& operator=(const Api&) = delete;
+
+  /// Routes one request. Never throws: bad requests get 4xx with {"error": "..."}.
+  ApiResponse handle(const ApiRequest& request);
+
+  /// Sessions alive and jobs running (for /api/health and the load test).
+  int sessions() const;
+  int running_jobs() const;
+
+  struct Session;  // per browser tab (defined in api.cpp)
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Resident set size of this process in bytes (from /proc/self/statm); 0 if unknown.
+std::size_t resident_bytes();
+/// Peak resident set size of this process in bytes (VmHWM); 0 if unknown.
+std::size_t peak_resident_bytes();
+
+}  // namespace uvbrush::server

@@ -1,0 +1,147 @@
+#include "uvbrush/server/http.h"
+
+#include <httplib.h>
+
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush::server {
+
+bool is_loopback(const std::string& host) {
+  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+}
+
+namespace {
+
+struct StaticFile {
+  std::string content_type, body;
+};
+
+std::string mime_of(const std::string& ext) {
+  static const std::map<std::string, std::string> m{
+      {".html", "text/html; charset=utf-8"}, {".js", "text/javascript"}, {".css", "text/css"},     {".json", "application/json"},
+      {".svg", "image/svg+xml"},             {".png", "image/png"},      {".ico", "image/x-icon"}, {".wasm", "application/wasm"},
+      {".map", "application/json"},          {".txt", "text/plain"}};
+  const auto it = m.find(ext);
+  return it == m.end() ? "application/octet-stream" : it->second;
+}
+
+// Every file under web_dir, keyed by its URL path ("/index.html", "/assets/app.js").
+std::map<std::string, StaticFile> read_web_dir(const std::string& dir) {
+  namespace fs = std::filesystem;
+  std::map<std::string, StaticFile> files;
+  if (dir.empty()) return files;
+  std::error_code ec;
+  if (!fs::is_directory(dir, ec)) throw IoError(dir + ": front-end folder does not exist (build it: bash tools/setup.sh demo)");
+  for (const auto& e : fs::recursive_directory_iterator(dir, ec)) {
+    if (!e.is_regular_file()) continue;
+    std::ifstream in(e.path(), std::ios::binary);
+    std::ostringstream s;
+    s << in.rdbuf();
+    const std::string rel = "/" + fs::relative(e.path(), dir).generic_string();
+    files[rel] = {mime_of(e.path().extension().string()), s.str()};
+  }
+  if (!files.count("/index.html")) throw IoError(dir + ": has no index.html");
+  return files;
+}
+
+const char* kNoFrontEnd =
+    "<!doctype html><meta charset=utf-8><title>uvbrush</title><p>The uvbrush API is running, but the web front end was "
+    "not built. Build it with <code>bash tools/setup.sh demo</code> (needs Node.js and npm) or pass "
+    "<code>--web-dir</code>.</p>";
+
+}  // namespace
+
+void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
+           const std::function<bool()>& stop_requested) {
+  const std::map<std::string, StaticFile> files = read_web_dir(http.web_dir);
+  Api api(api_options);
+  httplib::Server svr;
+  const int threads = std::max(2, http.threads);
+  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
+  svr.set_payload_max_length(std::max(api_options.max_upload_bytes, api_options.max_json_bytes) + 1024);
+  svr.set_read_timeout(http.read_timeout_s, 0);
+  svr.set_write_timeout(http.read_timeout_s, 0);
+  svr.set_keep_alive_timeout(2);
+
+  auto to_api = [&api](const httplib::Request& req, httplib::Response& res) {
+    ApiRequest a;
+    a.method = req.method;
+    a.path = req.path;
+    for (const auto& [k, v] : req.params) a.params[k] = v;
+    a.body = req.body;
+    const ApiResponse r = api.handle(a);
+    res.status = r.status;
+    if (!r.filename.empty()) res.set_header("Content-Disposition", "attachment; filename=\"" + r.filename + "\"");
+    res.set_header("Cache-Control", "no-store");
+    res.set_content(r.body, r.content_type.c_str());
+  };
+  for (const char* route : {R"(/api/.*)"}) {
+    svr.Get(route, to_api);
+    svr.Post(route, to_api);
+    svr.Put(route, to_api);
+    svr.Delete(route, to_api);
+    svr.Patch(route, to_api);
+  }
+  svr.Get(R"(/.*)", [&files](const httplib::Request& req, httplib::Response& res) {
+    const std::string path = req.path == "/" ? "/index.html" : req.path;
+    const auto it = files.find(path);
+    if (it == files.end()) {
+      if (files.empty() && path == "/index.html") return res.set_content(kNoFrontEnd, "text/html; charset=utf-8");
+      res.status = 404;
+      return res.set_content("not found", "text/plain");
+    }
+    if (path.rfind("/assets/", 0) == 0) res.set_header("Cache-Control", "max-age=31536000, immutable");
+    res.set_content(it->second.body, it->second.content_type.c_str());
+  });
+  // httplib's own 4xx/5xx (payload too large, bad request line) as JSON the UI can show.
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+    if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
+    const std::string msg = res.status == 413   ? "request too large (form-encoded bodies stop at 8 KiB: send application/json or application/octet-stream)"
+                            : res.status == 404 ? "not found"
+                            : res.status == 400 ? "malformed HTTP request (a POST needs a Content-Length)"
+                                                : "HTTP error " + std::to_string(res.status);
+    res.set_content(nlohmann::json{{"error", msg}}.dump(), "application/json");
+    return httplib::Server::HandlerResponse::Handled;
+  }));
+  svr.set_exception_handler([](const httplib::Request&, httplib::Response& res, std::exception_ptr ep) {
+    std::string msg = "internal error";
+    try {
+      std::rethrow_exception(ep);
+    } catch (const std::exception& e) {
+      msg += std::string(": ") + e.what();
+    } catch (...) {
+    }
+    res.status = 500;
+    res.set_content(nlohmann::json{{"error", msg}}.dump(), "application/json");
+  });
+
+  int port = http.port;
+  if (port == 0) {
+    port = svr.bind_to_any_port(http.host);
+    if (port < 0) throw IoError("cannot bind " + http.host + " to any port");
+  } else if (!svr.bind_to_port(http.host, port)) {
+    throw IoError("cannot listen on " + http.host + ":" + std::to_string(port) + " (in use, or not an address of this machine)");
+  }
+  std::thread watcher;
+  std::atomic<bool> done{false};
+  if (stop_requested)
+    watcher = std::thread([&] {
+      while (!done && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+      svr.stop();
+    });
+  if (on_listening) on_listening(port);
+  svr.listen_after_bind();
+  done = true;
+  if (watcher.joinable()) watcher.join();
+}
+
+}  // namespace uvbrush::server

@@ -18,6 +18,23 @@ const stats = {
   lastError: '',
 };
 (window as any).uvbrush = stats;
+/** Test hook: where face f's centroid appears on screen, if the face is visible there. */
+(stats as any).screenOfFace = (f: number): { x: number; y: number } | null => {
+  const F = model.faces, P = model.positions;
+  const c = new THREE.Vector3();
+  for (let k = 0; k < 3; ++k) c.add(new THREE.Vector3(P[3 * F[3 * f + k]], P[3 * F[3 * f + k] + 1], P[3 * F[3 * f + k] + 2]));
+  c.divideScalar(3).project(model.camera);
+  const r = model.canvas.getBoundingClientRect();
+  const x = r.left + ((c.x + 1) / 2) * r.width, y = r.top + ((1 - c.y) / 2) * r.height;
+  if (x < r.left + 4 || x > r.right - 4 || y < r.top + 4 || y > r.bottom - 4) return null;
+  const hit = model.pick(x, y);
+  return hit && hit.face === f ? { x, y } : null;
+};
+(stats as any).displayFacesOfInput = (ids: number[]): number[] => {
+  const want = new Set(ids), out: number[] = [];
+  for (let f = 0; f < faceInput.length; ++f) if (want.has(faceInput[f])) out.push(f);
+  return out;
+};
 
 const api = new Api();
 const model = new ModelView($<HTMLCanvasElement>('model'));
@@ -158,6 +175,7 @@ function paintAt(clientX: number, clientY: number): void {
       }
   if (changed.length) selectionChanged(changed);
   model.renderNow();
+  model.renderer.getContext().finish();  // the measured time includes drawing the frame
   stats.paintSegmentsMs.push(performance.now() - t0);
 }
 
@@ -206,13 +224,20 @@ async function runPreview(): Promise<void> {
   previewBusy = true;
   const t0 = performance.now();
   try {
-    const f: Frame = await api.postFrame('/api/preview', { strength: parseFloat($<HTMLInputElement>('strength').value) || 1, selection: selectionJson() });
+    const sel = selectionJson();
+    const t1 = performance.now();
+    const f: Frame = await api.postFrame('/api/preview', { strength: parseFloat($<HTMLInputElement>('strength').value) || 1, selection: sel });
+    const t2 = performance.now();
     maps.assisted = { uv: f.arrays.uv as Float32Array, stretch: f.arrays.stretch as Float32Array, metrics: f.header.metrics };
     state.assisted = f.header.metrics;
     delete state.remesh?.assisted;
     setWhich('assisted');
+    const t3 = performance.now();
     model.renderNow();
-    stats.previewMs.push(performance.now() - t0);
+    model.renderer.getContext().finish();
+    const t4 = performance.now();
+    stats.previewMs.push(t4 - t0);
+    (stats as any).previewParts = { selection: t1 - t0, request: t2 - t1, views: t3 - t2, render: t4 - t3 };
     stats.previews++;
     status(`preview ${Math.round(performance.now() - t0)} ms`);
   } catch (e) {

@@ -54,28 +54,34 @@ export class UvView {
       if (!list) groups.set(css, (list = []));
       list.push(f);
     }
-    for (const [css, faces] of groups) {
-      g.fillStyle = css;
+    // Paths of at most CHUNK triangles: one path of 13k sub-paths takes Chromium 10x longer to fill.
+    const CHUNK = 256;
+    const path = (faces: ArrayLike<number>, from: number, to: number) => {
       g.beginPath();
-      for (const f of faces) {
+      for (let i = from; i < to; ++i) {
+        const f = faces[i];
         g.moveTo(X(f, 0), Y(f, 0));
         g.lineTo(X(f, 1), Y(f, 1));
         g.lineTo(X(f, 2), Y(f, 2));
         g.closePath();
       }
-      g.fill();
+    };
+    for (const [css, faces] of groups) {
+      g.fillStyle = css;
+      for (let i = 0; i < faces.length; i += CHUNK) {
+        path(faces, i, Math.min(faces.length, i + CHUNK));
+        g.fill();
+      }
     }
     if (nf <= 200000) {
       g.strokeStyle = 'rgba(40,50,70,0.35)';
       g.lineWidth = 0.5 * dpr;
-      g.beginPath();
-      for (let f = 0; f < nf; ++f) {
-        g.moveTo(X(f, 0), Y(f, 0));
-        g.lineTo(X(f, 1), Y(f, 1));
-        g.lineTo(X(f, 2), Y(f, 2));
-        g.closePath();
+      const all = { length: nf } as ArrayLike<number>;
+      const ids = Array.from(all, (_, i) => i);
+      for (let i = 0; i < nf; i += CHUNK) {
+        path(ids, i, Math.min(nf, i + CHUNK));
+        g.stroke();
       }
-      g.stroke();
     }
   }
 }

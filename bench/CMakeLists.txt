@@ -8,3 +8,10 @@ if(CGAL_FOUND)
   target_link_libraries(uvbrush-bench PRIVATE CGAL::CGAL)
   target_compile_definitions(uvbrush-bench PRIVATE UVBRUSH_WITH_CGAL=1 CGAL_EIGEN3_ENABLED=1)
 endif()
+
+# uvbrush-loadtest: bounded load on a running `uvbrush serve` (tools/loadtest.sh starts one).
+add_executable(uvbrush-loadtest loadtest.cpp)
+target_link_libraries(uvbrush-loadtest PRIVATE uvbrush_io uvbrush_server)
+if(TARGET CLI11::CLI11)
+  target_link_libraries(uvbrush-loadtest PRIVATE CLI11::CLI11)
+endif()

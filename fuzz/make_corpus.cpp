@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   using namespace uvbrush;
   const fs::path root = argc > 1 ? argv[1] : "fuzz-corpus";
-  for (const char* d : {"obj", "off", "assimp_ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels"})
+  for (const char* d : {"obj", "off", "assimp_ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels", "server"})
     fs::create_directories(root / d);
   const TriMesh shapes[] = {generate_cube(1), generate_grid(2), generate_sphere(1), generate_torus(3)};
   int k = 0;
@@ -62,6 +62,25 @@ int main(int argc, char** argv) {
   const TriMesh cube = generate_cube(2);
   const ParamResult pc = parameterize(cube, {.grid = 5});
   io::write_obj((root / "uv_obj" / "cube.obj").string(), pc.mesh, &pc.uv);
+  // Server requests: route byte, method byte, "query\0body" (fuzz_server.cpp).
+  auto request = [&](const char* file, int route, int method, const std::string& query, const std::string& body) {
+    std::string bytes{static_cast<char>(route), static_cast<char>(method)};
+    bytes += query;
+    bytes += '\0';
+    bytes += body;
+    io::write_file_atomic((root / "server" / file).string(), bytes);
+  };
+  request("state", 0, 0, "", "");
+  request("load", 1, 1, "name=a.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n");
+  request("generate", 2, 1, "", R"({"shape":"torus","n":6})");
+  request("sharp", 4, 1, "", R"({"angle":30})");
+  request("selection", 5, 1, "", R"({"adjust":[1,2,3],"fixed":[9]})");
+  request("param", 6, 1, "", R"({"grid":33,"domain":"square"})");
+  request("assist", 7, 1, "", R"({"solver":"spring","selection":{"adjust":[0,1,2]}})");
+  request("remesh", 8, 1, "", R"({"which":"initial","grid":33})");
+  request("preview", 11, 1, "", R"({"strength":2,"selection":{"adjust":[4,5]}})");
+  request("uv", 12, 0, "which=initial", "");
+  request("export", 14, 0, "what=obj&which=initial", "");
   std::cout << "corpus written to " << root << "\n";
   return 0;
 }

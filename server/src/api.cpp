@@ -13,6 +13,8 @@
 #include <thread>
 #include <vector>
 
+#include <malloc.h>
+
 #include <nlohmann/json.hpp>
 
 #include "uvbrush/errors.h"
@@ -48,10 +50,14 @@ struct JobCancelled : std::runtime_error {
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
+// Messages echo what the client sent (names, parameters), which need not be UTF-8: invalid bytes
+// become U+FFFD instead of an exception (fuzz_server found this).
+std::string dump(const json& j) { return j.dump(-1, ' ', false, json::error_handler_t::replace); }
+
 ApiResponse json_response(const json& j, int status = 200) {
   ApiResponse r;
   r.status = status;
-  r.body = j.dump();
+  r.body = dump(j);
   return r;
 }
 
@@ -67,7 +73,7 @@ class Frame {
   void u32(const std::string& name, const std::vector<std::uint32_t>& a) { add(name, "u32", a.data(), a.size()); }
   void i32(const std::string& name, const std::vector<std::int32_t>& a) { add(name, "i32", a.data(), a.size()); }
   ApiResponse response() const {
-    std::string head = header_.dump();
+    std::string head = dump(header_);
     head.resize((head.size() + 3) / 4 * 4, ' ');
     std::string out = "UVBF";
     const std::uint32_t n = static_cast<std::uint32_t>(head.size());
@@ -342,8 +348,10 @@ struct Api::Impl {
   static RegionSets parse_selection(const Session& s, const json& sel) {
     RegionSets sets;
     try {
-      sets = io::parse_selection_json(sel.dump(), "selection");
+      sets = io::parse_selection_json(dump(sel), "selection");
     } catch (const IoError& e) {
+      throw HttpError(400, e.what());
+    } catch (const InvalidInput& e) {
       throw HttpError(400, e.what());
     }
     const int n = s.model->loaded.mesh.n_faces();
@@ -677,6 +685,23 @@ struct Api::Impl {
       const auto s = create_session();
       std::lock_guard lock(s->mutex);
       return json_response(state_json(*s));
+    }
+    if (p == "/api/session" && req.method == "DELETE") {
+      // A tab that closes gives its memory back (the UI sends this on pagehide).
+      std::shared_ptr<Session> gone;
+      {
+        const auto sp = find_session(req);
+        std::lock_guard lock(mutex);
+        sessions.erase(sp->id);
+        gone = sp;
+      }
+      {
+        std::lock_guard sl(gone->mutex);
+        if (gone->job.cancel) gone->job.cancel->store(true);
+      }
+      gone.reset();
+      ::malloc_trim(0);
+      return json_response({{"deleted", true}});
     }
     static const char* known[] = {"/api/state", "/api/load", "/api/generate", "/api/geometry", "/api/sharp", "/api/selection",
                                   "/api/jobs/param", "/api/jobs/assist", "/api/jobs/remesh", "/api/job", "/api/job/cancel",

@@ -1,6 +1,7 @@
 #include "uvbrush/server/http.h"
 
 #include <httplib.h>
+#include <sys/socket.h>
 
 #include <chrono>
 #include <filesystem>
@@ -58,19 +59,27 @@ const char* kNoFrontEnd =
     "not built. Build it with <code>bash tools/setup.sh demo</code> (needs Node.js and npm) or pass "
     "<code>--web-dir</code>.</p>";
 
+// cpp-httplib 0.11 listens with a backlog of 5: a burst of new connections overflows it and the
+// kernel drops SYNs (1 s retransmits, occasional resets). listen() again raises the backlog.
+class Server : public httplib::Server {
+ public:
+  void raise_backlog(int n) { ::listen(svr_sock_.load(), n); }
+};
+
 }  // namespace
 
 void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
            const std::function<bool()>& stop_requested) {
   const std::map<std::string, StaticFile> files = read_web_dir(http.web_dir);
   Api api(api_options);
-  httplib::Server svr;
+  Server svr;
   const int threads = std::max(2, http.threads);
   svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
   svr.set_payload_max_length(std::max(api_options.max_upload_bytes, api_options.max_json_bytes) + 1024);
   svr.set_read_timeout(http.read_timeout_s, 0);
   svr.set_write_timeout(http.read_timeout_s, 0);
-  svr.set_keep_alive_timeout(2);
+  svr.set_keep_alive_timeout(5);
+  svr.set_keep_alive_max_count(1000);
 
   auto to_api = [&api](const httplib::Request& req, httplib::Response& res) {
     ApiRequest a;
@@ -131,6 +140,7 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   } else if (!svr.bind_to_port(http.host, port)) {
     throw IoError("cannot listen on " + http.host + ":" + std::to_string(port) + " (in use, or not an address of this machine)");
   }
+  svr.raise_backlog(SOMAXCONN);
   std::thread watcher;
   std::atomic<bool> done{false};
   if (stop_requested)

@@ -12,7 +12,7 @@ struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                 ///< 0 = any free port
   std::string web_dir;             ///< the built front end (index.html, assets/); empty = none
-  int threads = 8;                 ///< request threads
+  int threads = 64;                ///< request threads (each keep-alive connection holds one while open)
   int read_timeout_s = 30;         ///< a client that stops sending mid-request is dropped after this
 };
 

@@ -1,0 +1,361 @@
+// API tests against a running `uvbrush serve` (the real HTTP server on a loopback port, in this
+// process), plus the hardening rules: limits, malformed bodies, path traversal, sessions per tab,
+// cancel, time limits, clients that disconnect mid-request, and a bounded load test.
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
+
+#include <atomic>
+#include <chrono>
+#include <future>
+#include <thread>
+
+#include <nlohmann/json.hpp>
+
+#include "test_meshes.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/server/http.h"
+
+// Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
+#include <httplib.h>
+
+namespace {
+
+using json = nlohmann::json;
+using namespace std::chrono_literals;
+
+const httplib::Headers kNone;
+const char* kBin = "application/octet-stream";
+const char* kJson = "application/json";
+
+class RunningServer {
+ public:
+  explicit RunningServer(uvbrush::server::ApiOptions api = {}, int read_timeout_s = 2) {
+    uvbrush::server::HttpOptions h;
+    h.port = 0;
+    h.threads = 16;
+    h.read_timeout_s = read_timeout_s;
+    std::promise<int> bound;
+    auto f = bound.get_future();
+    thread_ = std::thread([this, h, api, p = std::move(bound)]() mutable {
+      try {
+        uvbrush::server::serve(h, api, [&](int port) { p.set_value(port); }, [this] { return stop_.load(); });
+      } catch (...) {
+        p.set_exception(std::current_exception());
+      }
+    });
+    port_ = f.get();
+  }
+  ~RunningServer() {
+    stop_ = true;
+    thread_.join();
+  }
+  int port() const { return port_; }
+  httplib::Client client() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(120, 0);
+    return c;
+  }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::thread thread_;
+  int port_ = 0;
+};
+
+json body_json(const httplib::Result& r) {
+  EXPECT_TRUE(r) << "no response";
+  if (!r) return {};
+  return json::parse(r->body, nullptr, false);
+}
+
+std::string new_session(httplib::Client& c) {
+  const auto r = c.Post("/api/session", "", kJson);
+  EXPECT_TRUE(r && r->status == 200);
+  return body_json(r)["session"].get<std::string>();
+}
+
+json wait_job(httplib::Client& c, const std::string& s, double timeout_s = 120) {
+  const auto t0 = std::chrono::steady_clock::now();
+  for (;;) {
+    const json j = body_json(c.Get(("/api/job?session=" + s).c_str()));
+    if (j["state"] != "running") return j;
+    if (std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count() > timeout_s) return j;
+    std::this_thread::sleep_for(20ms);
+  }
+}
+
+void expect_error(const httplib::Result& r, int status, const std::string& needle) {
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, status) << r->body;
+  const json j = json::parse(r->body, nullptr, false);
+  ASSERT_TRUE(j.is_object()) << r->body;
+  ASSERT_TRUE(j.contains("error")) << r->body;
+  EXPECT_NE(j["error"].get<std::string>().find(needle), std::string::npos) << j["error"];
+}
+
+std::string cube_obj(int n) { return uvbrush::io::obj_text(uvbrush::generate_cube(n), nullptr); }
+
+}  // namespace
+
+TEST(Server, FullFlowOnAGeneratedCube) {
+  RunningServer srv;
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  auto r = c.Post(("/api/load" + q + "&name=cube.obj").c_str(), cube_obj(8), kBin);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(body_json(r)["model"]["faces"], 768);
+  r = c.Post(("/api/jobs/param" + q).c_str(), R"({"grid": 65})", kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  json job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_EQ(job["result"]["flipped"], 0);
+  EXPECT_LT(job["result"]["L2_stretch"].get<double>(), 1.4);
+
+  // Geometry frame: magic, header, arrays of the announced sizes.
+  r = c.Get(("/api/geometry" + q).c_str());
+  ASSERT_EQ(r->status, 200);
+  ASSERT_EQ(r->body.substr(0, 4), "UVBF");
+  std::uint32_t head = 0;
+  std::memcpy(&head, r->body.data() + 4, 4);
+  const json h = json::parse(r->body.substr(8, head));
+  std::size_t bytes = 0;
+  for (const auto& a : h["arrays"]) bytes += 4 * a["count"].get<std::size_t>();
+  EXPECT_EQ(r->body.size(), 8 + head + bytes);
+  EXPECT_EQ(h["faces"], 768);
+
+  // Paint the sharp edges, preview (spring), then the descent, then a remesh.
+  const json sharp = body_json(c.Post(("/api/sharp" + q).c_str(), R"({"angle": 30})", kJson));
+  ASSERT_GT(sharp["adjust"].size(), 100u);
+  r = c.Post(("/api/preview" + q).c_str(), json{{"selection", sharp}}.dump(), kJson);
+  ASSERT_EQ(r->status, 200) << r->body;
+  std::memcpy(&head, r->body.data() + 4, 4);
+  const json pm = json::parse(r->body.substr(8, head))["metrics"];
+  EXPECT_GT(pm["adjust"]["density_after"].get<double>(), 1.5);
+  EXPECT_EQ(pm["flipped"], 0);
+  r = c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", sharp}, {"sweeps", 5}}.dump(), kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_GT(job["result"]["adjust"]["density_after"].get<double>(), job["result"]["adjust"]["density_before"].get<double>());
+  EXPECT_EQ(job["result"]["flipped"], 0);
+  r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"which": "assisted", "grid": 65})", kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_EQ(job["result"]["genus"], 0);
+  EXPECT_EQ(job["result"]["boundary_loops"], 0);
+  EXPECT_TRUE(job["result"]["manifold"].get<bool>());
+  // A grid that does not fit the boundary quantum is refused with the reason.
+  expect_error(c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 64})", kJson), 400, "multiple");
+
+  // Exports parse with the library's own readers.
+  r = c.Get(("/api/export" + q + "&what=obj&which=assisted").c_str());
+  ASSERT_EQ(r->status, 200);
+  EXPECT_NE(r->get_header_value("Content-Disposition").find("cube_assisted.obj"), std::string::npos);
+  const uvbrush::io::LoadedMesh exported = uvbrush::io::parse_obj(r->body, "export");
+  ASSERT_TRUE(exported.uv.has_value());
+  EXPECT_EQ(exported.mesh.n_faces(), 768);
+  r = c.Get(("/api/export" + q + "&what=gi_png&which=assisted").c_str());
+  ASSERT_EQ(r->status, 200);
+  EXPECT_EQ(r->body.substr(1, 3), "PNG");
+  r = c.Get(("/api/export" + q + "&what=remesh&which=assisted").c_str());
+  EXPECT_EQ(uvbrush::io::parse_obj(r->body, "remesh").mesh.n_faces(), 2 * 64 * 64);
+  r = c.Get(("/api/export" + q + "&what=selection").c_str());
+  EXPECT_EQ(json::parse(r->body)["adjust"].size(), sharp["adjust"].size());
+  expect_error(c.Get(("/api/export" + q + "&what=passwd").c_str()), 400, "what");
+}
+
+TEST(Server, RejectsMalformedRequestsWithJsonErrors) {
+  uvbrush::server::ApiOptions o;
+  o.max_upload_bytes = 200'000;
+  o.max_faces = 5000;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  expect_error(c.Get("/api/nope"), 404, "no such route");
+  expect_error(c.Get("/api/state"), 400, "missing ?session=");
+  expect_error(c.Get("/api/state?session=0123"), 404, "unknown session");
+  expect_error(c.Get(("/api/load" + q).c_str()), 405, "not allowed");
+  expect_error(c.Post(("/api/jobs/param" + q).c_str(), "{}", kJson), 409, "no mesh loaded");
+  expect_error(c.Post(("/api/generate" + q).c_str(), "{not json", kJson), 400, "malformed JSON");
+  expect_error(c.Post(("/api/generate" + q).c_str(), "[1,2]", kJson), 400, "must be an object");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"cube","n":"7"})", kJson), 400, "n: must be a number");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"klein"})", kJson), 400, "not one of");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"n": 1e9})", kJson), 400, "outside");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"n": 2.5})", kJson), 400, "integer");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"cube","rm":"-rf"})", kJson), 400, "unknown key 'rm'");
+  expect_error(c.Post(("/api/generate" + q).c_str(), R"({"n": 40})", kJson), 413, "at most 5000");
+  // Uploads: format from the name only, no paths, the size limit, broken content.
+  expect_error(c.Post(("/api/load" + q + "&name=cube.exe").c_str(), "MZ", kBin), 422, "unknown mesh format");
+  expect_error(c.Post(("/api/load" + q).c_str(), cube_obj(2), kBin), 400, "name");
+  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "", kBin), 422, "empty");
+  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), std::string(300'000, 'v'), kBin), 413, "too large");
+  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "v 0 0 0\nv 1 0 0\nf 1 2 3\n", kBin), 422, "x.obj");
+  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 1 2 4\nf 1 2 3\n", kBin), 422, "invalid input");
+  auto r = c.Post(("/api/load" + q + "&name=../../etc/cube.obj").c_str(), cube_obj(4), kBin);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(body_json(r)["model"]["name"], "cube.obj");  // a name, never a path
+  // Selections: ids in range, known keys only.
+  expect_error(c.Post(("/api/selection" + q).c_str(), R"({"adjust":[0, 99999]})", kJson), 400, "out of range");
+  expect_error(c.Post(("/api/selection" + q).c_str(), R"({"adjust":[-1]})", kJson), 400, "selection");
+  expect_error(c.Post(("/api/selection" + q).c_str(), R"({"adjust":[1.5]})", kJson), 400, "selection");
+  expect_error(c.Post(("/api/selection" + q).c_str(), R"({"paint":[1]})", kJson), 400, "paint");
+  expect_error(c.Post(("/api/jobs/assist" + q).c_str(), "{}", kJson), 409, "initial map first");
+  expect_error(c.Post(("/api/preview" + q).c_str(), "{}", kJson), 409, "initial map first");
+  expect_error(c.Get(("/api/uv" + q + "&which=both").c_str()), 400, "which");
+  // Not UTF-8 in a parameter echoed by the message (fuzz_server): still a JSON answer.
+  expect_error(c.Get(("/api/export" + q + "&what=%FF%FEobj").c_str()), 400, "what");
+  ASSERT_EQ(c.Post(("/api/load" + q + "&name=%FF%FE.obj").c_str(), cube_obj(2), kBin)->status, 200);
+  EXPECT_TRUE(body_json(c.Get(("/api/state" + q).c_str())).is_object());
+  // Form-encoded bodies are capped by cpp-httplib; the message says what to do instead.
+  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), std::string(20000, 'a'), "application/x-www-form-urlencoded"), 413,
+               "application/octet-stream");
+}
+
+TEST(Server, NoPathReachesTheFileSystem) {
+  RunningServer srv;
+  auto c = srv.client();
+  for (const char* p : {"/../../../../etc/passwd", "/%2e%2e/%2e%2e/%2e%2e/etc/passwd", "/assets/../../../etc/passwd",
+                        "/..%2f..%2f..%2fetc%2fpasswd", "/etc/passwd", "//etc/passwd", "/api/../../etc/passwd"}) {
+    const auto r = c.Get(p);
+    if (!r) continue;  // httplib may refuse the request line outright
+    EXPECT_GE(r->status, 400) << p;
+    EXPECT_EQ(r->body.find("root:"), std::string::npos) << p;
+  }
+  const auto r = c.Get("/");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);  // the front end (or the notice that it is not built)
+}
+
+TEST(Server, EachTabKeepsItsOwnState) {
+  RunningServer srv;
+  auto c = srv.client();
+  const std::string a = new_session(c), b = new_session(c);
+  ASSERT_NE(a, b);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + a).c_str(), R"({"shape":"torus","n":12})", kJson)->status, 200);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + b).c_str(), R"({"shape":"cube","n":3})", kJson)->status, 200);
+  EXPECT_EQ(body_json(c.Get(("/api/state?session=" + a).c_str()))["model"]["genus"], 1);
+  EXPECT_EQ(body_json(c.Get(("/api/state?session=" + b).c_str()))["model"]["genus"], 0);
+  ASSERT_EQ(c.Post(("/api/jobs/param?session=" + a).c_str(), "{}", kJson)->status, 202);
+  EXPECT_EQ(wait_job(c, a)["state"], "done");
+  EXPECT_TRUE(body_json(c.Get(("/api/state?session=" + b).c_str()))["initial"].is_null());
+  ASSERT_EQ(c.Delete(("/api/session?session=" + a).c_str())->status, 200);
+  expect_error(c.Get(("/api/state?session=" + a).c_str()), 404, "unknown session");
+  EXPECT_EQ(body_json(c.Get(("/api/state?session=" + b).c_str()))["model"]["faces"], 108);
+}
+
+TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
+  uvbrush::server::ApiOptions o;
+  o.max_jobs = 1;
+  o.job_time_limit_s = 30;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const std::string s = new_session(c), t = new_session(c);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"torus","n":160})", kJson)->status, 200);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + t).c_str(), R"({"shape":"cube","n":4})", kJson)->status, 200);
+  ASSERT_EQ(c.Post(("/api/jobs/param?session=" + s).c_str(), "{}", kJson)->status, 202);
+  // One job at a time here: a second one elsewhere is told to wait; a second in the tab, too.
+  expect_error(c.Post(("/api/jobs/param?session=" + t).c_str(), "{}", kJson), 429, "busy");
+  expect_error(c.Post(("/api/jobs/param?session=" + s).c_str(), "{}", kJson), 409, "running");
+  std::this_thread::sleep_for(300ms);
+  const auto t0 = std::chrono::steady_clock::now();
+  ASSERT_EQ(c.Post(("/api/job/cancel?session=" + s).c_str(), "{}", kJson)->status, 200);
+  const json j = wait_job(c, s, 60);
+  EXPECT_EQ(j["state"], "cancelled") << j.dump();
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 20.0);
+  // A new job starts right after.
+  ASSERT_EQ(c.Post(("/api/jobs/param?session=" + t).c_str(), "{}", kJson)->status, 202);
+  EXPECT_EQ(wait_job(c, t)["state"], "done");
+
+  uvbrush::server::ApiOptions limited;
+  limited.job_time_limit_s = 0.2;
+  RunningServer srv2(limited);
+  auto c2 = srv2.client();
+  const std::string u = new_session(c2);
+  ASSERT_EQ(c2.Post(("/api/generate?session=" + u).c_str(), R"({"shape":"torus","n":160})", kJson)->status, 200);
+  ASSERT_EQ(c2.Post(("/api/jobs/param?session=" + u).c_str(), "{}", kJson)->status, 202);
+  const json k = wait_job(c2, u, 60);
+  EXPECT_EQ(k["state"], "cancelled");
+  EXPECT_NE(k.value("error", "").find("time limit"), std::string::npos) << k.dump();
+}
+
+TEST(Server, SurvivesClientsThatDisconnectMidRequest) {
+  RunningServer srv({}, 1);
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  auto raw = [&](const std::string& bytes, bool wait_reply) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(srv.port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    ASSERT_EQ(::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL), static_cast<ssize_t>(bytes.size()));
+    if (wait_reply) {
+      char buf[256];
+      (void)::recv(fd, buf, sizeof buf, 0);
+    }
+    ::close(fd);
+  };
+  // Headers promising 10 MB, 100 bytes sent, then gone.
+  raw("POST /api/load?session=" + s + "&name=a.obj HTTP/1.1\r\nHost: x\r\nContent-Type: application/octet-stream\r\nContent-Length: 10000000\r\n\r\n" +
+          std::string(100, 'v'), false);
+  // Half a request line; a garbage request; a request whose reply is never read.
+  raw("GET /api/sta", false);
+  raw("\x16\x03\x01 not http at all\r\n\r\n", true);
+  raw("GET /api/geometry?session=" + s + " HTTP/1.1\r\nHost: x\r\n\r\n", false);
+  // A big download dropped after the first bytes.
+  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"sphere","n":60})", kJson)->status, 200);
+  raw("GET /api/geometry?session=" + s + " HTTP/1.1\r\nHost: x\r\n\r\n", true);
+  std::this_thread::sleep_for(1500ms);  // past the read timeout
+  const auto h = c.Get("/api/health");
+  ASSERT_TRUE(h);
+  EXPECT_EQ(h->status, 200);
+  EXPECT_EQ(body_json(c.Get(("/api/state?session=" + s).c_str()))["model"]["faces"], 8 * 60 * 60);
+}
+
+TEST(Server, BoundedLoadTestHasNoServerErrors) {
+  uvbrush::server::ApiOptions o;
+  o.max_jobs = 4;
+  RunningServer srv(o);
+  const std::string cube = cube_obj(6);
+  std::atomic<int> requests{0}, server_errors{0}, transport_errors{0}, busy{0};
+  std::vector<std::thread> clients;
+  for (int k = 0; k < 8; ++k)
+    clients.emplace_back([&, k] {
+      auto c = srv.client();
+      auto count = [&](const httplib::Result& r) {
+        ++requests;
+        if (!r) return ++transport_errors, -1;
+        if (r->status >= 500) ++server_errors;
+        if (r->status == 429) ++busy;
+        return r->status;
+      };
+      const auto sr = c.Post("/api/session", "", kJson);
+      count(sr);
+      if (!sr || sr->status != 200) return;
+      const std::string s = json::parse(sr->body)["session"];
+      for (int i = 0; i < 20; ++i) {
+        switch ((i + k) % 5) {
+          case 0: count(c.Post(("/api/load?session=" + s + "&name=c.obj").c_str(), cube, kBin)); break;
+          case 1: count(c.Post(("/api/jobs/param?session=" + s).c_str(), "{}", kJson)); break;
+          case 2: count(c.Get(("/api/job?session=" + s).c_str())); break;
+          case 3: count(c.Post(("/api/preview?session=" + s).c_str(), R"({"selection":{"adjust":[1,2,3,4,5,6]}})", kJson)); break;
+          default: count(c.Post(("/api/generate?session=" + s).c_str(), "{broken", kJson)); break;
+        }
+      }
+      count(c.Delete(("/api/session?session=" + s).c_str()));
+    });
+  for (auto& t : clients) t.join();
+  EXPECT_EQ(requests.load(), 8 * 22);
+  EXPECT_EQ(server_errors.load(), 0);
+  EXPECT_EQ(transport_errors.load(), 0);
+  auto c = srv.client();
+  const json h = body_json(c.Get("/api/health"));
+  EXPECT_EQ(h["sessions"], 0);
+}

@@ -15,4 +15,7 @@ int param_bench(const std::vector<std::string>& meshes, int repeats);
 /// `uvbrush-bench assist [MESHES...]`: spring re-solve and 10 descent sweeps (default: fandisk).
 int assist_bench(const std::vector<std::string>& meshes, int repeats);
 
+/// `uvbrush-bench scale [--sizes 10k,100k,1M] [--family torus|armadillo]`: the pipeline stage by stage.
+int scale_bench(const std::vector<std::string>& args);
+
 }  // namespace uvbrush::bench

@@ -12,10 +12,18 @@
 
 int main(int argc, char** argv) {
   uvbrush::tune_allocator_for_factorizations();
+  if (argc >= 2 && std::strcmp(argv[1], "scale") == 0) {
+    try {
+      return uvbrush::bench::scale_bench(std::vector<std::string>(argv + 2, argv + argc));
+    } catch (const std::exception& e) {
+      std::cerr << "uvbrush-bench: " << e.what() << "\n";
+      return 1;
+    }
+  }
   const bool param = argc >= 2 && std::strcmp(argv[1], "param") == 0;
   const bool assist = argc >= 2 && std::strcmp(argv[1], "assist") == 0;
   if (!param && !assist) {
-    std::cerr << "usage: uvbrush-bench param|assist [--repeats N] [MESH...]\n";
+    std::cerr << "usage: uvbrush-bench param|assist [--repeats N] [MESH...] | scale [--sizes 10k,100k,1M]\n";
     return 2;
   }
   int repeats = 3;

@@ -28,9 +28,22 @@ struct Samples {
   size_t first_area = 0;
 };
 
+// A small counter-based RNG (SplitMix64): one stream per face, cheap to start, so the sample set
+// does not depend on the thread count (a std::mt19937_64 per face cost more than the queries).
+struct SplitMix {
+  std::uint64_t state;
+  std::uint64_t next() {
+    std::uint64_t z = (state += 0x9E3779B97F4A7C15ull);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    return z ^ (z >> 31);
+  }
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+};
+
 // Metro's sampling: every vertex, points along every edge (about a tenth of the budget, by
 // length), and area-uniform points on the faces, stratified by cumulative area so that each face
-// gets its share; per-face RNG streams keep the set independent of the thread count.
+// gets its share. Counts come from serial prefix sums; the points are written in parallel.
 Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_area, std::uint64_t seed) {
   Samples s;
   std::vector<char> vused(m.n_vertices(), 0);
@@ -38,61 +51,85 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
     for (int k = 0; k < 3; ++k) vused[m.F(f, k)] = 1;
   for (int v = 0; v < m.n_vertices(); ++v)
     if (vused[v]) s.points.push_back(m.V.row(v));
-  double total_edge = 0, total_area = 0;
-  for (int f : faces)
-    for (int k = 0; k < 3; ++k) total_edge += (m.V.row(m.F(f, k)) - m.V.row(m.F(f, (k + 1) % 3))).norm() / 2;
-  std::vector<double> area(faces.size());
-  for (size_t i = 0; i < faces.size(); ++i) {
-    const int f = faces[i];
-    area[i] = 0.5 * (Eigen::Vector3d(m.V.row(m.F(f, 1)) - m.V.row(m.F(f, 0))))
-                        .cross(Eigen::Vector3d(m.V.row(m.F(f, 2)) - m.V.row(m.F(f, 0))))
-                        .norm();
-    total_area += area[i];
-  }
-  const double edge_step = total_edge > 0 ? total_edge / std::max(1L, n_area / 10) : 1;
-  for (int f : faces)
-    for (int k = 0; k < 3; ++k) {  // each interior edge is visited from both faces: half each
-      const Eigen::Vector3d a = m.V.row(m.F(f, k)), b = m.V.row(m.F(f, (k + 1) % 3));
-      const int cnt = static_cast<int>((a - b).norm() / 2 / edge_step);
-      for (int i = 1; i <= cnt; ++i) s.points.push_back(a + (b - a) * (double(i) / (2 * cnt + 1)));
+  const size_t nf = faces.size();
+  std::vector<double> area(nf), half_edges(nf);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nf, 4096), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const int f = faces[i];
+      const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+      area[i] = 0.5 * (b - a).cross(c - a).norm();
+      half_edges[i] = ((a - b).norm() + (b - c).norm() + (c - a).norm()) / 2;
     }
-  s.first_area = s.points.size();
+  });
+  double total_edge = 0, total_area = 0;
+  for (size_t i = 0; i < nf; ++i) total_edge += half_edges[i], total_area += area[i];
+  const double edge_step = total_edge > 0 ? total_edge / std::max(1L, n_area / 10) : 1;
+  // Per face: edge samples (each interior edge is visited from both faces: half each) and area samples.
+  std::vector<size_t> edge_at(nf + 1, 0), area_at(nf + 1, 0);
   double cum = 0;
   long taken = 0;
-  for (size_t i = 0; i < faces.size(); ++i) {
+  auto edge_count = [&](const Eigen::Vector3d& a, const Eigen::Vector3d& b) { return static_cast<int>((a - b).norm() / 2 / edge_step); };
+  for (size_t i = 0; i < nf; ++i) {
+    const int f = faces[i];
+    int ec = 0;
+    for (int k = 0; k < 3; ++k) ec += edge_count(m.V.row(m.F(f, k)), m.V.row(m.F(f, (k + 1) % 3)));
+    edge_at[i + 1] = edge_at[i] + static_cast<size_t>(ec);
     cum += area[i];
     const long upto = total_area > 0 ? std::lround(cum / total_area * n_area) : 0;
-    const long cnt = upto - taken;
+    area_at[i + 1] = area_at[i] + static_cast<size_t>(upto - taken);
     taken = upto;
-    std::mt19937_64 rng(seed * 0x9E3779B97F4A7C15ull + static_cast<std::uint64_t>(faces[i]));
-    std::uniform_real_distribution<double> U(0.0, 1.0);
-    const int f = faces[i];
-    const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
-    for (long j = 0; j < cnt; ++j) {
-      double r1 = U(rng), r2 = U(rng);
-      if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
-      s.points.push_back(a + r1 * (b - a) + r2 * (c - a));
-    }
   }
+  const size_t base = s.points.size();
+  s.first_area = base + edge_at[nf];
+  s.points.resize(s.first_area + area_at[nf]);
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, nf, 1024), [&](const tbb::blocked_range<size_t>& r) {
+    for (size_t i = r.begin(); i != r.end(); ++i) {
+      const int f = faces[i];
+      size_t e = base + edge_at[i];
+      for (int k = 0; k < 3; ++k) {
+        const Eigen::Vector3d a = m.V.row(m.F(f, k)), b = m.V.row(m.F(f, (k + 1) % 3));
+        const int cnt = edge_count(a, b);
+        for (int j = 1; j <= cnt; ++j) s.points[e++] = a + (b - a) * (double(j) / (2 * cnt + 1));
+      }
+      SplitMix rng{seed * 0x9E3779B97F4A7C15ull ^ (static_cast<std::uint64_t>(f) * 0xD1B54A32D192ED03ull)};
+      const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
+      for (size_t j = s.first_area + area_at[i]; j < s.first_area + area_at[i + 1]; ++j) {
+        double r1 = rng.uniform(), r2 = rng.uniform();
+        if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
+        s.points[j] = a + r1 * (b - a) + r2 * (c - a);
+      }
+    }
+  });
   return s;
 }
 
 OneSidedDistance measure(const Samples& s, const TriMesh& to) {
-  std::vector<Triangle> tris;
-  tris.reserve(to.n_faces());
-  for (int f = 0; f < to.n_faces(); ++f) {
+  std::vector<Triangle> tris(static_cast<size_t>(to.n_faces()));
+  std::vector<char> keep(tris.size());
+  tbb::parallel_for(0, to.n_faces(), [&](int f) {
     const auto p = [&](int k) { return K::Point_3(to.V(to.F(f, k), 0), to.V(to.F(f, k), 1), to.V(to.F(f, k), 2)); };
-    Triangle t(p(0), p(1), p(2));
-    if (!t.is_degenerate()) tris.push_back(t);
-  }
+    tris[f] = Triangle(p(0), p(1), p(2));
+    keep[f] = !tris[f].is_degenerate();
+  });
+  size_t n = 0;
+  for (size_t f = 0; f < tris.size(); ++f)
+    if (keep[f]) tris[n++] = tris[f];
+  tris.resize(n);
   if (tris.empty()) throw InvalidInput("hausdorff: target mesh has no non-degenerate triangle");
   Tree tree(tris.begin(), tris.end());
-  tree.accelerate_distance_queries();
+  tree.build();
   std::vector<double> d(s.points.size());
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, s.points.size(), 1024), [&](const tbb::blocked_range<size_t>& r) {
+  // Consecutive samples lie close together (same face, neighbouring faces): the previous closest
+  // point is a good hint and prunes most of the tree walk. The distance found does not depend on
+  // the hint, so the figures do not depend on the thread count or the blocks.
+  tbb::parallel_for(tbb::blocked_range<size_t>(0, s.points.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+    const Eigen::Vector3d& q0 = s.points[r.begin()];
+    K::Point_3 hint = tree.closest_point(K::Point_3(q0.x(), q0.y(), q0.z()), tris.front().vertex(0));
     for (size_t i = r.begin(); i != r.end(); ++i) {
       const Eigen::Vector3d& q = s.points[i];
-      d[i] = std::sqrt(tree.squared_distance(K::Point_3(q.x(), q.y(), q.z())));
+      const K::Point_3 p(q.x(), q.y(), q.z());
+      hint = tree.closest_point(p, hint);
+      d[i] = std::sqrt(CGAL::squared_distance(p, hint));
     }
   });
   OneSidedDistance o;

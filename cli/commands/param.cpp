@@ -42,7 +42,7 @@ void add_param(CLI::App& app, Action& action) {
     int max_iterations = 30, corner_candidates = 1;
     double eta = 0.5;
     bool no_damping = false;
-    int max_augment = 50, grid = 257;
+    int max_augment = 50, augment_rounds = CutOptions{}.augment_iterations, grid = 257;
     bool augment = false, no_augment = false, no_insert = false;
   };
   auto a = std::make_shared<Args>();
@@ -61,6 +61,7 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("--grid", a->grid, "geometry-image size n the boundary is quantised for (G = n - 1)")
       ->check(CLI::Range(2, 4194305));
   cmd->add_option("--max-augment", a->max_augment, "cut augmentation steps at most")->check(CLI::Range(0, 10000));
+  cmd->add_option("--augment-rounds", a->augment_rounds, "Yoshizawa rounds of each circle map inside the augmentation")->check(CLI::Range(0, 100));
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
   cmd->add_flag("--no-insert", a->no_insert, "fail instead of splitting chords the square cannot avoid");
@@ -81,6 +82,7 @@ void add_param(CLI::App& app, Action& action) {
       o.stretch.backend = parse_lu_backend(a->backend);
       o.corner_candidates = a->corner_candidates;
       o.cut.max_augment = a->max_augment;
+      o.cut.augment_iterations = a->augment_rounds;
       o.grid = a->grid;
       o.allow_insertion = !a->no_insert;
       o.cut.augment = a->augment ? 1 : a->no_augment ? 0 : -1;

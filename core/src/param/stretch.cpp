@@ -96,14 +96,18 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     check_valid(disk, uv, "minimize_stretch");
     const double l2 = map_l2(disk, uv);
     ++r.rounds;
-    const bool accept = l2 < r.l2_stretch * (1 - o.relative_tolerance);
+    const bool accept = l2 < r.l2_stretch;
     if (o.on_round) o.on_round(k, l2, accept);
     if (accept) {
+      // Keep any drop; stop once a round gains less than the tolerance (the tail of the
+      // sequence costs one factorisation per round for a few 1e-4 of L2, README).
+      const bool converged = l2 > r.l2_stretch * (1 - o.relative_tolerance);
       r.uv = uv;
       r.weights = trial;
       r.l2_stretch = l2;
       r.l2_history.push_back(l2);
       ++r.accepted_rounds;
+      if (converged) break;
     } else if (o.damping && eta / 2 >= 1.0 / 16) {
       eta /= 2;  // a damped step from the accepted weights (measured: lowers L2 further)
     } else {

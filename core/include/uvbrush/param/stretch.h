@@ -18,7 +18,10 @@ struct StretchOptions {
   int max_iterations = 30;   ///< reweighting rounds (0 = plain convex-combination map); >= 0
   double eta = 0.5;          ///< exponent of the reweighting w_ij / sigma_j^eta; (0, 1]
   bool damping = true;       ///< on a stretch rise halve eta and retry (down to 1/16) instead of stopping
-  double relative_tolerance = 1e-6;  ///< accept a round only if L2 drops by more than this fraction
+  /// Stop after a round that lowers L2 by less than this fraction (a round that raises it is
+  /// retried damped). 1e-3 by measurement: the rounds after that gain < 0.5% of L2 at ~40% of
+  /// the solves on large meshes (README "Performance").
+  double relative_tolerance = 1e-3;
   LuBackend backend = LuBackend::Umfpack;
   /// Called after each solve (round, L2 stretch of that solve, accepted?). Optional.
   std::function<void(int, double, bool)> on_round = {};

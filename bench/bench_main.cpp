@@ -1,7 +1,9 @@
 // uvbrush-bench: prints tables of timings and quality. Usage:
 //   uvbrush-bench param [--repeats N] [mesh files...]   (default: camelhead, face, lilium)
 //   uvbrush-bench assist [--repeats N] [mesh files...]  (default: fandisk)
+#include <algorithm>
 #include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <string>
 #include <vector>
@@ -32,8 +34,12 @@ int main(int argc, char** argv) {
     if (std::strcmp(argv[i], "--repeats") == 0 && i + 1 < argc) repeats = std::max(1, std::atoi(argv[++i]));
     else meshes.emplace_back(argv[i]);
   }
-  if (meshes.empty() && param)
-    for (const char* m : {"camelhead.off", "face.obj", "lilium.obj"}) meshes.push_back(std::string(UVBRUSH_MESH_DIR) + "/" + m);
+  if (meshes.empty() && param)  // every shared mesh (the non-manifold ones are reported as skipped)
+    for (const auto& e : std::filesystem::directory_iterator(UVBRUSH_MESH_DIR)) {
+      const std::string ext = e.path().extension().string();
+      if (ext == ".obj" || ext == ".off" || ext == ".ply" || ext == ".stl") meshes.push_back(e.path().string());
+    }
+  std::sort(meshes.begin(), meshes.end());
   if (meshes.empty() && assist) meshes.push_back(std::string(UVBRUSH_MESH_DIR) + "/fandisk.obj");
   try {
     return param ? uvbrush::bench::param_bench(meshes, repeats) : uvbrush::bench::assist_bench(meshes, repeats);

@@ -30,7 +30,11 @@
 #include <CGAL/Surface_mesh_parameterization/IO/File_off.h>
 #include <CGAL/Surface_mesh_parameterization/Iterative_authalic_parameterizer_3.h>
 #include <CGAL/Surface_mesh_parameterization/Mean_value_coordinates_parameterizer_3.h>
+#include <CGAL/Surface_mesh_parameterization/ARAP_parameterizer_3.h>
+#include <CGAL/Surface_mesh_parameterization/LSCM_parameterizer_3.h>
 #endif
+#include "uvbrush/cut/cut_to_disk.h"
+#include "uvbrush/mesh/validate.h"
 
 namespace uvbrush::bench {
 namespace {
@@ -141,8 +145,18 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
             << "uvbrush yoshizawa / this row\n";
   for (const std::string& path : meshes) {
     const io::LoadedMesh in = io::load_mesh(path);
-    const Connectivity c0(in.mesh.F, in.mesh.n_vertices());
-    const Disk d = disk_from_mesh(in.mesh, c0);
+    RepairResult prepared;
+    try {
+      prepared = prepare_mesh(in.mesh);
+    } catch (const std::exception& e) {
+      std::cout << "\n" << std::filesystem::path(path).filename().string() << ": skipped (" << e.what() << ")\n";
+      continue;
+    }
+    const Connectivity c0(prepared.mesh.F, prepared.mesh.n_vertices());
+    const bool is_disk = c0.n_components() == 1 && c0.n_boundary_loops() == 1 && c0.euler_characteristic() == 1;
+    // A mesh that is not a disk is cut by uvbrush's surgery first; every method then maps the
+    // same disk (and the fixed-border ones the same square border).
+    const Disk d = is_disk ? disk_from_mesh(prepared.mesh, c0) : cut_to_disk(prepared.mesh, c0).disk;
     const Connectivity conn(d.mesh.F, d.mesh.n_vertices());
     const BoundaryUv border = square_boundary(d.mesh, conn, d.loop);
     Eigen::MatrixX2d border_per_vertex = Eigen::MatrixX2d::Zero(d.mesh.n_vertices(), 2);
@@ -243,10 +257,34 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
       rows.push_back(r);
       rows.push_back(r2);
     }
+    // Free-border methods on the same disk (their own border: two pinned vertices).
+    auto add_free = [&](const std::string& name, auto make) {
+      std::string note;
+      Row r = measure(name, d.mesh, d.mesh.n_faces() > 50000 ? 1 : repeats, [&] {
+        SurfaceMesh sm = to_cgal(d.mesh);
+        auto p = make();
+        using P = decltype(p);
+        return run_cgal(sm, p, &note, [](SurfaceMesh& m, P& q, auto bhd, auto uvmap, auto vimap, auto vpmap) {
+          return q.parameterize(m, bhd, uvmap, vimap, vpmap);
+        });
+      });
+      r.note = (note.empty() ? "" : note + ", ") + "free border";
+      rows.push_back(r);
+    };
+    add_free("CGAL LSCM", [] { return SMP::LSCM_parameterizer_3<SurfaceMesh>(); });
+    add_free("CGAL ARAP", [] { return SMP::ARAP_parameterizer_3<SurfaceMesh>(); });
 #else
     std::cout << "(built without CGAL: no comparison rows)\n";
 #endif
-    print(std::filesystem::path(path).filename().string(), d.mesh.n_faces(), rows, ours);
+    print(std::filesystem::path(path).filename().string() + (is_disk ? "" : " (cut by uvbrush)"), d.mesh.n_faces(), rows, ours);
+#ifdef UVBRUSH_WITH_CGAL
+    for (const Row& r : rows)
+      if (r.method == "  without the writes")
+        std::cout << "RATIO " << std::filesystem::path(path).filename().string() << ": yoshizawa vs CGAL iterative authalic: "
+                  << std::fixed << std::setprecision(1) << r.ms / ours.ms << "x faster, L2 " << std::setprecision(4) << ours.l2
+                  << " vs " << r.l2 << (ours.l2 < r.l2 ? " (lower)" : " (HIGHER)") << (r.flipped ? ", CGAL flips " + std::to_string(r.flipped) : "")
+                  << "\n" << std::defaultfloat;
+#endif
   }
   return 0;
 }

@@ -5,6 +5,7 @@
 // surface is not a surface of revolution; armadillo: ../shared/meshes/armadillo.obj midpoint-
 // subdivided until it has at least the size (86k, 345k, 1.38M faces).
 #include <fcntl.h>
+#include <malloc.h>
 #include <sys/resource.h>
 #include <unistd.h>
 
@@ -132,8 +133,11 @@ int scale_bench(const std::vector<std::string>& args) {
       return 2;
     }
   }
-  const std::vector<std::string> names{"load",   "validate",      "cut",          "boundary", "yoshizawa",
-                                       "spring", "spring_first", "descent10",    "remesh512", "hausdorff"};
+  const std::vector<std::string> names{"load",      "validate",  "cut",           "boundary",       "yoshizawa", "spring_first",
+                                       "descent10", "remesh512", "hausdorff",     "spring",         "spring_preview"};
+  // The pipeline: every stage once (the spring assist's first call included); "spring" and
+  // "spring_preview" are the repeated calls of the live preview, not part of it.
+  const std::vector<std::string> pipeline{"load", "validate", "cut", "boundary", "yoshizawa", "spring_first", "descent10", "remesh512", "hausdorff"};
   nlohmann::json out = nlohmann::json::array();
   const std::string tmp = (std::filesystem::temp_directory_path() / ("uvbrush-scale-" + std::to_string(::getpid()) + ".obj")).string();
   if (!as_json)
@@ -152,7 +156,7 @@ int scale_bench(const std::vector<std::string>& args) {
     std::map<std::string, Stage> st;
     double total_ms = 0;
     int faces = 0;
-    double l2 = 0, density = 0, hmean = 0;
+    double l2 = 0, density = 0, preview_density = 0, hmean = 0;
     for (int r = 0; r < reps; ++r) {
       double t_total = now_ms();
       auto timed = [&](const std::string& name, auto&& f) {
@@ -199,6 +203,15 @@ int scale_bench(const std::vector<std::string>& args) {
       timed("spring", [&] { uv = spring->run(w); });
       density = region_report(p.mesh, p.uv.F_uv, p.disk_uv, uv, labels, Region::Adjust).density_after;
       spring.reset();
+      {  // the live-preview path of `uvbrush serve`: one re-solve per stroke, after the first call
+        SpringOptions one;
+        one.max_iterations = 1;
+        if (const char* b = std::getenv("UVBRUSH_PREVIEW_BACKEND")) one.backend = parse_lu_backend(b);
+        SpringReparameterizer preview(p.disk.mesh, dconn, p.disk.loop, p.weights, p.disk_uv, one);
+        uv = preview.run(w);
+        timed("spring_preview", [&] { uv = preview.run(w); });
+        preview_density = region_report(p.mesh, p.uv.F_uv, p.disk_uv, uv, labels, Region::Adjust).density_after;
+      }
       DescentResult d;
       timed("descent10", [&] { d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.max_sweeps = 10, .relative_tolerance = 0}); });
       RemeshResult rm;
@@ -208,21 +221,27 @@ int scale_bench(const std::vector<std::string>& args) {
       hmean = h.mean / h.diag;
       total_ms = now_ms() - t_total;
       st["total"].ms.push_back(total_ms);
+      double sum = 0;
+      for (const auto& n : pipeline) sum += st[n].ms.back();
+      st["pipeline"].ms.push_back(sum);
     }
     double peak_all = 0;
     for (auto& [k, s] : st) peak_all = std::max(peak_all, s.peak);
     nlohmann::json row{{"family", family}, {"faces", faces}, {"repeats", reps}, {"L2_stretch", l2}, {"spring_density", density},
-                       {"hausdorff_mean_over_diag", hmean}, {"total_ms", median(st["total"].ms)}, {"peak_mb", peak_all}};
+                       {"hausdorff_mean_over_diag", hmean}, {"total_ms", median(st["total"].ms)},
+                       {"pipeline_ms", median(st["pipeline"].ms)}, {"spring_preview_density", preview_density}, {"peak_mb", peak_all}};
     for (const auto& n : names) row["stages"][n] = {{"ms", median(st[n].ms)}, {"peak_mb", st[n].peak}};
     out.push_back(row);
     if (!as_json) {
       std::cout << "\n" << faces << " faces (" << reps << " run" << (reps > 1 ? "s" : "") << "), L2 " << std::setprecision(4) << l2
-                << ", R_a density after spring " << density << ", remesh mean H/diag " << std::setprecision(3) << hmean << "\n";
+                << ", remesh mean H/diag " << std::setprecision(3) << hmean << "\n";
       for (const auto& n : names)
         std::cout << "  " << std::left << std::setw(14) << n << std::right << std::fixed << std::setprecision(1) << std::setw(10)
                   << median(st[n].ms) << " ms" << std::setw(9) << st[n].peak << " MB\n";
-      std::cout << "  " << std::left << std::setw(14) << "total" << std::right << std::setw(10) << median(st["total"].ms) << " ms"
-                << std::setw(9) << peak_all << " MB peak\n" << std::defaultfloat;
+      std::cout << "  " << std::left << std::setw(14) << "pipeline" << std::right << std::setw(10) << median(st["pipeline"].ms) << " ms"
+                << std::setw(9) << peak_all << " MB peak  (every stage once; spring and spring_preview are the repeated live calls)\n"
+                << "  R_a density: converged spring " << std::setprecision(3) << density << ", one-re-solve preview " << preview_density
+                << "\n" << std::defaultfloat;
     }
   }
   std::filesystem::remove(tmp);
@@ -236,7 +255,7 @@ int scale_bench(const std::vector<std::string>& args) {
       const double ta = a["stages"][n]["ms"], tb = b["stages"][n]["ms"];
       if (ta > 0 && tb > 0) slopes[n] = std::log(tb / ta) / lf;
     }
-    slopes["total"] = std::log(b["total_ms"].get<double>() / a["total_ms"].get<double>()) / lf;
+    slopes["pipeline"] = std::log(b["pipeline_ms"].get<double>() / a["pipeline_ms"].get<double>()) / lf;
     if (as_json) {
       std::cout << nlohmann::json{{"rows", out}, {"loglog_slope", slopes}}.dump(2) << "\n";
     } else {

@@ -203,20 +203,30 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
   m.iterations = 0;
   if ((w.array() == 1.0).all()) return m.U0;  // empty R_a: continuing Yoshizawa would undo its stop
   Eigen::MatrixX2d U = m.U0;
-  double S = weighted_stretch(*m.disk, U, w).mesh;
   m.D = m.D0;
-  for (int k = 1; k <= m.options.max_iterations; ++k) {
-    // eq. 3.6: D_ij /= Lw(v_j), the weighted vertex stretch of the current map
-    const Eigen::VectorXd lw = weighted_stretch(*m.disk, U, w).vertex;
+  const int K = m.options.max_iterations;
+  WeightedStretch current = weighted_stretch(*m.disk, U, w);
+  for (int k = 1; k <= K; ++k) {
+    // eq. 3.6: D_ij /= Lw(v_j)^eta, the weighted vertex stretch of the current map
+    const Eigen::VectorXd& lw = current.vertex;
     Eigen::VectorXd trial = m.D;
-    for (int h = 0; h < m.conn->n_halfedges(); ++h)
-      if (trial(h) != 0) trial(h) /= m.options.eta == 1.0 ? lw(m.conn->to(h)) : std::pow(lw(m.conn->to(h)), m.options.eta);
-    const Eigen::MatrixX2d U2 = m.solver.solve(trial, m.boundary);
+    const double eta = m.options.eta;
+    for (int h = 0; h < m.conn->n_halfedges(); ++h) {
+      if (trial(h) == 0) continue;
+      const double l = lw(m.conn->to(h));
+      trial(h) /= eta == 1.0 ? l : eta == 0.5 ? std::sqrt(l) : std::pow(l, eta);
+    }
+    Eigen::MatrixX2d U2 = m.solver.solve(trial, m.boundary);
     if (count_invalid_faces(*m.disk, U2) > 0)
       throw SolverFailure("spring re-solve: a flipped triangle after a solve with positive weights");
-    const double S2 = weighted_stretch(*m.disk, U2, w).mesh;
-    if (k > 1 && !(S2 < S * (1 - m.options.relative_tolerance))) break;
-    U = U2, S = S2, m.D = std::move(trial);
+    if (K == 1) {  // one step (the live preview) is always taken: no need to measure it
+      U = std::move(U2);
+      m.iterations = k;
+      break;
+    }
+    WeightedStretch next = weighted_stretch(*m.disk, U2, w);
+    if (k > 1 && !(next.mesh < current.mesh * (1 - m.options.relative_tolerance))) break;
+    U = std::move(U2), current = std::move(next), m.D = std::move(trial);
     m.iterations = k;
   }
   return U;

@@ -34,6 +34,7 @@
 #include <CGAL/Surface_mesh_parameterization/LSCM_parameterizer_3.h>
 #endif
 #include "uvbrush/cut/cut_to_disk.h"
+#include "uvbrush/pipeline.h"
 #include "uvbrush/mesh/validate.h"
 
 namespace uvbrush::bench {
@@ -156,9 +157,19 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
     const bool is_disk = c0.n_components() == 1 && c0.n_boundary_loops() == 1 && c0.euler_characteristic() == 1;
     // A mesh that is not a disk is cut by uvbrush's surgery first; every method then maps the
     // same disk (and the fixed-border ones the same square border).
-    const Disk d = is_disk ? disk_from_mesh(prepared.mesh, c0) : cut_to_disk(prepared.mesh, c0).disk;
+    // For a cut mesh the border is the one `uvbrush param` uses: the geometry-image square
+    // boundary of the pipeline's disk (chords split, ALGORITHMS.md 7).
+    ParamResult piped;
+    if (!is_disk) piped = parameterize(prepared.mesh);
+    const Disk d = is_disk ? disk_from_mesh(prepared.mesh, c0) : piped.disk;
     const Connectivity conn(d.mesh.F, d.mesh.n_vertices());
-    const BoundaryUv border = square_boundary(d.mesh, conn, d.loop);
+    BoundaryUv border;
+    if (is_disk) {
+      border = square_boundary(d.mesh, conn, d.loop);
+    } else {
+      border.uv.resize(static_cast<Eigen::Index>(d.loop.size()), 2);
+      for (size_t i = 0; i < d.loop.size(); ++i) border.uv.row(static_cast<Eigen::Index>(i)) = piped.disk_uv.row(d.loop[i]);
+    }
     Eigen::MatrixX2d border_per_vertex = Eigen::MatrixX2d::Zero(d.mesh.n_vertices(), 2);
     for (size_t i = 0; i < d.loop.size(); ++i) border_per_vertex.row(d.loop[i]) = border.uv.row(static_cast<Eigen::Index>(i));
 

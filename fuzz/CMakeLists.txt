@@ -1,6 +1,6 @@
 # libFuzzer targets (clang only): cmake -S . -B build-fuzz -DUVBRUSH_FUZZ=ON -DCMAKE_CXX_COMPILER=clang++
 # Run them with tools/fuzz.sh.
-foreach(target obj off assimp_ply assimp_stl assimp_glb selection uv_obj labels)
+foreach(target obj off ply assimp_stl assimp_glb selection uv_obj labels)
   add_executable(fuzz_${target} fuzz_${target}.cpp)
   target_link_libraries(fuzz_${target} PRIVATE uvbrush_io)
   target_link_options(fuzz_${target} PRIVATE -fsanitize=fuzzer)

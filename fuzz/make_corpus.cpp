@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   using namespace uvbrush;
   const fs::path root = argc > 1 ? argv[1] : "fuzz-corpus";
-  for (const char* d : {"obj", "off", "assimp_ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels", "server"})
+  for (const char* d : {"obj", "off", "ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels", "server"})
     fs::create_directories(root / d);
   const TriMesh shapes[] = {generate_cube(1), generate_grid(2), generate_sphere(1), generate_torus(3)};
   int k = 0;
@@ -25,7 +25,7 @@ int main(int argc, char** argv) {
     for (int f = 0; f < m.n_faces(); ++f)
       off += "3 " + std::to_string(m.F(f, 0)) + " " + std::to_string(m.F(f, 1)) + " " + std::to_string(m.F(f, 2)) + "\n";
     io::write_file_atomic((root / "off" / (name + ".off")).string(), off);
-    io::write_ply_face_colors((root / "assimp_ply" / (name + ".ply")).string(), m, Eigen::MatrixX3i::Constant(m.n_faces(), 3, 128));
+    io::write_ply_face_colors((root / "ply" / (name + ".ply")).string(), m, Eigen::MatrixX3i::Constant(m.n_faces(), 3, 128));
     std::string stl = "solid s\n";
     for (int f = 0; f < m.n_faces(); ++f) {
       stl += "facet normal 0 0 1\nouter loop\n";

@@ -366,62 +366,232 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
 
 namespace {
 
-// Assimp 5.2 trusts what it is given: on a malformed file it falls back to trying every other
-// importer, loops forever on some broken ASCII PLY headers and allocates gigabytes for corrupt
-// glTF binaries (all found by tools/fuzz.sh). So each format's container is checked here first.
-void check_ply(const std::string& path, const std::string& bytes) {
-  if (bytes.rfind("ply\n", 0) != 0 && bytes.rfind("ply\r\n", 0) != 0) throw IoError(path + ": not a PLY file (no 'ply' magic line)");
-  std::istringstream in(bytes);
-  std::string line;
-  size_t consumed = 0;
-  int line_no = 0;
-  bool ended = false;
-  while (std::getline(in, line)) {
-    ++line_no;
-    consumed += line.size() + 1;
-    if (!line.empty() && line.back() == '\r') line.pop_back();
-    std::istringstream ls(line);
-    std::string word;
-    ls >> word;
-    if (word == "end_header") { ended = true; break; }
-    if (word == "element") {
-      std::string name;
-      long long count = -1;
-      if (!(ls >> name >> count) || count < 0 || static_cast<unsigned long long>(count) > bytes.size())
-        throw IoError(path + ":" + std::to_string(line_no) + ": PLY element line declares " + std::to_string(count) +
-                      " elements but the file is too short (truncated or corrupt)");
-    } else if (word == "property") {
-      // `property TYPE NAME` or `property list TYPE TYPE NAME`, nothing else: Assimp frees memory
-      // it never allocated on a property line without a name (fuzz finding).
-      static const char* types[] = {"char", "uchar", "short", "ushort", "int", "uint", "float", "double", "int8",
-                                    "uint8", "int16", "uint16", "int32", "uint32", "float32", "float64"};
-      auto is_type = [&](const std::string& s) { return std::find(std::begin(types), std::end(types), s) != std::end(types); };
-      std::vector<std::string> w;
-      for (std::string x; ls >> x;) w.push_back(x);
-      const bool ok = (w.size() == 2 && is_type(w[0])) || (w.size() == 4 && w[0] == "list" && is_type(w[1]) && is_type(w[2]));
-      if (!ok) throw IoError(path + ":" + std::to_string(line_no) + ": malformed PLY property line");
-    } else if (word == "format") {
-      std::string kind, version;
-      ls >> kind >> version;
-      if ((kind != "ascii" && kind != "binary_little_endian" && kind != "binary_big_endian") || version != "1.0")
-        throw IoError(path + ":" + std::to_string(line_no) + ": unsupported PLY format line");
-    } else if (word != "ply" && word != "comment" && word != "obj_info") {
-      throw IoError(path + ":" + std::to_string(line_no) + ": malformed PLY header line");
-    }
-  }
-  if (!ended) throw IoError(path + ": PLY header has no end_header");
-  // ASCII bodies must be numbers only: Assimp's ASCII reader grows without bound on stray text
-  // (fuzz: 878 bytes took 12 GB).
-  if (bytes.find("format ascii") != std::string::npos) {
-    for (size_t i = consumed; i < bytes.size(); ++i) {
-      const char ch = bytes[i];
-      if (!(std::isdigit(static_cast<unsigned char>(ch)) || ch == ' ' || ch == '\n' || ch == '\r' || ch == '\t' || ch == '-' ||
-            ch == '+' || ch == '.' || ch == 'e' || ch == 'E'))
-        throw IoError(path + ": PLY body has a non-numeric character at byte " + std::to_string(i));
-    }
-  }
+// ---- PLY (own reader: ascii, binary little and big endian) --------------------------------------
+// Assimp's PLY importer looped, freed memory it never owned and asked for 28 GB on small corrupt
+// files (tools/fuzz.sh), so PLY is read here: the header is parsed strictly, every count is
+// checked against the bytes left before anything is allocated, and the body is read by type.
+
+enum class PlyType { I8, U8, I16, U16, I32, U32, F32, F64 };
+
+bool ply_type(const std::string& s, PlyType* t) {
+  static const std::pair<const char*, PlyType> names[] = {
+      {"char", PlyType::I8},   {"int8", PlyType::I8},     {"uchar", PlyType::U8},    {"uint8", PlyType::U8},
+      {"short", PlyType::I16}, {"int16", PlyType::I16},   {"ushort", PlyType::U16},  {"uint16", PlyType::U16},
+      {"int", PlyType::I32},   {"int32", PlyType::I32},   {"uint", PlyType::U32},    {"uint32", PlyType::U32},
+      {"float", PlyType::F32}, {"float32", PlyType::F32}, {"double", PlyType::F64},  {"float64", PlyType::F64}};
+  for (const auto& [n, v] : names)
+    if (s == n) return *t = v, true;
+  return false;
 }
 
+int ply_size(PlyType t) {
+  switch (t) {
+    case PlyType::I8: case PlyType::U8: return 1;
+    case PlyType::I16: case PlyType::U16: return 2;
+    case PlyType::I32: case PlyType::U32: case PlyType::F32: return 4;
+    case PlyType::F64: return 8;
+  }
+  return 1;
+}
+
+struct PlyProperty {
+  std::string name;
+  bool list = false;
+  PlyType count_type = PlyType::U8, type = PlyType::F32;
+};
+
+struct PlyElement {
+  std::string name;
+  std::uint64_t count = 0;
+  std::vector<PlyProperty> props;
+};
+
+// Reads the body value by value in the file's encoding.
+class PlyReader {
+ public:
+  PlyReader(const std::string& bytes, size_t pos, int format, const std::string& name, int first_line)
+      : b_(bytes), p_(pos), format_(format), name_(name), line_(first_line) {}
+
+  double value(PlyType t) {
+    if (format_ == 0) return ascii();
+    const int n = ply_size(t);
+    if (p_ + static_cast<size_t>(n) > b_.size()) throw IoError(name_ + ": PLY body ends early (truncated)");
+    unsigned char raw[8];
+    std::memcpy(raw, b_.data() + p_, static_cast<size_t>(n));
+    p_ += static_cast<size_t>(n);
+    if (format_ == 2) std::reverse(raw, raw + n);  // big endian on this little-endian host
+    switch (t) {
+      case PlyType::I8: { std::int8_t x; std::memcpy(&x, raw, 1); return x; }
+      case PlyType::U8: return raw[0];
+      case PlyType::I16: { std::int16_t x; std::memcpy(&x, raw, 2); return x; }
+      case PlyType::U16: { std::uint16_t x; std::memcpy(&x, raw, 2); return x; }
+      case PlyType::I32: { std::int32_t x; std::memcpy(&x, raw, 4); return x; }
+      case PlyType::U32: { std::uint32_t x; std::memcpy(&x, raw, 4); return x; }
+      case PlyType::F32: { float x; std::memcpy(&x, raw, 4); return x; }
+      case PlyType::F64: { double x; std::memcpy(&x, raw, 8); return x; }
+    }
+    return 0;
+  }
+  size_t left() const { return b_.size() - p_; }
+  int line() const { return line_; }
+
+ private:
+  double ascii() {
+    const char* end = b_.data() + b_.size();
+    const char* q = b_.data() + p_;
+    while (q < end && (*q == ' ' || *q == '\t' || *q == '\r' || *q == '\n')) line_ += *q++ == '\n';
+    if (q == end) throw IoError(name_ + ": PLY body ends early (truncated)");
+    double x;
+    const char* start = q;
+    if (!parse_number(q, end, &x) || (q < end && !std::isspace(static_cast<unsigned char>(*q))))
+      throw IoError(name_ + ":" + std::to_string(line_) + ": PLY body: expected a number, got '" +
+                    std::string(start, std::min<size_t>(12, static_cast<size_t>(end - start))) + "'");
+    p_ = static_cast<size_t>(q - b_.data());
+    return x;
+  }
+  const std::string& b_;
+  size_t p_;
+  int format_;  // 0 ascii, 1 binary little endian, 2 binary big endian
+  const std::string& name_;
+  int line_;
+};
+
+}  // namespace
+
+LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
+  if (bytes.empty()) throw IoError(name + ": file is empty");
+  if (bytes.rfind("ply\n", 0) != 0 && bytes.rfind("ply\r\n", 0) != 0) throw IoError(name + ": not a PLY file (no 'ply' magic line)");
+  size_t pos = 0;
+  int line_no = 0, format = -1;
+  std::vector<PlyElement> elements;
+  bool ended = false;
+  while (pos < bytes.size() && !ended) {
+    const size_t nl = bytes.find('\n', pos);
+    if (nl == std::string::npos) break;
+    std::string line = bytes.substr(pos, nl - pos);
+    pos = nl + 1;
+    ++line_no;
+    if (!line.empty() && line.back() == '\r') line.pop_back();
+    auto err = [&](const std::string& what) { return IoError(name + ":" + std::to_string(line_no) + ": " + what); };
+    std::istringstream ls(line);
+    std::vector<std::string> w;
+    for (std::string x; ls >> x;) w.push_back(x);
+    if (w.empty()) throw err("empty PLY header line");
+    if (w[0] == "ply" && line_no == 1) continue;
+    if (w[0] == "comment" || w[0] == "obj_info") continue;
+    if (w[0] == "end_header") { ended = true; break; }
+    if (w[0] == "format") {
+      if (w.size() != 3 || w[2] != "1.0") throw err("unsupported PLY format line");
+      format = w[1] == "ascii" ? 0 : w[1] == "binary_little_endian" ? 1 : w[1] == "binary_big_endian" ? 2 : -1;
+      if (format < 0) throw err("unsupported PLY format '" + w[1] + "'");
+    } else if (w[0] == "element") {
+      std::uint64_t count = 0;
+      if (w.size() != 3) throw err("malformed PLY element line");
+      auto [r, ec] = std::from_chars(w[2].data(), w[2].data() + w[2].size(), count);
+      if (ec != std::errc() || r != w[2].data() + w[2].size()) throw err("PLY element count '" + w[2] + "' is not a number");
+      elements.push_back({w[1], count, {}});
+    } else if (w[0] == "property") {
+      if (elements.empty()) throw err("PLY property before any element");
+      PlyProperty prop;
+      if (w.size() == 3 && ply_type(w[1], &prop.type)) {
+        prop.name = w[2];
+      } else if (w.size() == 5 && w[1] == "list" && ply_type(w[2], &prop.count_type) && ply_type(w[3], &prop.type)) {
+        prop.list = true;
+        prop.name = w[4];
+      } else {
+        throw err("malformed PLY property line");
+      }
+      elements.back().props.push_back(prop);
+    } else {
+      throw err("unknown PLY header line '" + w[0] + "'");
+    }
+  }
+  if (!ended) throw IoError(name + ": PLY header has no end_header");
+  if (format < 0) throw IoError(name + ": PLY header has no format line");
+  // Every element needs at least one byte (binary) or one character per property: a count beyond
+  // what is left is a truncated or corrupt file, refused before allocating.
+  std::uint64_t need = 0;
+  for (const PlyElement& e : elements) {
+    size_t min_bytes = 0;
+    for (const PlyProperty& p : e.props) min_bytes += format == 0 ? 2 : static_cast<size_t>(ply_size(p.list ? p.count_type : p.type));
+    if (min_bytes > 0 && e.count > (bytes.size() - pos) / min_bytes + 1)
+      throw IoError(name + ": PLY element '" + e.name + "' declares " + std::to_string(e.count) +
+                    " entries but the file is too short (truncated or corrupt)");
+    need += e.count * min_bytes;
+  }
+  if (need > bytes.size() - pos + elements.size()) throw IoError(name + ": PLY body is shorter than its header declares (truncated)");
+  LoadedMesh out;
+  out.format = "ply";
+  std::vector<double> vpos;
+  std::vector<int> tri, fv;
+  PlyReader in(bytes, pos, format, name, line_no + 1);
+  bool have_vertices = false;
+  for (const PlyElement& e : elements) {
+    if (e.name == "vertex") {
+      int ix = -1, iy = -1, iz = -1;
+      for (size_t k = 0; k < e.props.size(); ++k) {
+        if (e.props[k].list) continue;
+        if (e.props[k].name == "x") ix = static_cast<int>(k);
+        if (e.props[k].name == "y") iy = static_cast<int>(k);
+        if (e.props[k].name == "z") iz = static_cast<int>(k);
+      }
+      if (ix < 0 || iy < 0 || iz < 0) throw IoError(name + ": PLY vertex element has no x, y and z");
+      have_vertices = true;
+      vpos.reserve(static_cast<size_t>(e.count) * 3);
+    }
+    const bool faces = e.name == "face";
+    int ilist = -1;
+    if (faces) {
+      for (size_t k = 0; k < e.props.size(); ++k)
+        if (e.props[k].list && (e.props[k].name == "vertex_indices" || e.props[k].name == "vertex_index")) ilist = static_cast<int>(k);
+      if (ilist < 0) throw IoError(name + ": PLY face element has no vertex_indices list");
+      tri.reserve(static_cast<size_t>(e.count) * 3);
+    }
+    std::vector<int> coord(e.props.size(), -1);  // x, y, z of a vertex property
+    if (e.name == "vertex")
+      for (size_t k = 0; k < e.props.size(); ++k)
+        if (!e.props[k].list && e.props[k].name.size() == 1 && e.props[k].name[0] >= 'x' && e.props[k].name[0] <= 'z')
+          coord[k] = e.props[k].name[0] - 'x';
+    for (std::uint64_t i = 0; i < e.count; ++i) {
+      double xyz[3] = {0, 0, 0};
+      for (size_t k = 0; k < e.props.size(); ++k) {
+        const PlyProperty& p = e.props[k];
+        if (!p.list) {
+          const double x = in.value(p.type);
+          if (coord[k] >= 0) xyz[coord[k]] = x;
+          continue;
+        }
+        const double n = in.value(p.count_type);
+        if (!(n >= 0) || n != std::floor(n) || n > static_cast<double>(in.left()) + 1)
+          throw IoError(name + ": PLY " + e.name + " " + std::to_string(i) + " has a list of " + io::format_double(n) + " entries");
+        if (faces && static_cast<int>(k) == ilist) {
+          if (n < 3) throw IoError(name + ": face " + std::to_string(i) + " with " + io::format_double(n) + " vertices (need at least 3)");
+          fv.clear();
+          for (long j = 0; j < static_cast<long>(n); ++j) {
+            const double v = in.value(p.type);
+            if (v != std::floor(v) || v < 0 || v > 2147483647.0)
+              throw IoError(name + ": face " + std::to_string(i) + " has vertex index " + io::format_double(v));
+            fv.push_back(static_cast<int>(v));
+          }
+          if (fv.size() > 3) ++out.polygons_split;
+          for (size_t j = 1; j + 1 < fv.size(); ++j) tri.insert(tri.end(), {fv[0], fv[j], fv[j + 1]});
+        } else {
+          for (long j = 0; j < static_cast<long>(n); ++j) in.value(p.type);
+        }
+      }
+      if (e.name == "vertex") vpos.insert(vpos.end(), xyz, xyz + 3);
+    }
+  }
+  if (!have_vertices) throw IoError(name + ": PLY file has no vertex element");
+  finish(out, vpos, tri, name);
+  return out;
+}
+
+namespace {
+
+// Assimp 5.2 trusts what it is given: on a malformed file it falls back to trying every other
+// importer and allocates gigabytes for corrupt glTF binaries (found by tools/fuzz.sh). So each
+// format's container is checked here first (PLY, worse still, now has its own reader above).
 void check_stl(const std::string& path, const std::string& bytes) {
   const bool ascii = bytes.rfind("solid", 0) == 0 && bytes.find("facet") != std::string::npos;
   if (ascii) return;
@@ -464,7 +634,6 @@ void check_glb(const std::string& path, const std::string& bytes) {
 }
 
 LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, const std::string& bytes) {
-  if (ext == "ply") check_ply(path, bytes);
   if (ext == "stl") check_stl(path, bytes);
   if (ext == "glb") check_glb(path, bytes);
   Assimp::Importer importer;
@@ -512,7 +681,7 @@ LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, con
 }  // namespace
 
 LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, const std::string& name) {
-  if (ext != "ply" && ext != "stl" && ext != "glb") throw IoError(name + ": parse_with_assimp takes ply, stl or glb");
+  if (ext != "stl" && ext != "glb") throw IoError(name + ": parse_with_assimp takes stl or glb (PLY has its own reader)");
   if (bytes.empty()) throw IoError(name + ": file is empty");
   return load_with_assimp(name, ext, bytes);
 }
@@ -525,6 +694,7 @@ LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name) {
   if (bytes.empty()) throw IoError(name + ": file is empty");
   if (ext == "obj") return parse_obj(bytes, name);
   if (ext == "off") return parse_off(bytes, name);
+  if (ext == "ply") return parse_ply(bytes, name);
   return load_with_assimp(name, ext, bytes);
 }
 

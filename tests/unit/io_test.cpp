@@ -45,7 +45,7 @@ TEST(BadInput, EachFileGivesItsClearError) {
   for (char& c : noise) c = static_cast<char>(rng() & 0xff);
   const std::vector<Case> cases = {
       {"empty.obj", "", "file is empty"},
-      {"truncated.ply", binary_ply, "cannot read ply"},
+      {"truncated.ply", binary_ply, "truncated"},
       {"nan.obj", "v 0 0 0\nv nan 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"},
       {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "out of range"},
       {"index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "out of range"},
@@ -166,11 +166,92 @@ TEST(FuzzRegressions, ChartThatDoesNotTileTheSquareIsRefused) {
   EXPECT_THROW(remesh_geometry_image(m.mesh, flat, 9), InvalidInput);
 }
 
+// Our own PLY reader: the three encodings give the same mesh; lists, extra properties and other
+// elements are read past; every malformed case names its problem.
+TEST(Ply, AsciiAndBinaryEncodingsReadTheSameMesh) {
+  const std::string head =
+      "element vertex 4\nproperty double x\nproperty float y\nproperty float z\nproperty uchar red\n"
+      "element face 2\nproperty list uchar int vertex_indices\nproperty float quality\n"
+      "element edge 1\nproperty int vertex1\nproperty int vertex2\nend_header\n";
+  const std::string ascii = "ply\nformat ascii 1.0\ncomment made by hand\n" + head +
+                            "0 0 0 255\n1 0 0 0\n1 1 0 0\n0 1 0.5 7\n3 0 1 2 0.5\n4 0 2 3 1 1\n1 2\n";
+  auto binary = [&](bool big) {
+    std::string b = std::string("ply\nformat ") + (big ? "binary_big_endian" : "binary_little_endian") + " 1.0\n" + head;
+    auto put = [&](const void* p, int n) {
+      std::string x(static_cast<const char*>(p), static_cast<size_t>(n));
+      if (big) std::reverse(x.begin(), x.end());
+      b += x;
+    };
+    const double xs[4] = {0, 1, 1, 0};
+    const float ys[4] = {0, 0, 1, 1}, zs[4] = {0, 0, 0, 0.5f};
+    for (int v = 0; v < 4; ++v) {
+      put(&xs[v], 8), put(&ys[v], 4), put(&zs[v], 4);
+      b += '\x07';
+    }
+    const std::vector<std::vector<int>> faces{{0, 1, 2}, {0, 2, 3, 1}};
+    for (const auto& f : faces) {
+      b += static_cast<char>(f.size());
+      for (int i : f) put(&i, 4);
+      const float q = 1;
+      put(&q, 4);
+    }
+    const int e[2] = {1, 2};
+    put(&e[0], 4), put(&e[1], 4);
+    return b;
+  };
+  const io::LoadedMesh a = io::parse_ply(ascii, "a.ply"), le = io::parse_ply(binary(false), "le.ply"), be = io::parse_ply(binary(true), "be.ply");
+  for (const io::LoadedMesh* m : {&a, &le, &be}) {
+    EXPECT_EQ(m->format, "ply");
+    EXPECT_EQ(m->mesh.n_vertices(), 4);
+    EXPECT_EQ(m->mesh.n_faces(), 3);  // the quad is fan-split
+    EXPECT_EQ(m->polygons_split, 1);
+    EXPECT_DOUBLE_EQ(m->mesh.V(3, 2), 0.5);
+    EXPECT_EQ(m->mesh.F(2, 2), 1);
+  }
+  // The same file through load_mesh_bytes (uploads) and from disk.
+  EXPECT_EQ(io::load_mesh_bytes(binary(true), "x.ply").mesh.F, a.mesh.F);
+}
+
+TEST(Ply, MalformedFilesNameTheirProblem) {
+  auto msg = [](const std::string& text) {
+    try {
+      io::parse_ply(text, "m.ply");
+    } catch (const IoError& e) {
+      return std::string(e.what());
+    }
+    return std::string("(no error)");
+  };
+  const std::string v3 = "element vertex 3\nproperty float x\nproperty float y\nproperty float z\n";
+  EXPECT_THAT(msg("plx\n"), ::testing::HasSubstr("not a PLY"));
+  EXPECT_THAT(msg("ply\nformat ascii 2.0\nend_header\n"), ::testing::HasSubstr("unsupported PLY format"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3), ::testing::HasSubstr("no end_header"));
+  EXPECT_THAT(msg("ply\n" + v3 + "end_header\n"), ::testing::HasSubstr("no format"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\nelement vertex 3\nproperty float x\nend_header\n0\n0\n0\n"), ::testing::HasSubstr("no x, y and z"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\nproperty float x\nend_header\n"), ::testing::HasSubstr("before any element"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\nelement vertex x\nend_header\n"), ::testing::HasSubstr("not a number"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\nbogus line\nend_header\n"), ::testing::HasSubstr("unknown PLY header line"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + "end_header\n0 0 0\n1 0 0\n0 1\n"), ::testing::HasSubstr("truncated"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + "end_header\n0 0 0\n1 0 0\n0 1 zz\n"), ::testing::HasSubstr("expected a number"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + "end_header\n0 0 0\n1 0 0\n0 1 nan\n"), ::testing::HasSubstr("NaN"));
+  const std::string f1 = "element face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n";
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + f1 + "3 0 1 7\n"), ::testing::HasSubstr("out of range"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + f1 + "2 0 1\n"), ::testing::HasSubstr("need at least 3"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + f1 + "3 0 1 -2\n"), ::testing::HasSubstr("vertex index -2"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + f1 + "3 0 1 1.5\n"), ::testing::HasSubstr("vertex index 1.5"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + "element face 1\nproperty int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3\n"),
+              ::testing::HasSubstr("no vertex_indices list"));
+  EXPECT_THAT(msg("ply\nformat ascii 1.0\n" + v3 + "end_header\n0 0 0\n1 0 0\n0 1 0\n"), ::testing::HasSubstr("no faces"));
+  // A list count bigger than the file: refused before reading on.
+  std::string big = "ply\nformat binary_little_endian 1.0\n" + v3 + "element face 1\nproperty list uint int vertex_indices\nend_header\n";
+  big += std::string(36, '\0') + std::string("\xff\xff\xff\x7f", 4);
+  EXPECT_THAT(msg(big), ::testing::HasSubstr("list of"));
+}
+
 TEST(FuzzRegressions, PlyHeaderWithHugeCountsFailsFast) {
   const std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\nproperty float x\n"
                           "property float y\nproperty float z\nend_header\n" + std::string(64, '\1');
   try {
-    io::parse_with_assimp(ply, "ply");
+    io::parse_ply(ply);
     FAIL();
   } catch (const IoError& e) {
     EXPECT_THAT(e.what(), ::testing::HasSubstr("too short"));
@@ -188,14 +269,12 @@ TEST(FuzzRegressions, AssimpContainerChecksRejectHostileFiles) {
   const std::string ply = "ply\nformat ascii 1.0\nelement vertex 3\nproperty double x\nproperty double y\n"
                           "property double z\nelement face 1\nproperty list uchar int vertex_indices\n3 0 1 2\n0 0 0\n"
                           "1 0 0\n0 1end_header\n";
-  EXPECT_THROW(io::parse_with_assimp(ply, "ply"), IoError);
+  EXPECT_THROW(io::parse_ply(ply), IoError);
   // A property line without a name made Assimp free memory it never allocated.
-  EXPECT_THROW(io::parse_with_assimp("ply\nformat ascii 1.0\nelement vertex 1\nproperty double\nend_header\n0\n", "ply"),
+  EXPECT_THROW(io::parse_ply("ply\nformat ascii 1.0\nelement vertex 1\nproperty double\nend_header\n0\n"),
                IoError);
   // Stray text in an ASCII PLY body made Assimp grow to 12 GB.
-  EXPECT_THROW(io::parse_with_assimp("ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nend_header\n3] 3 4 vertex\n",
-                                     "ply"),
-               IoError);
+  EXPECT_THROW(io::parse_ply("ply\nformat ascii 1.0\nelement vertex 1\nproperty double x\nend_header\n3] 3 4 vertex\n"), IoError);
   // A GLB whose header length disagrees with its size made Assimp allocate 3.4 GB.
   std::string glb = "glTF";
   const std::uint32_t v2 = 2, len = 532;

@@ -17,8 +17,8 @@ struct LoadedMesh {
   int polygons_split = 0;       ///< polygons with more than 3 corners fan-triangulated
 };
 
-/// Reads OBJ and OFF with our own order-preserving readers (the output keeps the file's vertex
-/// order), and PLY (ascii, binary), STL (ascii, binary), glTF and GLB through Assimp. Vertices at
+/// Reads OBJ, OFF and PLY (ascii, binary) with our own order-preserving readers (the output keeps
+/// the file's vertex order), and STL (ascii, binary), glTF and GLB through Assimp. Vertices at
 /// bitwise-identical positions are welded (first occurrence kept). Throws IoError naming the
 /// problem: missing/empty/unreadable file, unknown format, syntax errors with the line, NaN/Inf
 /// coordinates, out-of-range indices, faces with fewer than 3 corners, no faces.
@@ -33,7 +33,11 @@ LoadedMesh parse_obj(const std::string& text, const std::string& name = "<obj>")
 /// Parses an OFF from memory.
 LoadedMesh parse_off(const std::string& text, const std::string& name = "<off>");
 
-/// Parses PLY, STL or GLB bytes through Assimp (`ext` = "ply", "stl", "glb"). Same rules as load_mesh().
+/// Parses a PLY (ascii, binary little or big endian) with our own reader: vertex x, y, z and the
+/// face vertex_indices list; other elements and properties are skipped. Same rules as load_mesh().
+LoadedMesh parse_ply(const std::string& bytes, const std::string& name = "<ply>");
+
+/// Parses STL or GLB bytes through Assimp (`ext` = "stl", "glb"). Same rules as load_mesh().
 LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, const std::string& name = "<memory>");
 
 /// Shortest round-trip decimal form of a double (std::to_chars).

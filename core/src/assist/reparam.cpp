@@ -3,10 +3,14 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <atomic>
 #include <numbers>
 #include <numeric>
 #include <random>
 #include <string>
+
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
 
 #include "uvbrush/errors.h"
 #include "uvbrush/param/stretch.h"
@@ -106,58 +110,91 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
     }
     return E;
   };
-  std::mt19937_64 rng(o.seed);
-  std::uniform_real_distribution<double> angle(0.0, 2 * std::numbers::pi);
   double E = weighted_stretch(disk, U, face_weight).energy;
   r.energy_before = E;
   std::vector<int> order;
   for (int v = 0; v < nv; ++v)
     if (!frozen[v]) order.push_back(v);
   const double phi = (std::sqrt(5.0) - 1) / 2;
+  // One vertex's line search; it reads only the UVs of its own faces and writes its own row.
+  auto relax = [&](int v, int pass) {
+    const Eigen::Vector2d u = U.row(v);
+    double d = 0;
+    for (int s = start[v]; s < start[v + 1]; ++s)
+      for (int k = 0; k < 3; ++k) d = std::max(d, (U.row(disk.F(inc[s], k)) - u.transpose()).norm());
+    // The random direction from a counter-based stream of (seed, pass, vertex): the same for any
+    // thread count and order (drawn in both modes).
+    std::uint64_t z = o.seed * 0x9E3779B97F4A7C15ull ^ (static_cast<std::uint64_t>(pass) << 40) ^ static_cast<std::uint64_t>(v);
+    z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+    z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+    z ^= z >> 31;
+    const double theta = 2 * std::numbers::pi * (static_cast<double>(z >> 11) * 0x1.0p-53);
+    Eigen::Vector2d dir(d * std::cos(theta), d * std::sin(theta));
+    const double E0 = local_energy(v, u);
+    if (o.gradient_direction) {
+      const double h = 1e-4 * d;
+      const Eigen::Vector2d ex(h, 0), ey(0, h);
+      const double gx = local_energy(v, u + ex) - local_energy(v, u - ex);
+      const double gy = local_energy(v, u + ey) - local_energy(v, u - ey);
+      const double gn = std::hypot(gx, gy);
+      if (std::isfinite(gn) && gn > 0) dir = Eigen::Vector2d(-gx, -gy) * (d / gn);
+    }
+    double t_max = 1, E_max = local_energy(v, u + dir);
+    while (!std::isfinite(E_max) && t_max > std::ldexp(1.0, -30)) t_max /= 2, E_max = local_energy(v, u + t_max * dir);
+    if (!std::isfinite(E_max)) return 0;
+    double best_t = t_max, best_E = E_max;
+    double a = 0, b = t_max;
+    double c = b - phi * (b - a), e = a + phi * (b - a);
+    double Ec = local_energy(v, u + c * dir), Ee = local_energy(v, u + e * dir);
+    int evals = 3;
+    auto consider = [&](double t, double Et) {
+      if (Et < best_E) best_E = Et, best_t = t;
+    };
+    consider(c, Ec), consider(e, Ee);
+    while (evals < o.max_evaluations && (b - a) > 1e-4 * t_max) {
+      if (Ec < Ee) {
+        b = e, e = c, Ee = Ec, c = b - phi * (b - a), Ec = local_energy(v, u + c * dir), consider(c, Ec);
+      } else {
+        a = c, c = e, Ec = Ee, e = a + phi * (b - a), Ee = local_energy(v, u + e * dir), consider(e, Ee);
+      }
+      ++evals;
+    }
+    if (!(best_E < E0 * (1 - 1e-12))) return 0;
+    U.row(v) = u + best_t * dir;
+    return 1;
+  };
+  std::vector<int> colour(nv, -1);
+  std::vector<std::vector<int>> classes;
+  std::vector<char> seen;
   for (int pass = 1; pass <= o.max_sweeps; ++pass) {
     const Eigen::VectorXd lw = weighted_stretch(disk, U, face_weight).vertex;
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return lw(a) > lw(b); });
+    // Greedy colouring in that order: vertices of one colour share no face, so each class is
+    // relaxed in parallel; the worst-stretched vertices get the first colours (the thesis's
+    // "highest Lw(v) first", class by class). Results do not depend on the thread count.
+    std::fill(colour.begin(), colour.end(), -1);
+    for (auto& cls : classes) cls.clear();
     for (int v : order) {
-      const Eigen::Vector2d u = U.row(v);
-      double d = 0;
+      seen.assign(classes.size() + 1, 0);
       for (int s = start[v]; s < start[v + 1]; ++s)
-        for (int k = 0; k < 3; ++k) d = std::max(d, (U.row(disk.F(inc[s], k)) - u.transpose()).norm());
-      const double theta = angle(rng);  // drawn in both modes, so the sequence does not depend on the mode
-      Eigen::Vector2d dir(d * std::cos(theta), d * std::sin(theta));
-      const double E0 = local_energy(v, u);
-      if (o.gradient_direction) {
-        const double h = 1e-4 * d;
-        const Eigen::Vector2d ex(h, 0), ey(0, h);
-        const double gx = local_energy(v, u + ex) - local_energy(v, u - ex);
-        const double gy = local_energy(v, u + ey) - local_energy(v, u - ey);
-        const double gn = std::hypot(gx, gy);
-        if (std::isfinite(gn) && gn > 0) dir = Eigen::Vector2d(-gx, -gy) * (d / gn);
-      }
-      double t_max = 1, E_max = local_energy(v, u + dir);
-      while (!std::isfinite(E_max) && t_max > std::ldexp(1.0, -30)) t_max /= 2, E_max = local_energy(v, u + t_max * dir);
-      if (!std::isfinite(E_max)) continue;
-      double best_t = t_max, best_E = E_max;
-      double a = 0, b = t_max;
-      double c = b - phi * (b - a), e = a + phi * (b - a);
-      double Ec = local_energy(v, u + c * dir), Ee = local_energy(v, u + e * dir);
-      int evals = 3;
-      auto consider = [&](double t, double Et) {
-        if (Et < best_E) best_E = Et, best_t = t;
-      };
-      consider(c, Ec), consider(e, Ee);
-      while (evals < o.max_evaluations && (b - a) > 1e-4 * t_max) {
-        if (Ec < Ee) {
-          b = e, e = c, Ee = Ec, c = b - phi * (b - a), Ec = local_energy(v, u + c * dir), consider(c, Ec);
-        } else {
-          a = c, c = e, Ec = Ee, e = a + phi * (b - a), Ee = local_energy(v, u + e * dir), consider(e, Ee);
+        for (int k = 0; k < 3; ++k) {
+          const int c = colour[disk.F(inc[s], k)];
+          if (c >= 0) seen[static_cast<size_t>(c)] = 1;
         }
-        ++evals;
-      }
-      if (best_E < E0 * (1 - 1e-12)) {
-        U.row(v) = u + best_t * dir;
-        ++r.moved;
-      }
+      size_t c = 0;
+      while (seen[c]) ++c;
+      colour[v] = static_cast<int>(c);
+      if (c >= classes.size()) classes.resize(c + 1);
+      classes[c].push_back(v);
     }
+    std::atomic<int> moved{0};
+    for (const auto& cls : classes)
+      tbb::parallel_for(tbb::blocked_range<size_t>(0, cls.size(), 256), [&](const tbb::blocked_range<size_t>& rg) {
+        int m = 0;
+        for (size_t i = rg.begin(); i != rg.end(); ++i) m += relax(cls[i], pass);
+        moved += m;
+      });
+    r.moved += moved.load();
     const double E_new = weighted_stretch(disk, U, face_weight).energy;
     r.sweeps = pass;
     if (o.on_sweep) o.on_sweep(pass, E_new);

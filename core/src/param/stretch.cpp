@@ -96,7 +96,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     check_valid(disk, uv, "minimize_stretch");
     const double l2 = map_l2(disk, uv);
     ++r.rounds;
-    const bool accept = l2 < r.l2_stretch;
+    const bool accept = l2 < r.l2_stretch * (1 - 1e-12);  // round-off is no drop
     if (o.on_round) o.on_round(k, l2, accept);
     if (accept) {
       // Keep any drop; stop once a round gains less than the tolerance (the tail of the

@@ -16,7 +16,10 @@ struct CutOptions {
   /// -1 = automatic (on for closed meshes and for g > 0 or several loops), 0 = off, 1 = on.
   int augment = -1;
   int max_augment = 50;        ///< augmentation steps at most
-  int augment_iterations = 5;  ///< Yoshizawa rounds inside the augmentation loop
+  /// Yoshizawa rounds of each circle map inside the augmentation loop. 1 by measurement (README
+  /// "Performance", 11 closed shared meshes): the final L2 is lower or equal on 10 (armadillo
+  /// 2.437 -> 1.587, cow 1.943 -> 1.568) and 2% higher on fandisk, with 2 solves per trial, not 6.
+  int augment_iterations = 1;
   int candidates = 16;         ///< worst-stretch vertices tried per step
   /// Called after each accepted augmentation step (step, circle L2). Optional.
   std::function<void(int, double)> on_augment = {};

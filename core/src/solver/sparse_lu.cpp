@@ -4,6 +4,7 @@
 #include <Eigen/KLUSupport>
 #include <Eigen/SparseLU>
 #include <Eigen/UmfPackSupport>
+#include <dlfcn.h>
 #include <malloc.h>
 
 #include <cstdlib>
@@ -36,6 +37,12 @@ void tune_allocator_for_factorizations() {
   mallopt(M_MMAP_THRESHOLD, 1 << 30);
   mallopt(M_TRIM_THRESHOLD, 1 << 30);
   mallopt(M_TOP_PAD, 256 << 20);
+  // OpenBLAS's threads spin (sched_yield) between the small dense kernels of UMFPACK's fronts and
+  // take the second core from TBB and the main thread: one BLAS thread measured 18% faster on the
+  // 100k-face cut. Looked up at run time: the BLAS may be another implementation.
+  using SetThreads = void (*)(int);
+  if (auto set = reinterpret_cast<SetThreads>(::dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
+    if (!std::getenv("OPENBLAS_NUM_THREADS")) set(1);
 }
 
 struct SparseLuSolver::Impl {

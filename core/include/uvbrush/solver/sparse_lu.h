@@ -6,8 +6,9 @@
 
 namespace uvbrush {
 
-/// Process-wide glibc malloc tuning (mallopt) that keeps large freed blocks in the heap, so
-/// repeated factorisations do not page-fault their work arrays in again. Call once from main().
+/// Process-wide tuning for repeated factorisations, called once from main(): glibc malloc keeps
+/// large freed blocks in the heap (no page faults re-touching work arrays), and OpenBLAS runs one
+/// thread unless OPENBLAS_NUM_THREADS says otherwise (its spinning threads cost more than they give).
 void tune_allocator_for_factorizations();
 
 /// Which sparse LU factorisation backs SparseLuSolver.

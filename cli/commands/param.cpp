@@ -37,7 +37,7 @@ nlohmann::json param_json(const ParamOptions& o, const ParamResult& r, double to
 void add_param(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("param", "Parameterize a mesh onto the unit square or circle");
   struct Args {
-    std::string path, out, domain = "square", method = "yoshizawa", backend = "umfpack", start = "meanvalue";
+    std::string path, out, domain = "square", method = "yoshizawa", backend = "auto", start = "meanvalue";
     bool json = false;
     int max_iterations = 30, corner_candidates = 1;
     double eta = 0.5;
@@ -55,7 +55,8 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("--eta", a->eta, "Yoshizawa exponent in (0, 1]")->check(CLI::Range(1e-6, 1.0));
   cmd->add_flag("--no-damping", a->no_damping, "stop at the first stretch rise instead of halving eta");
   cmd->add_option("--corner-candidates", a->corner_candidates, "square corner phases to try")->check(CLI::Range(1, 64));
-  cmd->add_option("--solver", a->backend, "sparse LU: umfpack, klu or eigen")->check(CLI::IsMember({"umfpack", "klu", "eigen"}));
+  cmd->add_option("--solver", a->backend, "sparse LU: auto (KLU below 6000 unknowns, else UMFPACK), umfpack, klu or eigen")
+      ->check(CLI::IsMember({"auto", "umfpack", "klu", "eigen"}));
   cmd->add_option("--start", a->start, "Yoshizawa's starting weights: floater, meanvalue or tutte")
       ->check(CLI::IsMember({"floater", "meanvalue", "tutte"}));
   cmd->add_option("--grid", a->grid, "geometry-image size n the boundary is quantised for (G = n - 1)")

@@ -15,14 +15,16 @@
 namespace uvbrush {
 
 LuBackend parse_lu_backend(const std::string& name) {
+  if (name == "auto") return LuBackend::Auto;
   if (name == "umfpack") return LuBackend::Umfpack;
   if (name == "klu") return LuBackend::Klu;
   if (name == "eigen") return LuBackend::EigenLu;
-  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected umfpack, klu or eigen)");
+  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected auto, umfpack, klu or eigen)");
 }
 
 const char* to_string(LuBackend b) {
   switch (b) {
+    case LuBackend::Auto: return "auto";
     case LuBackend::Umfpack: return "umfpack";
     case LuBackend::Klu: return "klu";
     case LuBackend::EigenLu: return "eigen";
@@ -68,7 +70,9 @@ SparseLuSolver& SparseLuSolver::operator=(SparseLuSolver&&) noexcept = default;
 
 void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   require(A.rows() == A.cols(), "SparseLuSolver::analyze", "matrix is not square");
+  if (backend_ == LuBackend::Auto) backend_ = A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Umfpack;
   switch (backend_) {
+    case LuBackend::Auto:  // resolved above
     case LuBackend::Umfpack: impl_->umf.analyzePattern(A); break;
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
@@ -81,6 +85,7 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
   if (!impl_->analyzed) analyze(A);
   Eigen::ComputationInfo info = Eigen::Success;
   switch (backend_) {
+    case LuBackend::Auto:  // analyze() has resolved it
     case LuBackend::Umfpack: impl_->umf.factorize(A); info = impl_->umf.info(); break;
     case LuBackend::Klu: impl_->klu.factorize(A); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
@@ -95,6 +100,7 @@ Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
   Eigen::MatrixXd X;
   Eigen::ComputationInfo info = Eigen::Success;
   switch (backend_) {
+    case LuBackend::Auto:
     case LuBackend::Umfpack: X = impl_->umf.solve(B); info = impl_->umf.info(); break;
     case LuBackend::Klu: X = impl_->klu.solve(B); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: X = impl_->lu.solve(B); info = impl_->lu.info(); break;

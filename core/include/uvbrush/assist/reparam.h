@@ -62,7 +62,7 @@ struct SpringOptions {
   /// (the thesis reports 2.468 for its spring result). (0, 1]
   double eta = 0.5;
   double relative_tolerance = 1e-6; ///< continue while Lw(M) drops by more than this fraction
-  LuBackend backend = LuBackend::Umfpack;
+  LuBackend backend = LuBackend::Auto;
 };
 
 /// The spring re-solve as a reusable object: the disk's system is analysed once, so each call

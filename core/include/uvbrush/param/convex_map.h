@@ -30,7 +30,7 @@ class ConvexMapSolver {
  public:
   /// `loop` lists the boundary vertices (fixed in solve()); every other referenced vertex is a row.
   ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
-                  LuBackend backend = LuBackend::Umfpack);
+                  LuBackend backend = LuBackend::Auto);
   ~ConvexMapSolver();
   ConvexMapSolver(ConvexMapSolver&&) noexcept;
   ConvexMapSolver& operator=(ConvexMapSolver&&) noexcept;

@@ -22,7 +22,7 @@ struct StretchOptions {
   /// retried damped). 1e-3 by measurement: the rounds after that gain < 0.5% of L2 at ~40% of
   /// the solves on large meshes (README "Performance").
   double relative_tolerance = 1e-3;
-  LuBackend backend = LuBackend::Umfpack;
+  LuBackend backend = LuBackend::Auto;
   /// Called after each solve (round, L2 stretch of that solve, accepted?). Optional.
   std::function<void(int, double, bool)> on_round = {};
 };

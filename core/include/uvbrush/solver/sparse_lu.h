@@ -13,12 +13,16 @@ void tune_allocator_for_factorizations();
 
 /// Which sparse LU factorisation backs SparseLuSolver.
 enum class LuBackend {
-  Umfpack,   ///< SuiteSparse UMFPACK (default: fastest in `uvbrush bench solvers`)
+  Auto,      ///< KLU below kAutoKluRows unknowns, UMFPACK above (the default; measured, README)
+  Umfpack,   ///< SuiteSparse UMFPACK
   Klu,       ///< SuiteSparse KLU
   EigenLu    ///< Eigen's own SparseLU
 };
+/// Systems with fewer unknowns than this factor faster with KLU (uvbrush-bench param on the
+/// shared meshes: 1.2-2.5x up to 5k unknowns, 0.8x at fandisk's 6.5k, 0.7x at camelhead's 11.6k).
+inline constexpr int kAutoKluRows = 6000;
 
-/// Parses "umfpack" / "klu" / "eigen"; throws InvalidInput otherwise.
+/// Parses "auto" / "umfpack" / "klu" / "eigen"; throws InvalidInput otherwise.
 LuBackend parse_lu_backend(const std::string& name);
 const char* to_string(LuBackend b);
 
@@ -27,7 +31,7 @@ const char* to_string(LuBackend b);
 /// several right-hand sides (u and v together). One instance per thread.
 class SparseLuSolver {
  public:
-  explicit SparseLuSolver(LuBackend backend = LuBackend::Umfpack);
+  explicit SparseLuSolver(LuBackend backend = LuBackend::Auto);
   ~SparseLuSolver();
   SparseLuSolver(SparseLuSolver&&) noexcept;
   SparseLuSolver& operator=(SparseLuSolver&&) noexcept;

@@ -32,6 +32,10 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_option("--threads", a->threads, "HTTP request threads")->check(CLI::Range(2, 1024));
   cmd->callback([&action, a] {
     action = [a] {
+      // An address or host name only: it is printed and handed to xdg-open.
+      if (a->host.empty() ||
+          a->host.find_first_not_of("0123456789abcdefghijklmnopqrstuvwxyzABCDEFGHIJKLMNOPQRSTUVWXYZ.:-") != std::string::npos)
+        throw InvalidInput("--host '" + a->host + "': not an address or host name");
       if (!server::is_loopback(a->host)) {
         if (!a->allow_remote)
           throw InvalidInput("--host " + a->host + " is not a loopback address; the API has no authentication, so binding it needs --allow-remote");

@@ -46,6 +46,16 @@ TEST(Cli, UnreadableFileExitsNonZeroWithOneLine) {
   EXPECT_EQ(test::run(cli() + " generate cube --n 0 -o " + dir + "/c.obj 2>/dev/null"), 2);
 }
 
+TEST(Cli, ServeStaysOnLoopbackUnlessToldOtherwise) {
+  std::string err;
+  EXPECT_EQ(test::run(cli() + " serve --host 0.0.0.0 --port 0 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("needs --allow-remote"));
+  EXPECT_EQ(test::run(cli() + " serve --host \"127.0.0.1'; true '\" --port 0 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("not an address or host name"));
+  EXPECT_EQ(test::run(cli() + " serve --port 0 --web-dir /nonexistent-uvbrush 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("front-end folder does not exist"));
+}
+
 TEST(Cli, GenerateThenParamKeepsTheVertexList) {
   const std::string dir = test::temp_dir("cli");
   ASSERT_EQ(test::run(cli() + " generate grid --n 10 -o " + dir + "/g.obj 2>/dev/null"), 0);

@@ -111,17 +111,9 @@ void add_assist(CLI::App& app, Action& action) {
       for (const std::string& w : r.warnings) std::cerr << "uvbrush: warning: " << w << "\n";
       io::write_obj(a->out, initial.mesh, &r.uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      nlohmann::json j = io::to_json(r.metrics);
+      nlohmann::json j = io::to_json(r, initial);
       j["solver"] = a->solver;
       j["strength"] = a->strength;
-      j["iterations"] = r.iterations;
-      j["initial"] = io::to_json(initial.metrics);
-      j["weighted_L2_before"] = r.weighted_before;
-      j["weighted_L2_after"] = r.weighted_after;
-      j["adjust"] = region_json(r.adjust);
-      j["fixed"] = region_json(r.fixed);
-      j["max_fixed_uv_change"] = r.fixed.max_uv_change;
-      j["assist_ms"] = r.time_ms;
       j["time_ms"] = total;
       if (a->json) {
         print_json(j);

@@ -24,6 +24,19 @@ nlohmann::json to_json(const RegionReport& r) {
           {"max_uv_change", r.max_uv_change}};
 }
 
+nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
+  nlohmann::json j = to_json(r.metrics);
+  j["iterations"] = r.iterations;
+  j["initial"] = to_json(initial.metrics);
+  j["weighted_L2_before"] = r.weighted_before;
+  j["weighted_L2_after"] = r.weighted_after;
+  j["adjust"] = to_json(r.adjust);
+  j["fixed"] = to_json(r.fixed);
+  j["max_fixed_uv_change"] = r.fixed.max_uv_change;
+  j["assist_ms"] = r.time_ms;
+  return j;
+}
+
 nlohmann::json to_json(const HausdorffResult& r) {
   return {{"max", r.max},
           {"mean", r.mean},

@@ -505,19 +505,11 @@ struct Api::Impl {
     });
   }
 
-  json assist_summary(const AssistResult& r, const ParamResult& initial, const std::string& solver, double strength) {
-    json j = io::to_json(r.metrics);
+  static json assist_summary(const AssistResult& r, const ParamResult& initial, const std::string& solver, double strength) {
+    json j = io::to_json(r, initial);  // the CLI's `assist --json` keys
     j["solver"] = solver;
     j["strength"] = strength;
-    j["iterations"] = r.iterations;
-    j["initial"] = io::to_json(initial.metrics);
-    j["weighted_L2_before"] = r.weighted_before;
-    j["weighted_L2_after"] = r.weighted_after;
-    j["adjust"] = io::to_json(r.adjust);
-    j["fixed"] = io::to_json(r.fixed);
-    j["max_fixed_uv_change"] = r.fixed.max_uv_change;
     j["warnings"] = r.warnings;
-    j["assist_ms"] = r.time_ms;
     return j;
   }
 

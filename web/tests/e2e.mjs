@@ -98,8 +98,6 @@ try {
 
   // A stroke over a crease: two visible faces next to sharp edges, some pixels apart.
   const sharp = await page.evaluate(async () => {
-    const s = JSON.parse(sessionStorage.getItem('uvbrush.session') ? '{}' : '{}');
-    void s;
     const res = await fetch(`/api/sharp?session=${sessionStorage.getItem('uvbrush.session')}`, { method: 'POST', body: '{"angle":30}' });
     const ids = (await res.json()).adjust;
     const faces = window.uvbrush.displayFacesOfInput(ids);

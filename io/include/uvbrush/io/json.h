@@ -6,6 +6,7 @@
 #include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
+#include "uvbrush/pipeline.h"
 
 namespace uvbrush::io {
 
@@ -19,6 +20,10 @@ nlohmann::json to_json(const TriMesh& mesh, const MeshReport& r);
 
 /// JSON of a region report: faces, L2_stretch, density_before, density_after, max_uv_change.
 nlohmann::json to_json(const RegionReport& r);
+
+/// JSON of an assisted map (the `uvbrush assist --json` and API contract): the metrics keys plus
+/// iterations, initial, weighted_L2_before/after, adjust, fixed, max_fixed_uv_change, assist_ms.
+nlohmann::json to_json(const AssistResult& r, const ParamResult& initial);
 
 /// JSON of Metro distances: max, mean, rms, a_to_b_*, b_to_a_*, diag, *_pct_diag, samples_*.
 nlohmann::json to_json(const HausdorffResult& r);

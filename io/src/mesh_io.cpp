@@ -527,6 +527,7 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
   PlyReader in(bytes, pos, format, name, line_no + 1);
   bool have_vertices = false;
   for (const PlyElement& e : elements) {
+    if (e.props.empty()) continue;  // no data in the body, whatever its count (fuzz: 1.4e16 of them)
     if (e.name == "vertex") {
       int ix = -1, iy = -1, iz = -1;
       for (size_t k = 0; k < e.props.size(); ++k) {

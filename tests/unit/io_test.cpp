@@ -247,6 +247,14 @@ TEST(Ply, MalformedFilesNameTheirProblem) {
   EXPECT_THAT(msg(big), ::testing::HasSubstr("list of"));
 }
 
+TEST(FuzzRegressions, PlyElementWithoutPropertiesIsSkippedWhateverItsCount) {
+  // fuzz_ply: an element with 1.4e16 entries and no properties looped for ever.
+  const io::LoadedMesh m = io::parse_ply(
+      "ply\nformat ascii 1.0\nelement junk 14611600000000000\nelement vertex 3\nproperty float x\nproperty float y\n"
+      "property float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n");
+  EXPECT_EQ(m.mesh.n_faces(), 1);
+}
+
 TEST(FuzzRegressions, PlyHeaderWithHugeCountsFailsFast) {
   const std::string ply = "ply\nformat binary_little_endian 1.0\nelement vertex 2000000000\nproperty float x\n"
                           "property float y\nproperty float z\nend_header\n" + std::string(64, '\1');

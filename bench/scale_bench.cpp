@@ -208,7 +208,12 @@ int scale_bench(const std::vector<std::string>& args) {
         one.max_iterations = 1;
         if (const char* b = std::getenv("UVBRUSH_PREVIEW_BACKEND")) one.backend = parse_lu_backend(b);
         SpringReparameterizer preview(p.disk.mesh, dconn, p.disk.loop, p.weights, p.disk_uv, one);
-        uv = preview.run(w);
+        // The stroke before: a smaller ball (12% of the diagonal); the timed call is the next
+        // stroke, which grows it to 15%: new weights, as in the UI.
+        RegionSets before;
+        before.adjust = faces_in_sphere(p.mesh, p.mesh.V.row(0).transpose(), 0.12 * diag);
+        const Eigen::VectorXd w_before = face_weights(p.mesh, conn, region_labels(before, p.mesh.n_faces()), 1.0, mesh.n_vertices());
+        uv = preview.run(w_before);
         timed("spring_preview", [&] { uv = preview.run(w); });
         preview_density = region_report(p.mesh, p.uv.F_uv, p.disk_uv, uv, labels, Region::Adjust).density_after;
       }

@@ -42,6 +42,7 @@ void add_param(CLI::App& app, Action& action) {
     int max_iterations = 30, corner_candidates = 1;
     double eta = 0.5;
     bool no_damping = false;
+    double damping_min_gain = 0.01;
     int max_augment = 50, augment_rounds = CutOptions{}.augment_iterations, grid = 257;
     bool augment = false, no_augment = false, no_insert = false;
   };
@@ -54,6 +55,9 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("--max-iterations", a->max_iterations, "Yoshizawa reweighting rounds")->check(CLI::Range(0, 10000));
   cmd->add_option("--eta", a->eta, "Yoshizawa exponent in (0, 1]")->check(CLI::Range(1e-6, 1.0));
   cmd->add_flag("--no-damping", a->no_damping, "stop at the first stretch rise instead of halving eta");
+  cmd->add_option("--damping-min-gain", a->damping_min_gain,
+                  "retry a stretch rise damped only while the last accepted round gained at least this fraction (0 = always)")
+      ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--corner-candidates", a->corner_candidates, "square corner phases to try")->check(CLI::Range(1, 64));
   cmd->add_option("--solver", a->backend, "sparse LU: auto (KLU below 6000 unknowns, else UMFPACK), umfpack, klu or eigen")
       ->check(CLI::IsMember({"auto", "umfpack", "klu", "eigen"}));
@@ -80,6 +84,7 @@ void add_param(CLI::App& app, Action& action) {
       o.stretch.eta = a->eta;
       o.stretch.start = parse_weight_kind(a->start);
       o.stretch.damping = !a->no_damping;
+      o.stretch.damping_min_gain = a->damping_min_gain;
       o.stretch.backend = parse_lu_backend(a->backend);
       o.corner_candidates = a->corner_candidates;
       o.cut.max_augment = a->max_augment;

@@ -1,5 +1,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
+
+#include <random>
 #include <nlohmann/json.hpp>
 
 #include <filesystem>
@@ -11,6 +13,7 @@
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
+#include "uvbrush/metrics/triangle_bvh.h"
 #include "uvbrush/pipeline.h"
 #include "uvbrush/remesh/geometry_image.h"
 
@@ -112,6 +115,42 @@ TEST(Hausdorff, Identities) {
   HausdorffOptions bad;
   bad.faces_a = {100000};
   EXPECT_THROW(hausdorff(a, b, bad), InvalidInput);
+}
+
+// The hierarchy against brute force: random points near and far from a bumpy sphere, one by one
+// and in batches (the Hausdorff path), with good, bad and no hints.
+TEST(TriangleBvh, ClosestPointsMatchBruteForce) {
+  TriMesh m = generate_sphere(5);
+  for (int v = 0; v < m.n_vertices(); ++v) m.V.row(v) *= 1 + 0.1 * std::sin(7 * m.V(v, 0)) * std::cos(5 * m.V(v, 1));
+  const TriangleBvh bvh(m);
+  ASSERT_EQ(bvh.n_triangles(), m.n_faces());
+  std::mt19937 rng(3);
+  std::normal_distribution<double> g(0, 1);
+  std::vector<Eigen::Vector3d> pts;
+  for (int i = 0; i < 600; ++i) {
+    Eigen::Vector3d d(g(rng), g(rng), g(rng));
+    pts.push_back(d.normalized() * (i % 3 == 0 ? 1.0 + 0.002 * g(rng) : std::abs(1 + 0.7 * g(rng))));
+  }
+  auto brute = [&](const Eigen::Vector3d& p) {
+    double best = 1e300;
+    for (int f = 0; f < m.n_faces(); ++f)
+      best = std::min(best, (closest_point_on_triangle(p, m.V.row(m.F(f, 0)), m.V.row(m.F(f, 1)), m.V.row(m.F(f, 2))) - p).squaredNorm());
+    return best;
+  };
+  std::vector<double> batch(pts.size());
+  int hint = 17;
+  for (size_t i = 0; i < pts.size(); i += 8) bvh.squared_distances(&pts[i], static_cast<int>(std::min<size_t>(8, pts.size() - i)), &batch[i], hint);
+  for (size_t i = 0; i < pts.size(); ++i) {
+    const double b = brute(pts[i]);
+    EXPECT_NEAR(bvh.closest(pts[i]).squared_distance, b, 1e-15 * (1 + b)) << i;
+    EXPECT_NEAR(bvh.closest(pts[i], static_cast<int>(i * 31) % m.n_faces()).squared_distance, b, 1e-15 * (1 + b)) << i;
+    EXPECT_NEAR(batch[i], b, 1e-15 * (1 + b)) << i;
+  }
+  TriMesh flat;
+  flat.V = Eigen::MatrixX3d::Zero(3, 3);
+  flat.F.resize(1, 3);
+  flat.F << 0, 1, 2;
+  EXPECT_THROW(TriangleBvh{flat}, InvalidInput);
 }
 
 TEST(Thesis, FandiskRemeshErrorAndAssistedCreases) {

@@ -1,9 +1,5 @@
 #include "uvbrush/metrics/hausdorff.h"
 
-#include <CGAL/AABB_traits.h>
-#include <CGAL/AABB_tree.h>
-#include <CGAL/AABB_triangle_primitive.h>
-#include <CGAL/Simple_cartesian.h>
 #include <tbb/parallel_for.h>
 
 #include <algorithm>
@@ -13,15 +9,10 @@
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/geometry.h"
+#include "uvbrush/metrics/triangle_bvh.h"
 
 namespace uvbrush {
 namespace {
-
-using K = CGAL::Simple_cartesian<double>;
-using Triangle = K::Triangle_3;
-using Iterator = std::vector<Triangle>::const_iterator;
-using Primitive = CGAL::AABB_triangle_primitive<K, Iterator>;
-using Tree = CGAL::AABB_tree<CGAL::AABB_traits<K, Primitive>>;
 
 struct Samples {
   std::vector<Eigen::Vector3d> points;  // vertices and edge samples first, then area samples
@@ -104,32 +95,18 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
 }
 
 OneSidedDistance measure(const Samples& s, const TriMesh& to) {
-  std::vector<Triangle> tris(static_cast<size_t>(to.n_faces()));
-  std::vector<char> keep(tris.size());
-  tbb::parallel_for(0, to.n_faces(), [&](int f) {
-    const auto p = [&](int k) { return K::Point_3(to.V(to.F(f, k), 0), to.V(to.F(f, k), 1), to.V(to.F(f, k), 2)); };
-    tris[f] = Triangle(p(0), p(1), p(2));
-    keep[f] = !tris[f].is_degenerate();
-  });
-  size_t n = 0;
-  for (size_t f = 0; f < tris.size(); ++f)
-    if (keep[f]) tris[n++] = tris[f];
-  tris.resize(n);
-  if (tris.empty()) throw InvalidInput("hausdorff: target mesh has no non-degenerate triangle");
-  Tree tree(tris.begin(), tris.end());
-  tree.build();
+  const TriangleBvh bvh(to);
   std::vector<double> d(s.points.size());
   // Consecutive samples lie close together (same face, neighbouring faces): the previous closest
-  // point is a good hint and prunes most of the tree walk. The distance found does not depend on
-  // the hint, so the figures do not depend on the thread count or the blocks.
+  // triangle is a good first bound and prunes most of the walk. The distance found does not
+  // depend on the hint, so the figures do not depend on the thread count or the blocks.
   tbb::parallel_for(tbb::blocked_range<size_t>(0, s.points.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
-    const Eigen::Vector3d& q0 = s.points[r.begin()];
-    K::Point_3 hint = tree.closest_point(K::Point_3(q0.x(), q0.y(), q0.z()), tris.front().vertex(0));
-    for (size_t i = r.begin(); i != r.end(); ++i) {
-      const Eigen::Vector3d& q = s.points[i];
-      const K::Point_3 p(q.x(), q.y(), q.z());
-      hint = tree.closest_point(p, hint);
-      d[i] = std::sqrt(CGAL::squared_distance(p, hint));
+    int hint = -1;
+    constexpr size_t kBatch = 32;
+    for (size_t i = r.begin(); i < r.end(); i += kBatch) {
+      const int n = static_cast<int>(std::min(kBatch, r.end() - i));
+      bvh.squared_distances(&s.points[i], n, &d[i], hint);
+      for (int k = 0; k < n; ++k) d[i + static_cast<size_t>(k)] = std::sqrt(d[i + static_cast<size_t>(k)]);
     }
   });
   OneSidedDistance o;

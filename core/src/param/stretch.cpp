@@ -84,7 +84,13 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   r.l2_stretch = map_l2(disk, r.uv);
   r.l2_history.push_back(r.l2_stretch);
   if (o.on_round) o.on_round(0, r.l2_stretch, true);
+  if (r.l2_stretch > o.screen_above) {
+    r.screened_out = true;
+    r.factorizations = solver.n_factorizations();
+    return r;
+  }
   double eta = o.eta;
+  double last_gain = 1;  // fraction of L2 the last accepted round gained
   Eigen::VectorXd trial(r.weights.size());
   for (int k = 1; k <= o.max_iterations; ++k) {
     // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
@@ -102,13 +108,14 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
       // Keep any drop; stop once a round gains less than the tolerance (the tail of the
       // sequence costs one factorisation per round for a few 1e-4 of L2, README).
       const bool converged = l2 > r.l2_stretch * (1 - o.relative_tolerance);
+      last_gain = 1 - l2 / r.l2_stretch;
       r.uv = uv;
       r.weights = trial;
       r.l2_stretch = l2;
       r.l2_history.push_back(l2);
       ++r.accepted_rounds;
       if (converged) break;
-    } else if (o.damping && eta / 2 >= 1.0 / 16) {
+    } else if (o.damping && eta / 2 >= 1.0 / 16 && last_gain >= o.damping_min_gain) {
       eta /= 2;  // a damped step from the accepted weights (measured: lowers L2 further)
     } else {
       break;

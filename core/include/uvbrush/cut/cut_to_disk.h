@@ -20,6 +20,12 @@ struct CutOptions {
   /// "Performance", 11 closed shared meshes): the final L2 is lower or equal on 10 (armadillo
   /// 2.437 -> 1.587, cow 1.943 -> 1.568) and 2% higher on fandisk, with 2 solves per trial, not 6.
   int augment_iterations = 1;
+  /// A trial whose first (mean-value) circle map is more than this fraction worse than the
+  /// current cut's is rejected before its Yoshizawa rounds. 0.01 by measurement (README
+  /// "Performance"): on the shared meshes every rejected trial was >= 3.3% worse there and every
+  /// accepted one at most 0.02% worse, so no decision changes and half the trials' solves go.
+  /// Infinity turns the screen off.
+  double screen_margin = 0.01;
   int candidates = 16;         ///< worst-stretch vertices tried per step
   /// Called after each accepted augmentation step (step, circle L2). Optional.
   std::function<void(int, double)> on_augment = {};
@@ -36,6 +42,7 @@ struct CutResult {
   int augment_iterations = 0;      ///< accepted augmentation steps
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
+  int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

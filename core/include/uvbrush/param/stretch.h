@@ -6,6 +6,7 @@
 #include "uvbrush/param/uv_map.h"
 
 #include <functional>
+#include <limits>
 #include <vector>
 
 namespace uvbrush {
@@ -18,11 +19,19 @@ struct StretchOptions {
   int max_iterations = 30;   ///< reweighting rounds (0 = plain convex-combination map); >= 0
   double eta = 0.5;          ///< exponent of the reweighting w_ij / sigma_j^eta; (0, 1]
   bool damping = true;       ///< on a stretch rise halve eta and retry (down to 1/16) instead of stopping
+  /// Damped retries only while the last accepted round gained at least this fraction of L2.
+  /// 0.01 by measurement (README "Performance"): near convergence the retries almost never pay
+  /// (17 shared meshes: L2 +0.1% at most, beetle 17 -> 15 solves; the 1M-face torus saves 3 of
+  /// its 9 factorisations).
+  double damping_min_gain = 0.01;
   /// Stop after a round that lowers L2 by less than this fraction (a round that raises it is
   /// retried damped). 1e-3 by measurement: the rounds after that gain < 0.5% of L2 at ~40% of
   /// the solves on large meshes (README "Performance").
   double relative_tolerance = 1e-3;
   LuBackend backend = LuBackend::Auto;
+  /// Give up after the first (unweighted) solve if its L2 is above this: the cut augmentation's
+  /// screen of a trial that is clearly worse. StretchResult::screened_out tells.
+  double screen_above = std::numeric_limits<double>::infinity();
   /// Called after each solve (round, L2 stretch of that solve, accepted?). Optional.
   std::function<void(int, double, bool)> on_round = {};
 };
@@ -36,7 +45,8 @@ struct StretchResult {
   int rounds = 0;                     ///< solves after the first
   int accepted_rounds = 0;
   int factorizations = 0;
-  double max_residual = 0;            ///< worst relative residual of the linear solves
+  double max_residual = 0;
+  bool screened_out = false;          ///< stopped after the first solve by screen_above            ///< worst relative residual of the linear solves
 };
 
 /// Per-vertex stretch sigma(v) = sqrt(sum A3 L2^2 / sum A3) over the faces of v (Yoshizawa et al.

@@ -13,6 +13,7 @@
 #include "uvbrush/solver/sparse_lu.h"
 
 int main(int argc, char** argv) {
+  uvbrush::reexec_with_transparent_huge_pages(argv);
   uvbrush::tune_allocator_for_factorizations();
   if (argc >= 2 && std::strcmp(argv[1], "scale") == 0) {
     try {

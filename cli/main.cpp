@@ -34,6 +34,7 @@ Input load_input(const std::string& path) { return prepare_input(io::load_mesh(p
 
 int main(int argc, char** argv) {
   using namespace uvbrush::cli;
+  uvbrush::reexec_with_transparent_huge_pages(argv);
   uvbrush::tune_allocator_for_factorizations();
   uvbrush::io::install_interrupt_cleanup();
   CLI::App app{"uvbrush: user-assisted parameterization of triangle meshes"};

@@ -3,6 +3,8 @@
 #include <array>
 #include <algorithm>
 #include <chrono>
+#include <optional>
+#include <mutex>
 #include <numeric>
 #include <limits>
 
@@ -83,7 +85,18 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
     case Method::MeanValue: so.start = WeightKind::MeanValue, so.max_iterations = 0; break;
     case Method::Tutte: so.start = WeightKind::Tutte, so.max_iterations = 0; break;
   }
-  ConvexMapSolver solver(r.disk.mesh, dconn, r.disk.loop, so.backend);
+  // The cut's analysed system of this very disk (no vertex inserted since), when free: its
+  // stashed mean-value factorisation serves the first solve (README "Performance").
+  std::unique_lock<std::mutex> reuse;
+  std::optional<ConvexMapSolver> own;
+  ConvexMapSolver* solver_ptr = nullptr;
+  if (r.cut.prepared && r.inserted_vertices == 0 && so.backend == LuBackend::Auto &&
+      r.cut.prepared->conn->n_vertices() == dconn.n_vertices() && r.cut.prepared->conn->n_halfedges() == dconn.n_halfedges()) {
+    reuse = std::unique_lock<std::mutex>(r.cut.prepared->busy, std::try_to_lock);
+    if (reuse.owns_lock()) solver_ptr = r.cut.prepared->solver.get();
+  }
+  if (!solver_ptr) solver_ptr = &own.emplace(r.disk.mesh, dconn, r.disk.loop, so.backend);
+  ConvexMapSolver& solver = *solver_ptr;
   const Eigen::VectorXd w0 = convex_weights(r.disk.mesh, dconn, so.start);
   r.time_ms["setup"] = ms_since(t0);
 
@@ -106,6 +119,9 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
     if (o.on_progress) o.on_progress("parameterize", double(c + 1) / candidates);
   }
   r.time_ms["solve"] = ms_since(t0);
+  solver.release_factorization();
+  if (reuse.owns_lock()) reuse.unlock();
+  r.cut.prepared.reset();  // the result keeps no solver memory
 
   r.disk_uv = best.uv;
   r.weights = best.weights;

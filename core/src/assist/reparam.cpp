@@ -262,9 +262,11 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
       break;
     }
     WeightedStretch next = weighted_stretch(*m.disk, U2, w);
-    if (k > 1 && !(next.mesh < current.mesh * (1 - m.options.relative_tolerance))) break;
+    if (k > 1 && !(next.mesh < current.mesh)) break;  // a rise: keep the previous map
+    const bool small_gain = !(next.mesh < current.mesh * (1 - m.options.relative_tolerance));
     U = std::move(U2), current = std::move(next), m.D = std::move(trial);
     m.iterations = k;
+    if (small_gain) break;  // the next round would not pay (measured), so it is not solved
   }
   return U;
 }

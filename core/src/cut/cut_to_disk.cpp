@@ -309,13 +309,21 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
     // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
     // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
     // Returns the circle L2 (infinity when screened out) and the first solve's L2 in *first.
-    auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above) {
-      const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
+    // With `keep`, the analysed system stays in *keep with the mean-value factorisation stashed.
+    auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
+                         std::shared_ptr<PreparedConvexMap>* keep) {
+      auto prep = std::make_shared<PreparedConvexMap>();
+      prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
+      const Connectivity& dc = *prep->conn;
       const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
       StretchOptions so;
       so.max_iterations = o.augment_iterations;
       so.screen_above = screen_above;
-      const StretchResult s = minimize_stretch(d.mesh, dc, d.loop, bu.uv, so);
+      prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
+      if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
+      const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
+      prep->solver->release_factorization();
+      if (keep) *keep = std::move(prep);
       *uv = s.uv;
       *first = s.l2_history.front();
       return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
@@ -323,7 +331,7 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
     const auto ve = vertex_edges(conn);
     Eigen::MatrixX2d uv;
     double S0 = 0;  // the current cut's first-solve L2
-    double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity());
+    double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity(), &r.prepared);
     r.augment_l2.push_back(S);
     for (int step = 0; step < o.max_augment; ++step) {
       std::vector<char> on_cut(mesh.n_vertices(), 0);
@@ -372,12 +380,13 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
       }
       Eigen::MatrixX2d uv2;
       double S20 = 0;
-      const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin));
+      const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin), nullptr);
       if (std::isinf(S2)) ++r.screened_trials;
       if (!(S2 < S * (1 - 1e-4))) break;
       S0 = S20;
       r.is_cut = std::move(trial);
       r.disk = std::move(d2);
+      r.prepared.reset();  // it was the old disk's
       uv = std::move(uv2);
       S = S2;
       r.augment_l2.push_back(S);

@@ -132,6 +132,7 @@ struct ConvexMapSolver::Impl {
   Eigen::SparseMatrix<double> A;
   SparseLuSolver lu;
   Eigen::MatrixXd rhs, x;
+  Eigen::VectorXd stashed_values;  // the values of A behind lu's stash
   int n_factorizations = 0;
   double residual = 0;
   explicit Impl(LuBackend b) : lu(b) {}
@@ -187,6 +188,15 @@ ConvexMapSolver::~ConvexMapSolver() = default;
 ConvexMapSolver::ConvexMapSolver(ConvexMapSolver&&) noexcept = default;
 ConvexMapSolver& ConvexMapSolver::operator=(ConvexMapSolver&&) noexcept = default;
 
+bool ConvexMapSolver::stash_factorization() {
+  Impl& m = *impl_;
+  if (m.rows.empty() || !m.lu.stash()) return false;
+  m.stashed_values = Eigen::Map<const Eigen::VectorXd>(m.A.valuePtr(), m.A.nonZeros());
+  return true;
+}
+
+void ConvexMapSolver::release_factorization() { impl_->lu.release(); }
+
 int ConvexMapSolver::n_interior() const { return static_cast<int>(impl_->rows.size()); }
 int ConvexMapSolver::n_factorizations() const { return impl_->n_factorizations; }
 double ConvexMapSolver::last_residual() const { return impl_->residual; }
@@ -218,8 +228,12 @@ Eigen::MatrixX2d ConvexMapSolver::solve(const Eigen::VectorXd& w, const Eigen::M
       }
     }
   }
-  m.lu.factorize(m.A);
-  ++m.n_factorizations;
+  const bool same_as_stash = m.lu.has_stash() && m.stashed_values.size() == m.A.nonZeros() &&
+                             m.stashed_values == Eigen::Map<const Eigen::VectorXd>(m.A.valuePtr(), m.A.nonZeros());
+  if (!(same_as_stash && m.lu.unstash(m.A))) {
+    m.lu.factorize(m.A);
+    ++m.n_factorizations;
+  }
   m.x = m.lu.solve(m.rhs);
   const double bmax = std::max(1e-300, m.rhs.cwiseAbs().maxCoeff());
   m.residual = (m.A * m.x - m.rhs).cwiseAbs().maxCoeff() / bmax;

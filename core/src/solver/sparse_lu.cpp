@@ -3,8 +3,9 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/KLUSupport>
 #include <Eigen/SparseLU>
-#include <Eigen/UmfPackSupport>
+#include <umfpack.h>
 #include <dlfcn.h>
+#include <unistd.h>
 #include <malloc.h>
 
 #include <cstdlib>
@@ -47,10 +48,42 @@ void tune_allocator_for_factorizations() {
     if (!std::getenv("OPENBLAS_NUM_THREADS")) set(1);
 }
 
+// UMFPACK through its C interface (not Eigen's wrapper), so that one symbolic analysis can back
+// two numeric factorisations: the current one and a stashed one (stash()).
+void reexec_with_transparent_huge_pages(char** argv) {
+  if (std::getenv("UVBRUSH_NO_HUGEPAGES") || std::getenv("UVBRUSH_HUGEPAGES_TRIED")) return;
+  const char* old = std::getenv("GLIBC_TUNABLES");
+  const std::string current = old ? old : "";
+  if (current.find("glibc.malloc.hugetlb") != std::string::npos) return;
+  const std::string tunables = current.empty() ? "glibc.malloc.hugetlb=1" : current + ":glibc.malloc.hugetlb=1";
+  if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 || ::setenv("UVBRUSH_HUGEPAGES_TRIED", "1", 1) != 0) return;
+  ::execv("/proc/self/exe", argv);
+  // Not executable (no /proc?): carry on as we are, with the environment as it was.
+  if (old) ::setenv("GLIBC_TUNABLES", old, 1);
+  else ::unsetenv("GLIBC_TUNABLES");
+}
+
+struct Umfpack {
+  double control[UMFPACK_CONTROL];
+  double info[UMFPACK_INFO];
+  void* symbolic = nullptr;
+  void* numeric = nullptr;
+  void* stashed = nullptr;
+  Umfpack() { umfpack_di_defaults(control); }
+  ~Umfpack() {
+    if (numeric) umfpack_di_free_numeric(&numeric);
+    if (stashed) umfpack_di_free_numeric(&stashed);
+    if (symbolic) umfpack_di_free_symbolic(&symbolic);
+  }
+  Umfpack(const Umfpack&) = delete;
+  Umfpack& operator=(const Umfpack&) = delete;
+};
+
 struct SparseLuSolver::Impl {
-  Eigen::UmfPackLU<Eigen::SparseMatrix<double>> umf;
+  Umfpack umf;
   Eigen::KLU<Eigen::SparseMatrix<double>> klu;
   Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  const Eigen::SparseMatrix<double>* A = nullptr;  // the matrix of the last factorize()
   bool analyzed = false, factorized = false;
 };
 
@@ -59,10 +92,11 @@ SparseLuSolver::SparseLuSolver(LuBackend backend) : backend_(backend), impl_(std
   // (AMD on A + A', diagonal pivots preferred) factors them with much less fill than the default.
   const char* strategy = std::getenv("UVBRUSH_UMFPACK_STRATEGY");
   const char* ordering = std::getenv("UVBRUSH_UMFPACK_ORDERING");
-  impl_->umf.umfpackControl()(UMFPACK_STRATEGY) = strategy ? std::atof(strategy) : UMFPACK_STRATEGY_SYMMETRIC;
-  if (ordering) impl_->umf.umfpackControl()(UMFPACK_ORDERING) = std::atof(ordering);
+  double* control = impl_->umf.control;
+  control[UMFPACK_STRATEGY] = strategy ? std::atof(strategy) : UMFPACK_STRATEGY_SYMMETRIC;
+  if (ordering) control[UMFPACK_ORDERING] = std::atof(ordering);
   // No iterative refinement: the relative residual is checked by the caller (<= 1e-10 measured).
-  impl_->umf.umfpackControl()(UMFPACK_IRSTEP) = 0;
+  control[UMFPACK_IRSTEP] = 0;
 }
 SparseLuSolver::~SparseLuSolver() = default;
 SparseLuSolver::SparseLuSolver(SparseLuSolver&&) noexcept = default;
@@ -70,10 +104,20 @@ SparseLuSolver& SparseLuSolver::operator=(SparseLuSolver&&) noexcept = default;
 
 void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   require(A.rows() == A.cols(), "SparseLuSolver::analyze", "matrix is not square");
+  require(A.isCompressed(), "SparseLuSolver::analyze", "matrix is not compressed");
   if (backend_ == LuBackend::Auto) backend_ = A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Umfpack;
   switch (backend_) {
     case LuBackend::Auto:  // resolved above
-    case LuBackend::Umfpack: impl_->umf.analyzePattern(A); break;
+    case LuBackend::Umfpack: {
+      Umfpack& u = impl_->umf;
+      if (u.numeric) umfpack_di_free_numeric(&u.numeric);
+      if (u.stashed) umfpack_di_free_numeric(&u.stashed);
+      if (u.symbolic) umfpack_di_free_symbolic(&u.symbolic);
+      const int n = static_cast<int>(A.rows());
+      const int status = umfpack_di_symbolic(n, n, A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), &u.symbolic, u.control, u.info);
+      if (status != UMFPACK_OK) throw SolverFailure("sparse LU (umfpack): symbolic analysis failed (status " + std::to_string(status) + ")");
+      break;
+    }
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
   }
@@ -86,13 +130,54 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
   Eigen::ComputationInfo info = Eigen::Success;
   switch (backend_) {
     case LuBackend::Auto:  // analyze() has resolved it
-    case LuBackend::Umfpack: impl_->umf.factorize(A); info = impl_->umf.info(); break;
+    case LuBackend::Umfpack: {
+      Umfpack& u = impl_->umf;
+      if (u.numeric) umfpack_di_free_numeric(&u.numeric);
+      const int status = umfpack_di_numeric(A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), u.symbolic, &u.numeric, u.control, u.info);
+      if (status != UMFPACK_OK) {
+        if (u.numeric) umfpack_di_free_numeric(&u.numeric);
+        info = Eigen::NumericalIssue;
+      }
+      break;
+    }
     case LuBackend::Klu: impl_->klu.factorize(A); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
   }
-  if (info != Eigen::Success)
+  if (info != Eigen::Success) {
+    impl_->factorized = false;
     throw SolverFailure(std::string("sparse LU (") + to_string(backend_) + "): factorisation failed (singular matrix?)");
+  }
+  impl_->A = &A;
   impl_->factorized = true;
+}
+
+bool SparseLuSolver::stash() {
+  if (!impl_->factorized || backend_ != LuBackend::Umfpack) return false;
+  Umfpack& u = impl_->umf;
+  if (u.stashed) umfpack_di_free_numeric(&u.stashed);
+  u.stashed = u.numeric;
+  u.numeric = nullptr;
+  impl_->factorized = false;
+  return true;
+}
+
+bool SparseLuSolver::has_stash() const { return impl_->umf.stashed != nullptr; }
+
+bool SparseLuSolver::unstash(const Eigen::SparseMatrix<double>& A) {
+  Umfpack& u = impl_->umf;
+  if (!u.stashed) return false;
+  if (u.numeric) umfpack_di_free_numeric(&u.numeric);
+  u.numeric = u.stashed;
+  u.stashed = nullptr;
+  impl_->A = &A;
+  impl_->factorized = true;
+  return true;
+}
+
+void SparseLuSolver::release() {
+  Umfpack& u = impl_->umf;
+  if (u.numeric) umfpack_di_free_numeric(&u.numeric);
+  if (backend_ == LuBackend::Umfpack) impl_->factorized = false;
 }
 
 Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
@@ -101,7 +186,17 @@ Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
   Eigen::ComputationInfo info = Eigen::Success;
   switch (backend_) {
     case LuBackend::Auto:
-    case LuBackend::Umfpack: X = impl_->umf.solve(B); info = impl_->umf.info(); break;
+    case LuBackend::Umfpack: {
+      Umfpack& u = impl_->umf;
+      const Eigen::SparseMatrix<double>& A = *impl_->A;
+      X.resize(B.rows(), B.cols());
+      for (Eigen::Index c = 0; c < B.cols() && info == Eigen::Success; ++c) {
+        const int status = umfpack_di_solve(UMFPACK_A, A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), X.col(c).data(),
+                                            B.col(c).data(), u.numeric, u.control, u.info);
+        if (status != UMFPACK_OK) info = Eigen::NumericalIssue;
+      }
+      break;
+    }
     case LuBackend::Klu: X = impl_->klu.solve(B); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: X = impl_->lu.solve(B); info = impl_->lu.info(); break;
   }

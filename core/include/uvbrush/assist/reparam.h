@@ -61,7 +61,11 @@ struct SpringOptions {
   /// creases eta = 1 gives R_a density x4.5 at a global L2 of 4.34, eta = 0.5 density x2.6 at 1.66
   /// (the thesis reports 2.468 for its spring result). (0, 1]
   double eta = 0.5;
-  double relative_tolerance = 1e-6; ///< continue while Lw(M) drops by more than this fraction
+  /// A re-solve that raises Lw(M) is dropped and ends the loop; one that lowers it by less than
+  /// this fraction is kept and ends it too. 0.03 by measurement: the round after such a gain was
+  /// a rise on every case measured (fandisk, bunny, armadillo creases; the scale bench's tori), so
+  /// this saves that solve without changing a result (README "Performance").
+  double relative_tolerance = 0.03;
   LuBackend backend = LuBackend::Auto;
 };
 

@@ -2,9 +2,11 @@
 
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/tri_mesh.h"
+#include "uvbrush/param/convex_map.h"
 #include "uvbrush/param/disk.h"
 
 #include <functional>
+#include <memory>
 #include <vector>
 
 namespace uvbrush {
@@ -43,6 +45,9 @@ struct CutResult {
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
+  /// When augmentation kept the first cut: its disk's analysed system, holding the factorisation
+  /// of the mean-value map (the square map's first solve). parameterize() uses and drops it.
+  std::shared_ptr<PreparedConvexMap> prepared;
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

@@ -5,6 +5,7 @@
 #include "uvbrush/solver/sparse_lu.h"
 
 #include <memory>
+#include <mutex>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,14 @@ class ConvexMapSolver {
   /// interior ones solving sum_j w_ij (u_i - u_j) = 0. Throws SolverFailure on a singular system.
   Eigen::MatrixX2d solve(const Eigen::VectorXd& halfedge_weights, const Eigen::MatrixX2d& boundary_uv);
 
+  /// Sets the last factorisation aside with the values it was made from: a later solve() whose
+  /// weights give exactly those values uses it instead of refactorising (UMFPACK only; returns
+  /// false otherwise). The cut keeps the mean-value factorisation of its disk this way for the
+  /// first solve of the square map.
+  bool stash_factorization();
+  /// Frees the current factorisation (memory), keeping the analysis and any stash.
+  void release_factorization();
+
   int n_interior() const;
   int n_factorizations() const;
   /// Relative residual max |A x - b| / max |b| of the last solve.
@@ -47,6 +56,14 @@ class ConvexMapSolver {
  private:
   struct Impl;
   std::unique_ptr<Impl> impl_;
+};
+
+/// A disk's analysed convex-map system with the connectivity it refers to, handed from
+/// cut_to_disk() to parameterize() (CutResult::prepared). `busy` serialises its users.
+struct PreparedConvexMap {
+  std::unique_ptr<Connectivity> conn;
+  std::unique_ptr<ConvexMapSolver> solver;
+  std::mutex busy;
 };
 
 }  // namespace uvbrush

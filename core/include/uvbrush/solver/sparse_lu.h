@@ -11,6 +11,14 @@ namespace uvbrush {
 /// thread unless OPENBLAS_NUM_THREADS says otherwise (its spinning threads cost more than they give).
 void tune_allocator_for_factorizations();
 
+/// Re-executes the program once (same argv, same pid) with glibc's malloc asking for transparent
+/// huge pages (GLIBC_TUNABLES=glibc.malloc.hugetlb=1): page faults on fresh heap memory cost this
+/// VM's kernel more than the factorisations themselves, and 2 MB pages make them 512x fewer
+/// (measured: `uvbrush param` on a 1M-face torus 39.8 -> 27.0 s; README "Performance").
+/// Does nothing when UVBRUSH_NO_HUGEPAGES is set, when the tunable is already there, or when
+/// /proc/self/exe cannot be executed. Call first thing in main().
+void reexec_with_transparent_huge_pages(char** argv);
+
 /// Which sparse LU factorisation backs SparseLuSolver.
 enum class LuBackend {
   Auto,      ///< KLU below kAutoKluRows unknowns, UMFPACK above (the default; measured, README)
@@ -43,6 +51,16 @@ class SparseLuSolver {
   /// Solves A X = B (#rows by k). Throws SolverFailure if not factorised or on failure.
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B);
   LuBackend backend() const { return backend_; }
+
+  /// Keeps the current factorisation aside (UMFPACK only: both share one analysis) and leaves
+  /// none current; returns false (and keeps nothing) for the other backends. One slot.
+  bool stash();
+  bool has_stash() const;
+  /// Makes the stashed factorisation current again; `A` must hold the values it was made from
+  /// (solve() only reads the factors). Returns false when nothing is stashed.
+  bool unstash(const Eigen::SparseMatrix<double>& A);
+  /// Frees the current factorisation (UMFPACK), keeping the analysis and the stash.
+  void release();
 
  private:
   struct Impl;

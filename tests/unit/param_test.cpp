@@ -12,6 +12,7 @@
 #include "uvbrush/param/boundary.h"
 #include "uvbrush/param/stretch.h"
 #include "uvbrush/pipeline.h"
+#include "uvbrush/cut/cut_to_disk.h"
 
 namespace uvbrush {
 namespace {
@@ -106,6 +107,32 @@ TEST(Param, SolverBackendsAgree) {
   const ParamResult e = parameterize_disk(in.mesh, o);
   EXPECT_LT((u.uv.uv - k.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_LT((u.uv.uv - e.uv.uv).cwiseAbs().maxCoeff(), 1e-9);
+}
+
+// Auto picks the dense LU below kAutoDenseRows unknowns: the same map as KLU.
+TEST(Param, DenseBackendAgreesOnSmallCharts) {
+  const TriMesh grid = generate_grid(6);  // 25 interior vertices
+  ParamOptions o;
+  const ParamResult d = parameterize_disk(grid, o);
+  o.stretch.backend = LuBackend::Klu;
+  const ParamResult k = parameterize_disk(grid, o);
+  EXPECT_LT((d.uv.uv - k.uv.uv).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(d.iterations, k.iterations);
+}
+
+// The cut hands its disk's mean-value factorisation to the square map (UMFPACK stash): the map
+// is the one a fresh solver computes.
+TEST(Param, ReusedCutFactorisationGivesTheSameMap) {
+  const TriMesh torus = generate_torus(120);  // 7200 vertices: UMFPACK
+  const Connectivity conn(torus.F, torus.n_vertices());
+  CutResult cut = cut_to_disk(torus, conn);
+  ASSERT_TRUE(cut.prepared) << "augmentation kept the first cut, so its system should be handed on";
+  CutResult fresh = cut;
+  fresh.prepared.reset();
+  const ParamResult a = parameterize(torus, {}, &cut), b = parameterize(torus, {}, &fresh);
+  EXPECT_EQ(a.metrics.l2_stretch, b.metrics.l2_stretch);
+  EXPECT_LT((a.uv.uv - b.uv.uv).cwiseAbs().maxCoeff(), 1e-13);
+  EXPECT_FALSE(a.cut.prepared) << "the result should not keep solver memory";
 }
 
 }  // namespace

@@ -2,6 +2,7 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/KLUSupport>
+#include <Eigen/LU>
 #include <Eigen/SparseLU>
 #include <tbb/parallel_for.h>
 #include <umfpack.h>
@@ -9,6 +10,7 @@
 #include <unistd.h>
 #include <malloc.h>
 
+#include <cmath>
 #include <cstdlib>
 #include <string>
 #include <vector>
@@ -22,7 +24,8 @@ LuBackend parse_lu_backend(const std::string& name) {
   if (name == "umfpack") return LuBackend::Umfpack;
   if (name == "klu") return LuBackend::Klu;
   if (name == "eigen") return LuBackend::EigenLu;
-  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected auto, umfpack, klu or eigen)");
+  if (name == "dense") return LuBackend::Dense;
+  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected auto, umfpack, klu, eigen or dense)");
 }
 
 const char* to_string(LuBackend b) {
@@ -31,6 +34,7 @@ const char* to_string(LuBackend b) {
     case LuBackend::Umfpack: return "umfpack";
     case LuBackend::Klu: return "klu";
     case LuBackend::EigenLu: return "eigen";
+    case LuBackend::Dense: return "dense";
   }
   return "?";
 }
@@ -85,6 +89,7 @@ struct SparseLuSolver::Impl {
   Umfpack umf;
   Eigen::KLU<Eigen::SparseMatrix<double>> klu;
   Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
+  Eigen::PartialPivLU<Eigen::MatrixXd> dense;
   const Eigen::SparseMatrix<double>* A = nullptr;  // the matrix of the last factorize()
   bool analyzed = false, factorized = false;
 };
@@ -107,7 +112,8 @@ SparseLuSolver& SparseLuSolver::operator=(SparseLuSolver&&) noexcept = default;
 void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   require(A.rows() == A.cols(), "SparseLuSolver::analyze", "matrix is not square");
   require(A.isCompressed(), "SparseLuSolver::analyze", "matrix is not compressed");
-  if (backend_ == LuBackend::Auto) backend_ = A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Umfpack;
+  if (backend_ == LuBackend::Auto)
+    backend_ = A.rows() < kAutoDenseRows ? LuBackend::Dense : A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Umfpack;
   switch (backend_) {
     case LuBackend::Auto:  // resolved above
     case LuBackend::Umfpack: {
@@ -122,6 +128,7 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
     }
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
+    case LuBackend::Dense: break;
   }
   impl_->analyzed = true;
   impl_->factorized = false;
@@ -144,6 +151,11 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
     }
     case LuBackend::Klu: impl_->klu.factorize(A); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
+    case LuBackend::Dense:
+      impl_->dense.compute(Eigen::MatrixXd(A));
+      // PartialPivLU does not report singularity: a vanishing pivot shows as a zero determinant.
+      if (A.rows() > 0 && !(std::abs(impl_->dense.determinant()) > 0)) info = Eigen::NumericalIssue;
+      break;
   }
   if (info != Eigen::Success) {
     impl_->factorized = false;
@@ -210,6 +222,7 @@ Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
     }
     case LuBackend::Klu: X = impl_->klu.solve(B); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: X = impl_->lu.solve(B); info = impl_->lu.info(); break;
+    case LuBackend::Dense: X = impl_->dense.solve(B); break;
   }
   if (info != Eigen::Success || !X.allFinite())
     throw SolverFailure(std::string("sparse LU (") + to_string(backend_) + "): solve failed");

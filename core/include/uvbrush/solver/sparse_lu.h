@@ -24,13 +24,17 @@ enum class LuBackend {
   Auto,      ///< KLU below kAutoKluRows unknowns, UMFPACK above (the default; measured, README)
   Umfpack,   ///< SuiteSparse UMFPACK
   Klu,       ///< SuiteSparse KLU
-  EigenLu    ///< Eigen's own SparseLU
+  EigenLu,   ///< Eigen's own SparseLU
+  Dense      ///< Eigen's dense partial-pivoting LU (tiny charts)
 };
 /// Systems with fewer unknowns than this factor faster with KLU (uvbrush-bench param on the
 /// shared meshes: 1.2-2.5x up to 5k unknowns, 0.8x at fandisk's 6.5k, 0.7x at camelhead's 11.6k).
 inline constexpr int kAutoKluRows = 6000;
+/// Below this many unknowns Auto uses a dense LU: sparse analysis and factorisation calls cost
+/// more than the O(n^3) work (the 12-face cube: 23 -> 4 us for its Yoshizawa map).
+inline constexpr int kAutoDenseRows = 48;
 
-/// Parses "auto" / "umfpack" / "klu" / "eigen"; throws InvalidInput otherwise.
+/// Parses "auto" / "umfpack" / "klu" / "eigen" / "dense"; throws InvalidInput otherwise.
 LuBackend parse_lu_backend(const std::string& name);
 const char* to_string(LuBackend b);
 

@@ -170,8 +170,7 @@ int scale_bench(const std::vector<std::string>& args) {
       timed("load", [&] { in = io::load_mesh(tmp); });
       RepairResult prepared;
       timed("validate", [&] {
-        prepared = prepare_mesh(in.mesh);
-        (void)validate(prepared.mesh);
+        prepared = prepare_mesh(in.mesh);  // validates; its report is the one `run` and the server show
       });
       const TriMesh& mesh = prepared.mesh;
       faces = mesh.n_faces();

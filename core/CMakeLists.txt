@@ -1,6 +1,5 @@
 file(GLOB_RECURSE UVBRUSH_CORE_SOURCES CONFIGURE_DEPENDS src/*.cpp)
 add_library(uvbrush_core ${UVBRUSH_CORE_SOURCES})
 target_include_directories(uvbrush_core PUBLIC include PRIVATE src)
-find_package(CGAL REQUIRED)
-target_link_libraries(uvbrush_core PUBLIC Eigen3::Eigen PRIVATE SuiteSparse::libs TBB::tbb CGAL::CGAL)
+target_link_libraries(uvbrush_core PUBLIC Eigen3::Eigen PRIVATE SuiteSparse::libs TBB::tbb)
 uvbrush_warnings(uvbrush_core)

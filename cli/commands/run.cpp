@@ -111,7 +111,7 @@ int run_pipeline(const RunArgs& a, const TriMesh* generated, const std::string& 
   }
 
   nlohmann::json report;
-  report["input"] = io::to_json(mesh, validate(mesh));
+  report["input"] = io::to_json(mesh, prepared.report);
   report["input"]["name"] = name;
   report["regions"] = {{"adjust", adjust_faces.size()}, {"fixed", sets.fixed.size()}};
   if (!is_disk)

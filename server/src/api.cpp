@@ -194,7 +194,7 @@ std::shared_ptr<const Model> make_model(io::LoadedMesh loaded, const std::string
   m->name = name;
   m->loaded = std::move(loaded);
   m->prepared = prepare_mesh(m->loaded.mesh);  // throws InvalidInput naming the problem
-  m->info = io::to_json(m->prepared.mesh, validate(m->prepared.mesh));
+  m->info = io::to_json(m->prepared.mesh, m->prepared.report);
   m->info["name"] = name;
   m->info["format"] = m->loaded.format;
   m->info["repairs"] = m->prepared.repairs;

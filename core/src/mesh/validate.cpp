@@ -233,6 +233,9 @@ RepairResult prepare_mesh(const TriMesh& mesh) {
     if (flips[f]) std::swap(out.mesh.F(f, 1), out.mesh.F(f, 2));
   for (const MeshProblem& p : report.problems)
     if (!p.fatal && p.kind != ProblemKind::UnreferencedVertices) out.repairs.push_back(p.message);
+  const bool unchanged = out.kept_faces.size() == static_cast<size_t>(mesh.n_faces()) &&
+                         std::find(flips.begin(), flips.end(), 1) == flips.end();
+  out.report = unchanged ? report : validate(out.mesh);  // one validation of a clean mesh, not two
   return out;
 }
 

@@ -51,6 +51,7 @@ struct RepairResult {
   TriMesh mesh;
   std::vector<std::string> repairs;  ///< one line per repair (e.g. "reoriented 12 faces")
   std::vector<int> kept_faces;       ///< input face index of each output face
+  MeshReport report;                 ///< validate() of `mesh` (reused from the input's when nothing was repaired)
 };
 
 /// Applies the unambiguous repairs (drop faces with a repeated vertex, make the orientation

@@ -24,7 +24,7 @@ struct OneSidedDistance {
 };
 
 /// Metro-style distances (Cignoni, Rocchini, Scopigno 1998), exact point-triangle distances
-/// through CGAL's AABB tree.
+/// through uvbrush's own BVH (TriangleBvh).
 struct HausdorffResult {
   OneSidedDistance a_to_b, b_to_a;  ///< b_to_a is empty when faces_a restricts the measure
   double max = 0;                   ///< max of the one-sided maxima (Hausdorff distance)

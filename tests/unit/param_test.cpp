@@ -118,6 +118,15 @@ TEST(Param, DenseBackendAgreesOnSmallCharts) {
   const ParamResult k = parameterize_disk(grid, o);
   EXPECT_LT((d.uv.uv - k.uv.uv).cwiseAbs().maxCoeff(), 1e-12);
   EXPECT_EQ(d.iterations, k.iterations);
+  // Asked for on a system it cannot hold (n^2 values), it says so instead of allocating.
+  o.stretch.backend = LuBackend::Dense;
+  EXPECT_THAT([&] { parameterize_disk(generate_grid(80), o); },
+              testing::ThrowsMessage<InvalidInput>(testing::HasSubstr("at most 5000 unknowns")));
+  // Forced on a mid-sized chart it agrees too (no false singularity from an underflowing determinant).
+  const TriMesh mid = generate_grid(40);
+  const ParamResult dm = parameterize_disk(mid, o);
+  o.stretch.backend = LuBackend::Klu;
+  EXPECT_LT((dm.uv.uv - parameterize_disk(mid, o).uv.uv).cwiseAbs().maxCoeff(), 1e-10);
 }
 
 // The cut hands its disk's mean-value factorisation to the square map (UMFPACK stash): the map

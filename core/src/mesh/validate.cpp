@@ -227,14 +227,19 @@ RepairResult prepare_mesh(const TriMesh& mesh) {
   out.mesh.F.resize(static_cast<Eigen::Index>(out.kept_faces.size()), 3);
   for (size_t i = 0; i < out.kept_faces.size(); ++i)
     out.mesh.F.row(static_cast<Eigen::Index>(i)) = mesh.F.row(out.kept_faces[i]);
-  int conflict = -1;
-  const auto flips = orientation_flips(out.mesh.F, edge_uses(out.mesh.F), &conflict);
-  for (int f = 0; f < out.mesh.n_faces(); ++f)
-    if (flips[f]) std::swap(out.mesh.F(f, 1), out.mesh.F(f, 2));
+  // validate() has already found the orientation of the kept faces: recompute it only when it
+  // reported faces to reverse.
+  const bool reorient = std::any_of(report.problems.begin(), report.problems.end(),
+                                    [](const MeshProblem& p) { return p.kind == ProblemKind::InconsistentOrientation; });
+  if (reorient) {
+    int conflict = -1;
+    const auto flips = orientation_flips(out.mesh.F, edge_uses(out.mesh.F), &conflict);
+    for (int f = 0; f < out.mesh.n_faces(); ++f)
+      if (flips[f]) std::swap(out.mesh.F(f, 1), out.mesh.F(f, 2));
+  }
   for (const MeshProblem& p : report.problems)
     if (!p.fatal && p.kind != ProblemKind::UnreferencedVertices) out.repairs.push_back(p.message);
-  const bool unchanged = out.kept_faces.size() == static_cast<size_t>(mesh.n_faces()) &&
-                         std::find(flips.begin(), flips.end(), 1) == flips.end();
+  const bool unchanged = out.kept_faces.size() == static_cast<size_t>(mesh.n_faces()) && !reorient;
   out.report = unchanged ? report : validate(out.mesh);  // one validation of a clean mesh, not two
   return out;
 }

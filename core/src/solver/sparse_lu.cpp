@@ -128,7 +128,11 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
     }
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
-    case LuBackend::Dense: break;
+    case LuBackend::Dense:
+      if (A.rows() > kMaxDenseRows)
+        throw InvalidInput("solver: the dense LU takes at most " + std::to_string(kMaxDenseRows) + " unknowns, this system has " +
+                           std::to_string(A.rows()) + " (use --solver auto)");
+      break;
   }
   impl_->analyzed = true;
   impl_->factorized = false;
@@ -153,8 +157,9 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
     case LuBackend::Dense:
       impl_->dense.compute(Eigen::MatrixXd(A));
-      // PartialPivLU does not report singularity: a vanishing pivot shows as a zero determinant.
-      if (A.rows() > 0 && !(std::abs(impl_->dense.determinant()) > 0)) info = Eigen::NumericalIssue;
+      // PartialPivLU does not report singularity: look for a vanishing pivot (the determinant
+      // would underflow for large systems that are fine).
+      if (!(impl_->dense.matrixLU().diagonal().cwiseAbs().minCoeff() > 0)) info = Eigen::NumericalIssue;
       break;
   }
   if (info != Eigen::Success) {

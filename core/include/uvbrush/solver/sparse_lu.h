@@ -33,6 +33,8 @@ inline constexpr int kAutoKluRows = 6000;
 /// Below this many unknowns Auto uses a dense LU: sparse analysis and factorisation calls cost
 /// more than the O(n^3) work (the 12-face cube: 23 -> 4 us for its Yoshizawa map).
 inline constexpr int kAutoDenseRows = 48;
+/// The dense LU stores n^2 values: asked for explicitly (--solver dense) it refuses larger systems.
+inline constexpr int kMaxDenseRows = 5000;
 
 /// Parses "auto" / "umfpack" / "klu" / "eigen" / "dense"; throws InvalidInput otherwise.
 LuBackend parse_lu_backend(const std::string& name);

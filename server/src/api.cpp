@@ -477,9 +477,12 @@ struct Api::Impl {
       const Connectivity conn(mesh.F, mesh.n_vertices());
       const bool disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
       std::shared_ptr<const CutResult> c = cut;
-      if (!disk && !c) c = std::make_shared<const CutResult>(cut_to_disk(mesh, conn, po.cut));
+      std::shared_ptr<CutResult> fresh;
+      if (!disk && !c) c = fresh = std::make_shared<CutResult>(cut_to_disk(mesh, conn, po.cut));
       progress("boundary", 0.5);
       auto r = std::make_shared<const ParamResult>(parameterize(mesh, po, c.get()));
+      // The map has used the cut's factorisation: the session keeps the cut, not its solver memory.
+      if (fresh) fresh->prepared.reset();
       progress("spring preview setup", 0.97);
       auto preview = r->metrics.flipped == 0 ? std::make_shared<SpringPreview>(*r) : nullptr;
       json j = io::to_json(r->metrics);

@@ -59,8 +59,8 @@ void add_param(CLI::App& app, Action& action) {
                   "retry a stretch rise damped only while the last accepted round gained at least this fraction (0 = always)")
       ->check(CLI::Range(0.0, 1.0));
   cmd->add_option("--corner-candidates", a->corner_candidates, "square corner phases to try")->check(CLI::Range(1, 64));
-  cmd->add_option("--solver", a->backend, "LU: auto (dense below 48 unknowns, KLU below 6000, else UMFPACK), umfpack, klu, eigen or dense")
-      ->check(CLI::IsMember({"auto", "umfpack", "klu", "eigen", "dense"}));
+  cmd->add_option("--solver", a->backend, "LU: auto (dense below 48 unknowns, KLU below 2000, else multifrontal), multifrontal, umfpack, klu, eigen or dense")
+      ->check(CLI::IsMember({"auto", "multifrontal", "umfpack", "klu", "eigen", "dense"}));
   cmd->add_option("--start", a->start, "Yoshizawa's starting weights: floater, meanvalue or tutte")
       ->check(CLI::IsMember({"floater", "meanvalue", "tutte"}));
   cmd->add_option("--grid", a->grid, "geometry-image size n the boundary is quantised for (G = n - 1)")

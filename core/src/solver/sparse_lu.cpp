@@ -16,6 +16,7 @@
 #include <vector>
 
 #include "uvbrush/errors.h"
+#include "solver/multifrontal_lu.h"
 
 namespace uvbrush {
 
@@ -25,7 +26,8 @@ LuBackend parse_lu_backend(const std::string& name) {
   if (name == "klu") return LuBackend::Klu;
   if (name == "eigen") return LuBackend::EigenLu;
   if (name == "dense") return LuBackend::Dense;
-  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected auto, umfpack, klu, eigen or dense)");
+  if (name == "multifrontal") return LuBackend::Multifrontal;
+  throw InvalidInput("solver: unknown LU backend '" + name + "' (expected auto, multifrontal, umfpack, klu, eigen or dense)");
 }
 
 const char* to_string(LuBackend b) {
@@ -35,6 +37,7 @@ const char* to_string(LuBackend b) {
     case LuBackend::Klu: return "klu";
     case LuBackend::EigenLu: return "eigen";
     case LuBackend::Dense: return "dense";
+    case LuBackend::Multifrontal: return "multifrontal";
   }
   return "?";
 }
@@ -90,8 +93,27 @@ struct SparseLuSolver::Impl {
   Eigen::KLU<Eigen::SparseMatrix<double>> klu;
   Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
   Eigen::PartialPivLU<Eigen::MatrixXd> dense;
+  detail::MultifrontalLu mf;
   const Eigen::SparseMatrix<double>* A = nullptr;  // the matrix of the last factorize()
   bool analyzed = false, factorized = false;
+  // Multifrontal only: the current factorisation is UMFPACK's, because a pivot was unsafe.
+  bool fell_back = false;
+  int n_fallbacks = 0;
+  void analyze_umfpack(const Eigen::SparseMatrix<double>& A) {
+    if (umf.numeric) umfpack_di_free_numeric(&umf.numeric);
+    if (umf.stashed) umfpack_di_free_numeric(&umf.stashed);
+    if (umf.symbolic) umfpack_di_free_symbolic(&umf.symbolic);
+    const int n = static_cast<int>(A.rows());
+    const int status = umfpack_di_symbolic(n, n, A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), &umf.symbolic, umf.control, umf.info);
+    if (status != UMFPACK_OK) throw SolverFailure("sparse LU (umfpack): symbolic analysis failed (status " + std::to_string(status) + ")");
+  }
+  bool factorize_umfpack(const Eigen::SparseMatrix<double>& A) {
+    if (umf.numeric) umfpack_di_free_numeric(&umf.numeric);
+    const int status = umfpack_di_numeric(A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), umf.symbolic, &umf.numeric, umf.control, umf.info);
+    if (status == UMFPACK_OK) return true;
+    if (umf.numeric) umfpack_di_free_numeric(&umf.numeric);
+    return false;
+  }
 };
 
 SparseLuSolver::SparseLuSolver(LuBackend backend) : backend_(backend), impl_(std::make_unique<Impl>()) {
@@ -113,19 +135,15 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   require(A.rows() == A.cols(), "SparseLuSolver::analyze", "matrix is not square");
   require(A.isCompressed(), "SparseLuSolver::analyze", "matrix is not compressed");
   if (backend_ == LuBackend::Auto)
-    backend_ = A.rows() < kAutoDenseRows ? LuBackend::Dense : A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Umfpack;
+    backend_ = A.rows() < kAutoDenseRows ? LuBackend::Dense : A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Multifrontal;
+  impl_->fell_back = false;
   switch (backend_) {
     case LuBackend::Auto:  // resolved above
-    case LuBackend::Umfpack: {
-      Umfpack& u = impl_->umf;
-      if (u.numeric) umfpack_di_free_numeric(&u.numeric);
-      if (u.stashed) umfpack_di_free_numeric(&u.stashed);
-      if (u.symbolic) umfpack_di_free_symbolic(&u.symbolic);
-      const int n = static_cast<int>(A.rows());
-      const int status = umfpack_di_symbolic(n, n, A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), &u.symbolic, u.control, u.info);
-      if (status != UMFPACK_OK) throw SolverFailure("sparse LU (umfpack): symbolic analysis failed (status " + std::to_string(status) + ")");
+    case LuBackend::Multifrontal:
+      impl_->mf.analyze(A);
+      if (impl_->umf.symbolic) umfpack_di_free_symbolic(&impl_->umf.symbolic);  // a fallback analyses anew
       break;
-    }
+    case LuBackend::Umfpack: impl_->analyze_umfpack(A); break;
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
     case LuBackend::Dense:
@@ -143,16 +161,18 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
   Eigen::ComputationInfo info = Eigen::Success;
   switch (backend_) {
     case LuBackend::Auto:  // analyze() has resolved it
-    case LuBackend::Umfpack: {
-      Umfpack& u = impl_->umf;
-      if (u.numeric) umfpack_di_free_numeric(&u.numeric);
-      const int status = umfpack_di_numeric(A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), u.symbolic, &u.numeric, u.control, u.info);
-      if (status != UMFPACK_OK) {
-        if (u.numeric) umfpack_di_free_numeric(&u.numeric);
-        info = Eigen::NumericalIssue;
-      }
+    case LuBackend::Multifrontal:
+      impl_->fell_back = false;
+      if (impl_->mf.factorize(A)) break;
+      // A pivot the no-pivoting LU cannot take (not an M-matrix): UMFPACK pivots.
+      impl_->fell_back = true;
+      ++impl_->n_fallbacks;
+      if (!impl_->umf.symbolic) impl_->analyze_umfpack(A);
+      if (!impl_->factorize_umfpack(A)) info = Eigen::NumericalIssue;
       break;
-    }
+    case LuBackend::Umfpack:
+      if (!impl_->factorize_umfpack(A)) info = Eigen::NumericalIssue;
+      break;
     case LuBackend::Klu: impl_->klu.factorize(A); info = impl_->klu.info(); break;
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
     case LuBackend::Dense:
@@ -171,7 +191,13 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
 }
 
 bool SparseLuSolver::stash() {
-  if (!impl_->factorized || backend_ != LuBackend::Umfpack) return false;
+  if (!impl_->factorized) return false;
+  if (backend_ == LuBackend::Multifrontal && !impl_->fell_back) {
+    impl_->mf.stash();
+    impl_->factorized = false;
+    return true;
+  }
+  if (backend_ != LuBackend::Umfpack) return false;
   Umfpack& u = impl_->umf;
   if (u.stashed) umfpack_di_free_numeric(&u.stashed);
   u.stashed = u.numeric;
@@ -180,9 +206,18 @@ bool SparseLuSolver::stash() {
   return true;
 }
 
-bool SparseLuSolver::has_stash() const { return impl_->umf.stashed != nullptr; }
+int SparseLuSolver::n_fallbacks() const { return impl_->n_fallbacks; }
+
+bool SparseLuSolver::has_stash() const { return impl_->umf.stashed != nullptr || impl_->mf.has_stash(); }
 
 bool SparseLuSolver::unstash(const Eigen::SparseMatrix<double>& A) {
+  if (backend_ == LuBackend::Multifrontal) {
+    if (!impl_->mf.unstash()) return false;
+    impl_->fell_back = false;
+    impl_->A = &A;
+    impl_->factorized = true;
+    return true;
+  }
   Umfpack& u = impl_->umf;
   if (!u.stashed) return false;
   if (u.numeric) umfpack_di_free_numeric(&u.numeric);
@@ -196,14 +231,21 @@ bool SparseLuSolver::unstash(const Eigen::SparseMatrix<double>& A) {
 void SparseLuSolver::release() {
   Umfpack& u = impl_->umf;
   if (u.numeric) umfpack_di_free_numeric(&u.numeric);
-  if (backend_ == LuBackend::Umfpack) impl_->factorized = false;
+  impl_->mf.release();
+  if (backend_ == LuBackend::Umfpack || backend_ == LuBackend::Multifrontal) impl_->factorized = false;
 }
 
 Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
   if (!impl_->factorized) throw SolverFailure("sparse LU: solve() before factorize()");
   Eigen::MatrixXd X;
   Eigen::ComputationInfo info = Eigen::Success;
-  switch (backend_) {
+  LuBackend active = backend_;
+  if (active == LuBackend::Multifrontal && impl_->fell_back) active = LuBackend::Umfpack;
+  switch (active) {
+    case LuBackend::Multifrontal:
+      X = B;
+      impl_->mf.solve_in_place(X);
+      break;
     case LuBackend::Auto:
     case LuBackend::Umfpack: {
       Umfpack& u = impl_->umf;

@@ -21,22 +21,25 @@ void reexec_with_transparent_huge_pages(char** argv);
 
 /// Which sparse LU factorisation backs SparseLuSolver.
 enum class LuBackend {
-  Auto,      ///< KLU below kAutoKluRows unknowns, UMFPACK above (the default; measured, README)
+  Auto,      ///< dense below kAutoDenseRows, KLU below kAutoKluRows, multifrontal above (measured, README)
+  Multifrontal,  ///< uvbrush's supernodal multifrontal LU without pivoting, for M-matrices, on all
+                 ///< cores; falls back to UMFPACK for a factorisation whose pivots are unsafe
   Umfpack,   ///< SuiteSparse UMFPACK
   Klu,       ///< SuiteSparse KLU
   EigenLu,   ///< Eigen's own SparseLU
   Dense      ///< Eigen's dense partial-pivoting LU (tiny charts)
 };
-/// Systems with fewer unknowns than this factor faster with KLU (uvbrush-bench param on the
-/// shared meshes: 1.2-2.5x up to 5k unknowns, 0.8x at fandisk's 6.5k, 0.7x at camelhead's 11.6k).
-inline constexpr int kAutoKluRows = 6000;
+/// Systems with fewer unknowns than this factor faster with KLU than with the multifrontal LU
+/// (`uvbrush param` solve time on the shared meshes: halftunnel's 0.8k unknowns 4 vs 7 ms, cow's
+/// 2.7k 21 vs 20 ms, bunny's 3.5k 33 vs 22 ms, armadillo's 26k 1192 vs 307 ms).
+inline constexpr int kAutoKluRows = 2000;
 /// Below this many unknowns Auto uses a dense LU: sparse analysis and factorisation calls cost
 /// more than the O(n^3) work (the 12-face cube: 23 -> 4 us for its Yoshizawa map).
 inline constexpr int kAutoDenseRows = 48;
 /// The dense LU stores n^2 values: asked for explicitly (--solver dense) it refuses larger systems.
 inline constexpr int kMaxDenseRows = 5000;
 
-/// Parses "auto" / "umfpack" / "klu" / "eigen" / "dense"; throws InvalidInput otherwise.
+/// Parses "auto" / "multifrontal" / "umfpack" / "klu" / "eigen" / "dense"; throws InvalidInput otherwise.
 LuBackend parse_lu_backend(const std::string& name);
 const char* to_string(LuBackend b);
 
@@ -57,9 +60,11 @@ class SparseLuSolver {
   /// Solves A X = B (#rows by k). Throws SolverFailure if not factorised or on failure.
   Eigen::MatrixXd solve(const Eigen::MatrixXd& B);
   LuBackend backend() const { return backend_; }
+  /// Multifrontal factorisations that fell back to UMFPACK since construction.
+  int n_fallbacks() const;
 
-  /// Keeps the current factorisation aside (UMFPACK only: both share one analysis) and leaves
-  /// none current; returns false (and keeps nothing) for the other backends. One slot.
+  /// Keeps the current factorisation aside (UMFPACK and multifrontal: both share one analysis)
+  /// and leaves none current; returns false (and keeps nothing) for the other backends. One slot.
   bool stash();
   bool has_stash() const;
   /// Makes the stashed factorisation current again; `A` must hold the values it was made from

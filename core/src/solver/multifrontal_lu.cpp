@@ -1,0 +1,402 @@
+#include "solver/multifrontal_lu.h"
+
+#include <cholmod.h>
+#include <tbb/enumerable_thread_specific.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_group.h>
+
+#include <algorithm>
+#include <climits>
+#include <cmath>
+#include <memory>
+
+#include "uvbrush/errors.h"
+
+namespace uvbrush::detail {
+namespace {
+
+using Strided = Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+
+// In-place LU without pivoting of the n x n block at A (leading dimension ld): unit lower L below
+// the diagonal, U on and above it. Recursive halving, so that nearly all the work is Eigen's
+// blocked triangular solves and matrix products. False when a pivot is not above `floor`.
+bool lu_in_place(double* A, int n, int ld, double floor) {
+  if (n <= 24) {
+    for (int k = 0; k < n; ++k) {
+      const double pivot = A[k + static_cast<long long>(k) * ld];
+      if (!(pivot > floor) || !std::isfinite(pivot)) return false;
+      const double inv = 1.0 / pivot;
+      for (int i = k + 1; i < n; ++i) A[i + static_cast<long long>(k) * ld] *= inv;
+      for (int j = k + 1; j < n; ++j) {
+        const double u = A[k + static_cast<long long>(j) * ld];
+        if (u == 0) continue;
+        double* col = A + static_cast<long long>(j) * ld;
+        const double* l = A + static_cast<long long>(k) * ld;
+        for (int i = k + 1; i < n; ++i) col[i] -= l[i] * u;
+      }
+    }
+    return true;
+  }
+  const int n1 = n / 2, n2 = n - n1;
+  if (!lu_in_place(A, n1, ld, floor)) return false;
+  Strided A11(A, n1, n1, Eigen::OuterStride<>(ld));
+  Strided A12(A + static_cast<long long>(n1) * ld, n1, n2, Eigen::OuterStride<>(ld));
+  Strided A21(A + n1, n2, n1, Eigen::OuterStride<>(ld));
+  Strided A22(A + n1 + static_cast<long long>(n1) * ld, n2, n2, Eigen::OuterStride<>(ld));
+  A11.triangularView<Eigen::UnitLower>().solveInPlace(A12);
+  A11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(A21);
+  A22.noalias() -= A21 * A12;
+  return lu_in_place(A22.data(), n2, ld, floor);
+}
+
+struct CholmodCommon {
+  cholmod_common c;
+  CholmodCommon() { cholmod_start(&c); }
+  ~CholmodCommon() { cholmod_finish(&c); }
+  CholmodCommon(const CholmodCommon&) = delete;
+  CholmodCommon& operator=(const CholmodCommon&) = delete;
+};
+
+}  // namespace
+
+void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
+  require(A.rows() == A.cols(), "MultifrontalLu::analyze", "matrix is not square");
+  require(A.isCompressed(), "MultifrontalLu::analyze", "matrix is not compressed");
+  n_ = -1;
+  factorized_ = false;
+  stashed_.clear();
+  const int n = static_cast<int>(A.rows());
+
+  // Upper triangle of the pattern of A + A' with the whole diagonal: CHOLMOD analyses it as the
+  // pattern of a symmetric matrix.
+  std::vector<std::vector<int>> upper(static_cast<size_t>(n));
+  for (int j = 0; j < n; ++j) {
+    upper[static_cast<size_t>(j)].push_back(j);
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, j); it; ++it) {
+      const int i = static_cast<int>(it.row());
+      if (i < j) upper[static_cast<size_t>(j)].push_back(i);
+      else if (i > j) upper[static_cast<size_t>(i)].push_back(j);
+    }
+  }
+  size_t nnz = 0;
+  for (auto& col : upper) {
+    std::sort(col.begin(), col.end());
+    col.erase(std::unique(col.begin(), col.end()), col.end());
+    nnz += col.size();
+  }
+  CholmodCommon cc;
+  cholmod_common* c = &cc.c;
+  c->supernodal = CHOLMOD_SUPERNODAL;
+  c->postorder = 1;
+  // AMD, as UMFPACK's symmetric strategy: METIS's nested dissection gave 7% less fill on the
+  // 100k-face torus but took longer to compute than it saved (README "tried and dropped").
+  c->nmethods = 1;
+  c->method[0].ordering = CHOLMOD_AMD;
+  cholmod_sparse* S = cholmod_allocate_sparse(static_cast<size_t>(n), static_cast<size_t>(n), nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
+  if (!S) throw SolverFailure("multifrontal LU: out of memory in the analysis");
+  {
+    int* Sp = static_cast<int*>(S->p);
+    int* Si = static_cast<int*>(S->i);
+    size_t at = 0;
+    for (int j = 0; j < n; ++j) {
+      Sp[j] = static_cast<int>(at);
+      for (int i : upper[static_cast<size_t>(j)]) Si[at++] = i;
+    }
+    Sp[n] = static_cast<int>(at);
+  }
+  upper = {};
+  cholmod_factor* L = cholmod_analyze(S, c);
+  cholmod_free_sparse(&S, c);
+  if (!L || !L->is_super) {
+    if (L) cholmod_free_factor(&L, c);
+    throw SolverFailure("multifrontal LU: CHOLMOD's supernodal analysis failed (status " + std::to_string(c->status) + ")");
+  }
+  const int* Lperm = static_cast<const int*>(L->Perm);
+  const int* Lsuper = static_cast<const int*>(L->super);
+  const int* Lpi = static_cast<const int*>(L->pi);
+  const int* Ls = static_cast<const int*>(L->s);
+  const int ns = static_cast<int>(L->nsuper);
+  perm_.assign(Lperm, Lperm + n);
+  rows_.assign(Ls, Ls + Lpi[ns]);
+  nodes_.assign(static_cast<size_t>(ns), Node{});
+  std::vector<int> node_of_col(static_cast<size_t>(n));
+  flops_ = 0;
+  long long at = 0;
+  for (int s = 0; s < ns; ++s) {
+    Node& d = nodes_[static_cast<size_t>(s)];
+    d.first_col = Lsuper[s];
+    d.n_cols = Lsuper[s + 1] - Lsuper[s];
+    d.n_rows = Lpi[s + 1] - Lpi[s];
+    d.rows_at = Lpi[s];
+    if (static_cast<long long>(d.n_rows) * d.n_rows >= INT_MAX) {
+      cholmod_free_factor(&L, c);
+      throw SolverFailure("multifrontal LU: a front of " + std::to_string(d.n_rows) + " rows is too large");
+    }
+    for (int k = d.first_col; k < d.first_col + d.n_cols; ++k) node_of_col[static_cast<size_t>(k)] = s;
+    d.l_at = at;
+    at += static_cast<long long>(d.n_rows) * d.n_cols;
+    d.u_at = at;
+    at += static_cast<long long>(d.n_cols) * (d.n_rows - d.n_cols);
+    const double nc = d.n_cols, r = d.n_rows - d.n_cols;
+    d.subtree_flops = 2.0 / 3.0 * nc * nc * nc + 2 * nc * nc * r + 2 * nc * r * r;
+    flops_ += d.subtree_flops;
+  }
+  cholmod_free_factor(&L, c);
+  values_size_ = static_cast<size_t>(at);
+
+  // Elimination tree of the supernodes: the parent holds the first row below the own columns.
+  std::vector<int> n_children(static_cast<size_t>(ns) + 1, 0);
+  for (int s = 0; s < ns; ++s) {
+    Node& d = nodes_[static_cast<size_t>(s)];
+    d.parent = d.n_rows > d.n_cols ? node_of_col[static_cast<size_t>(rows_[static_cast<size_t>(d.rows_at + d.n_cols)])] : -1;
+    d.first_descendant = s;
+    if (d.parent >= 0) ++n_children[static_cast<size_t>(d.parent)];
+  }
+  children_at_.assign(static_cast<size_t>(ns) + 1, 0);
+  for (int s = 0; s < ns; ++s) children_at_[static_cast<size_t>(s) + 1] = children_at_[static_cast<size_t>(s)] + n_children[static_cast<size_t>(s)];
+  children_.assign(static_cast<size_t>(children_at_[static_cast<size_t>(ns)]), -1);
+  std::vector<int> fill(children_at_.begin(), children_at_.end() - 1);
+  std::vector<int> subtree_size(static_cast<size_t>(ns), 1);
+  for (int s = 0; s < ns; ++s) {
+    Node& d = nodes_[static_cast<size_t>(s)];
+    if (d.parent < 0) continue;
+    require(d.parent > s, "MultifrontalLu::analyze", "supernode tree is not ordered children first");
+    children_[static_cast<size_t>(fill[static_cast<size_t>(d.parent)]++)] = s;
+    Node& p = nodes_[static_cast<size_t>(d.parent)];
+    p.first_descendant = std::min(p.first_descendant, d.first_descendant);
+    p.subtree_flops += d.subtree_flops;
+    subtree_size[static_cast<size_t>(d.parent)] += subtree_size[static_cast<size_t>(s)];
+  }
+  contiguous_subtrees_ = true;
+  for (int s = 0; s < ns; ++s)
+    if (s - nodes_[static_cast<size_t>(s)].first_descendant + 1 != subtree_size[static_cast<size_t>(s)]) contiguous_subtrees_ = false;
+
+  // Where every entry of A goes: the front of the supernode owning min(row, column) after the
+  // permutation, and where each child's contribution rows sit in its parent's front.
+  std::vector<int> iperm(static_cast<size_t>(n));
+  for (int k = 0; k < n; ++k) iperm[static_cast<size_t>(perm_[static_cast<size_t>(k)])] = k;
+  const int nnzA = static_cast<int>(A.nonZeros());
+  std::vector<int> owner(static_cast<size_t>(nnzA));
+  assembly_at_.assign(static_cast<size_t>(ns) + 1, 0);
+  for (int j = 0; j < n; ++j)
+    for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) {
+      const int k = std::min(iperm[static_cast<size_t>(A.innerIndexPtr()[p])], iperm[static_cast<size_t>(j)]);
+      owner[static_cast<size_t>(p)] = node_of_col[static_cast<size_t>(k)];
+      ++assembly_at_[static_cast<size_t>(owner[static_cast<size_t>(p)]) + 1];
+    }
+  for (int s = 0; s < ns; ++s) assembly_at_[static_cast<size_t>(s) + 1] += assembly_at_[static_cast<size_t>(s)];
+  assembly_src_.assign(static_cast<size_t>(nnzA), 0);
+  assembly_dst_.assign(static_cast<size_t>(nnzA), 0);
+  {
+    std::vector<long long> put(assembly_at_.begin(), assembly_at_.end() - 1);
+    for (int j = 0; j < n; ++j)
+      for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p)
+        assembly_src_[static_cast<size_t>(put[static_cast<size_t>(owner[static_cast<size_t>(p)])]++)] = p;
+  }
+  std::vector<int> col_of(static_cast<size_t>(nnzA));
+  for (int j = 0; j < n; ++j)
+    for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) col_of[static_cast<size_t>(p)] = j;
+  relative_at_.assign(static_cast<size_t>(ns) + 1, 0);
+  for (int s = 0; s < ns; ++s) {
+    const Node& d = nodes_[static_cast<size_t>(s)];
+    relative_at_[static_cast<size_t>(s) + 1] = relative_at_[static_cast<size_t>(s)] + (d.n_rows - d.n_cols);
+  }
+  relative_.assign(static_cast<size_t>(relative_at_[static_cast<size_t>(ns)]), -1);
+  std::vector<int> local(static_cast<size_t>(n), -1);
+  for (int s = 0; s < ns; ++s) {
+    const Node& d = nodes_[static_cast<size_t>(s)];
+    const int* rows = rows_.data() + d.rows_at;
+    for (int a = 0; a < d.n_rows; ++a) local[static_cast<size_t>(rows[a])] = a;
+    for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q) {
+      const int p = assembly_src_[static_cast<size_t>(q)];
+      const int li = local[static_cast<size_t>(iperm[static_cast<size_t>(A.innerIndexPtr()[p])])];
+      const int lj = local[static_cast<size_t>(iperm[static_cast<size_t>(col_of[static_cast<size_t>(p)])])];
+      require(li >= 0 && lj >= 0, "MultifrontalLu::analyze", "an entry of A falls outside its front");
+      assembly_dst_[static_cast<size_t>(q)] = li + lj * d.n_rows;
+    }
+    for (int q = children_at_[static_cast<size_t>(s)]; q < children_at_[static_cast<size_t>(s) + 1]; ++q) {
+      const int ch = children_[static_cast<size_t>(q)];
+      const Node& dc = nodes_[static_cast<size_t>(ch)];
+      const int* crows = rows_.data() + dc.rows_at + dc.n_cols;
+      int* rel = relative_.data() + relative_at_[static_cast<size_t>(ch)];
+      for (int a = 0; a < dc.n_rows - dc.n_cols; ++a) {
+        rel[a] = local[static_cast<size_t>(crows[a])];
+        require(rel[a] >= 0, "MultifrontalLu::analyze", "a child's contribution falls outside its parent's front");
+      }
+    }
+    for (int a = 0; a < d.n_rows; ++a) local[static_cast<size_t>(rows[a])] = -1;
+  }
+  n_ = n;
+}
+
+void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vector<double>>& contribution) {
+  if (failed_.load(std::memory_order_relaxed)) return;
+  const Node& d = nodes_[static_cast<size_t>(s)];
+  const int m = d.n_rows, nc = d.n_cols, r = m - nc;
+  std::vector<double>& front = fronts_->local();
+  front.assign(static_cast<size_t>(m) * m, 0.0);
+  double* F = front.data();
+  for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q)
+    F[assembly_dst_[static_cast<size_t>(q)]] += Ax[assembly_src_[static_cast<size_t>(q)]];
+  for (int q = children_at_[static_cast<size_t>(s)]; q < children_at_[static_cast<size_t>(s) + 1]; ++q) {
+    const int ch = children_[static_cast<size_t>(q)];
+    std::vector<double>& cb = contribution[static_cast<size_t>(ch)];
+    const Node& dc = nodes_[static_cast<size_t>(ch)];
+    const int rc = dc.n_rows - dc.n_cols;
+    const int* rel = relative_.data() + relative_at_[static_cast<size_t>(ch)];
+    for (int b = 0; b < rc; ++b) {
+      double* dst = F + static_cast<long long>(rel[b]) * m;
+      const double* src = cb.data() + static_cast<long long>(b) * rc;
+      for (int a = 0; a < rc; ++a) dst[rel[a]] += src[a];
+    }
+    std::vector<double>().swap(cb);
+  }
+  if (!lu_in_place(F, nc, m, pivot_floor_)) {
+    failed_ = true;
+    return;
+  }
+  Strided front_m(F, m, m, Eigen::OuterStride<>(m));
+  if (r > 0) {
+    auto F11 = front_m.topLeftCorner(nc, nc);
+    auto F12 = front_m.topRightCorner(nc, r);
+    auto F21 = front_m.bottomLeftCorner(r, nc);
+    F11.triangularView<Eigen::UnitLower>().solveInPlace(F12);
+    F11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(F21);
+    std::vector<double>& cb = contribution[static_cast<size_t>(s)];
+    cb.resize(static_cast<size_t>(r) * r);
+    Eigen::Map<Eigen::MatrixXd> C(cb.data(), r, r);
+    C = front_m.bottomRightCorner(r, r);
+    C.noalias() -= F21 * F12;
+    Eigen::Map<Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) = F12;
+  }
+  Eigen::Map<Eigen::MatrixXd>(values_.data() + d.l_at, m, nc) = front_m.leftCols(nc);
+}
+
+void MultifrontalLu::factor_range(int first, int last, const double* Ax, std::vector<std::vector<double>>& contribution) {
+  for (int s = first; s <= last; ++s) factor_node(s, Ax, contribution);
+}
+
+// Factorises the subtree of s: subtrees of more than `grain` flops run as parallel tasks, chains
+// of single large children are walked in a loop (no recursion depth for long chains).
+void MultifrontalLu::factor_subtree(int s, const double* Ax, std::vector<std::vector<double>>& contribution, double grain) {
+  std::vector<int> path;
+  int t = s;
+  for (;;) {
+    path.push_back(t);
+    const Node& d = nodes_[static_cast<size_t>(t)];
+    if (d.subtree_flops < grain) {
+      path.pop_back();
+      factor_range(d.first_descendant, t, Ax, contribution);
+      break;
+    }
+    int n_big = 0, big = -1;
+    for (int q = children_at_[static_cast<size_t>(t)]; q < children_at_[static_cast<size_t>(t) + 1]; ++q)
+      if (nodes_[static_cast<size_t>(children_[static_cast<size_t>(q)])].subtree_flops >= grain) ++n_big, big = children_[static_cast<size_t>(q)];
+    if (n_big == 1) {
+      for (int q = children_at_[static_cast<size_t>(t)]; q < children_at_[static_cast<size_t>(t) + 1]; ++q) {
+        const int ch = children_[static_cast<size_t>(q)];
+        if (ch != big) factor_range(nodes_[static_cast<size_t>(ch)].first_descendant, ch, Ax, contribution);
+      }
+      t = big;
+      continue;
+    }
+    tbb::task_group g;
+    for (int q = children_at_[static_cast<size_t>(t)]; q < children_at_[static_cast<size_t>(t) + 1]; ++q) {
+      const int ch = children_[static_cast<size_t>(q)];
+      g.run([this, ch, Ax, &contribution, grain] { factor_subtree(ch, Ax, contribution, grain); });
+    }
+    g.wait();
+    break;
+  }
+  for (auto it = path.rbegin(); it != path.rend(); ++it) factor_node(*it, Ax, contribution);
+}
+
+bool MultifrontalLu::factorize(const Eigen::SparseMatrix<double>& A) {
+  require(analyzed() && A.rows() == n_ && A.nonZeros() == static_cast<Eigen::Index>(assembly_src_.size()), "MultifrontalLu::factorize",
+          "matrix does not have the analysed pattern");
+  factorized_ = false;
+  failed_ = false;
+  values_.resize(values_size_);
+  double scale = 0;
+  for (Eigen::Index p = 0; p < A.nonZeros(); ++p) scale = std::max(scale, std::abs(A.valuePtr()[p]));
+  // A pivot this small relative to the largest entry means cancellation: leave it to a pivoting LU.
+  pivot_floor_ = 1e-12 * scale;
+  std::vector<std::vector<double>> contribution(nodes_.size());
+  tbb::enumerable_thread_specific<std::vector<double>> fronts;  // one front workspace per thread
+  fronts_ = &fronts;
+  const double* Ax = A.valuePtr();
+  const int ns = static_cast<int>(nodes_.size());
+  if (!contiguous_subtrees_) {
+    factor_range(0, ns - 1, Ax, contribution);
+  } else {
+    // About 64 tasks' worth of work: enough to balance two to eight cores, few enough to be cheap.
+    const double grain = std::max(2e6, flops_ / 64);
+    tbb::task_group g;
+    for (int s = 0; s < ns; ++s)
+      if (nodes_[static_cast<size_t>(s)].parent < 0) g.run([this, s, Ax, &contribution, grain] { factor_subtree(s, Ax, contribution, grain); });
+    g.wait();
+  }
+  fronts_ = nullptr;
+  if (failed_) return false;
+  factorized_ = true;
+  return true;
+}
+
+void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
+  require(factorized_ && B.rows() == n_, "MultifrontalLu::solve", "not factorised, or wrong number of rows");
+  auto one = [&](Eigen::Index col) {
+    Eigen::VectorXd y(n_);
+    for (int k = 0; k < n_; ++k) y(k) = B(perm_[static_cast<size_t>(k)], col);
+    Eigen::VectorXd t;
+    for (const Node& d : nodes_) {  // forward: L y = P b
+      const int m = d.n_rows, nc = d.n_cols, r = m - nc;
+      Eigen::Map<const Eigen::MatrixXd> Lm(values_.data() + d.l_at, m, nc);
+      auto ys = y.segment(d.first_col, nc);
+      Lm.topRows(nc).triangularView<Eigen::UnitLower>().solveInPlace(ys);
+      if (r == 0) continue;
+      t.noalias() = Lm.bottomRows(r) * ys;
+      const int* rows = rows_.data() + d.rows_at + nc;
+      for (int a = 0; a < r; ++a) y(rows[a]) -= t(a);
+    }
+    for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it) {  // backward: U x = y
+      const Node& d = *it;
+      const int m = d.n_rows, nc = d.n_cols, r = m - nc;
+      Eigen::Map<const Eigen::MatrixXd> Lm(values_.data() + d.l_at, m, nc);
+      auto ys = y.segment(d.first_col, nc);
+      if (r > 0) {
+        const int* rows = rows_.data() + d.rows_at + nc;
+        t.resize(r);
+        for (int a = 0; a < r; ++a) t(a) = y(rows[a]);
+        ys.noalias() -= Eigen::Map<const Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) * t;
+      }
+      Lm.topRows(nc).triangularView<Eigen::Upper>().solveInPlace(ys);
+    }
+    for (int k = 0; k < n_; ++k) B(perm_[static_cast<size_t>(k)], col) = y(k);
+  };
+  if (B.cols() > 1 && n_ >= 20000)
+    tbb::parallel_for(Eigen::Index(0), B.cols(), one);
+  else
+    for (Eigen::Index c = 0; c < B.cols(); ++c) one(c);
+}
+
+void MultifrontalLu::stash() {
+  if (!factorized_) return;
+  stashed_.swap(values_);
+  values_.clear();
+  factorized_ = false;
+}
+
+bool MultifrontalLu::unstash() {
+  if (stashed_.empty()) return false;
+  values_.swap(stashed_);
+  std::vector<double>().swap(stashed_);
+  factorized_ = true;
+  return true;
+}
+
+void MultifrontalLu::release() {
+  std::vector<double>().swap(values_);
+  factorized_ = false;
+}
+
+}  // namespace uvbrush::detail

@@ -1,0 +1,73 @@
+#pragma once
+
+#include <Eigen/Core>
+#include <Eigen/SparseCore>
+
+#include <tbb/enumerable_thread_specific.h>
+
+#include <atomic>
+#include <vector>
+
+namespace uvbrush::detail {
+
+/// Supernodal multifrontal LU without pivoting, for matrices whose pattern is (made) symmetric and
+/// whose diagonal pivots are safe: the non-singular M-matrices of convex-combination maps (Gaussian
+/// elimination keeps every Schur complement an M-matrix, so the pivots stay positive and the growth
+/// bounded). The symbolic part is CHOLMOD's (fill-reducing ordering, supernodes, elimination tree)
+/// on the pattern of A + A'; L has that pattern and U its transpose. Independent subtrees of the
+/// elimination tree are factorised on all cores (TBB); the dense kernels are Eigen's. Results do not
+/// depend on the number of threads (every front is assembled in a fixed order).
+class MultifrontalLu {
+ public:
+  /// Reads the pattern of A (square, compressed, column-major).
+  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// A must have the analysed pattern. Returns false (and leaves no factorisation) when a pivot is
+  /// not safely positive relative to its row, i.e. the matrix needs a pivoting LU.
+  bool factorize(const Eigen::SparseMatrix<double>& A);
+  /// Solves A X = B in place (n by k), columns in parallel.
+  void solve_in_place(Eigen::MatrixXd& B) const;
+
+  bool analyzed() const { return n_ >= 0; }
+  bool factorized() const { return factorized_; }
+  /// Moves the factors aside / back (one slot), as SparseLuSolver::stash().
+  void stash();
+  bool has_stash() const { return !stashed_.empty(); }
+  bool unstash();
+  void release();
+  /// Floating-point operations of one factorisation (from the symbolic structure).
+  double flops() const { return flops_; }
+  long long factor_entries() const { return static_cast<long long>(values_size_); }
+
+ private:
+  struct Node {
+    int first_col, n_cols, n_rows;        // columns [first_col, first_col + n_cols), rows in rows_
+    long long rows_at, l_at, u_at;        // offsets into rows_ and the factor storage
+    int parent, first_descendant;         // -1 for a root; subtree = [first_descendant, self]
+    double subtree_flops;
+  };
+  void factor_node(int s, const double* Ax, std::vector<std::vector<double>>& contribution);
+  void factor_range(int first, int last, const double* Ax, std::vector<std::vector<double>>& contribution);
+  void factor_subtree(int s, const double* Ax, std::vector<std::vector<double>>& contribution, double grain);
+
+  int n_ = -1;
+  std::vector<int> perm_;                 // perm_[k] = original index of permuted index k
+  std::vector<Node> nodes_;
+  std::vector<int> rows_;                 // per node: its rows (permuted), own columns first
+  std::vector<int> children_at_, children_;
+  std::vector<long long> assembly_at_;    // per node: range into assembly_src_ / assembly_dst_
+  std::vector<int> assembly_src_;         // index into A's value array
+  std::vector<int> assembly_dst_;         // offset in the node's front (column-major, n_rows square)
+  std::vector<int> relative_;             // per node: its contribution rows' positions in the parent
+  std::vector<long long> relative_at_;
+  size_t values_size_ = 0;
+  std::vector<double> values_;            // L (n_rows x n_cols) and U (n_cols x (n_rows - n_cols)) of every node
+  std::vector<double> stashed_;
+  double flops_ = 0;
+  double pivot_floor_ = 0;
+  tbb::enumerable_thread_specific<std::vector<double>>* fronts_ = nullptr;  // during factorize()
+  bool factorized_ = false;
+  bool contiguous_subtrees_ = true;
+  std::atomic<bool> failed_{false};
+};
+
+}  // namespace uvbrush::detail

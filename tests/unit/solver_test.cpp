@@ -1,0 +1,149 @@
+// The sparse LU backends on the systems uvbrush solves (convex-combination M-matrices) and on
+// matrices the multifrontal LU must hand to a pivoting LU.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+#include <tbb/global_control.h>
+
+#include <random>
+#include <vector>
+
+#include "uvbrush/errors.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/param/convex_map.h"
+#include "uvbrush/solver/sparse_lu.h"
+
+using namespace uvbrush;
+
+namespace {
+
+// The Floater-weight system of a noisy torus cut open along two loops would need the cut; a
+// subdivided grid with random positive, non-symmetric weights is the same kind of matrix: rows
+// sum_j w_ij (u_i - u_j) = 0, normalised, boundary moved to the right-hand side.
+Eigen::SparseMatrix<double> convex_system(int n, unsigned seed) {
+  const TriMesh grid = generate_grid(n);
+  const Connectivity conn(grid.F, grid.n_vertices());
+  std::vector<int> row(static_cast<size_t>(grid.n_vertices()), -1);
+  int rows = 0;
+  for (int v = 0; v < grid.n_vertices(); ++v)
+    if (!conn.is_boundary_vertex(v)) row[static_cast<size_t>(v)] = rows++;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> w(0.05, 3.0);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int v = 0; v < grid.n_vertices(); ++v) {
+    if (row[static_cast<size_t>(v)] < 0) continue;
+    std::vector<std::pair<int, double>> nb;
+    double sum = 0;
+    for (int h : conn.outgoing(v)) nb.emplace_back(conn.to(h), w(rng)), sum += nb.back().second;
+    t.emplace_back(row[static_cast<size_t>(v)], row[static_cast<size_t>(v)], 1.0);
+    for (auto [u, wu] : nb)
+      if (row[static_cast<size_t>(u)] >= 0) t.emplace_back(row[static_cast<size_t>(v)], row[static_cast<size_t>(u)], -wu / sum);
+  }
+  Eigen::SparseMatrix<double> A(rows, rows);
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  return A;
+}
+
+double relative_residual(const Eigen::SparseMatrix<double>& A, const Eigen::MatrixXd& X, const Eigen::MatrixXd& B) {
+  return (A * X - B).cwiseAbs().maxCoeff() / B.cwiseAbs().maxCoeff();
+}
+
+}  // namespace
+
+TEST(Solver, MultifrontalAgreesWithUmfpackOnConvexSystems) {
+  for (int n : {5, 30, 140}) {  // 9, 784 and 19k unknowns: one front, a few, a deep tree
+    const Eigen::SparseMatrix<double> A = convex_system(n, 7u + static_cast<unsigned>(n));
+    const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 2);
+    SparseLuSolver mf(LuBackend::Multifrontal), umf(LuBackend::Umfpack);
+    mf.factorize(A);
+    umf.factorize(A);
+    const Eigen::MatrixXd X = mf.solve(B), Y = umf.solve(B);
+    EXPECT_EQ(mf.n_fallbacks(), 0) << "an M-matrix needs no pivoting";
+    EXPECT_LT(relative_residual(A, X, B), 1e-13) << n;
+    EXPECT_LT((X - Y).cwiseAbs().maxCoeff(), 1e-10 * Y.cwiseAbs().maxCoeff()) << n;
+    // New values on the same pattern: refactorised, not reanalysed.
+    Eigen::SparseMatrix<double> A2 = A;
+    for (Eigen::Index p = 0; p < A2.nonZeros(); ++p)
+      if (A2.valuePtr()[p] < 0) A2.valuePtr()[p] *= 0.5;
+    mf.factorize(A2);
+    EXPECT_LT(relative_residual(A2, mf.solve(B), B), 1e-13) << n;
+  }
+}
+
+TEST(Solver, MultifrontalIsBitIdenticalOnOneAndAllThreads) {
+  const Eigen::SparseMatrix<double> A = convex_system(160, 3u);
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 2);
+  Eigen::MatrixXd serial, parallel;
+  {
+    tbb::global_control one(tbb::global_control::max_allowed_parallelism, 1);
+    SparseLuSolver s(LuBackend::Multifrontal);
+    s.factorize(A);
+    serial = s.solve(B);
+  }
+  SparseLuSolver s(LuBackend::Multifrontal);
+  s.factorize(A);
+  parallel = s.solve(B);
+  EXPECT_TRUE(serial == parallel);
+}
+
+TEST(Solver, MultifrontalHandsUnsafePivotsToUmfpackAndReportsSingularity) {
+  // A zero diagonal (a permuted identity on top of a convex system): elimination without pivoting
+  // breaks down at once, so this factorisation is UMFPACK's, with the same answer contract.
+  const Eigen::SparseMatrix<double> C = convex_system(30, 11u);
+  const int n = static_cast<int>(C.rows());
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < C.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(C, j); it; ++it)
+      t.emplace_back(static_cast<int>(it.row()), j, it.row() == j ? 0.0 : it.value());
+  for (int i = 0; i + 1 < n; i += 2) t.emplace_back(i, i + 1, 2.0), t.emplace_back(i + 1, i, 2.0);
+  for (int i = 0; i < n; ++i) t.emplace_back(i, i, 0.0);  // explicit zeros: in the pattern
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 2);
+  SparseLuSolver s(LuBackend::Multifrontal);
+  s.factorize(A);
+  EXPECT_EQ(s.n_fallbacks(), 1);
+  EXPECT_LT(relative_residual(A, s.solve(B), B), 1e-10);
+  // Back on an M-matrix with the same pattern: multifrontal again.
+  Eigen::SparseMatrix<double> M = A;
+  for (int j = 0; j < M.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(M, j); it; ++it) it.valueRef() = it.row() == j ? 10.0 : -std::abs(it.value());
+  s.factorize(M);
+  EXPECT_EQ(s.n_fallbacks(), 1);
+  EXPECT_LT(relative_residual(M, s.solve(B), B), 1e-13);
+  // A singular matrix is refused by both.
+  Eigen::SparseMatrix<double> Z = A;
+  Z.coeffs().setZero();
+  EXPECT_THROW(s.factorize(Z), SolverFailure);
+  EXPECT_THROW(s.solve(B), SolverFailure);
+}
+
+TEST(Solver, MultifrontalStashKeepsTheFactors) {
+  const Eigen::SparseMatrix<double> A = convex_system(40, 5u);
+  Eigen::SparseMatrix<double> A2 = A;
+  A2.coeffs() *= 2.0;  // the same solution: rows scaled
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 1);
+  SparseLuSolver s(LuBackend::Multifrontal);
+  s.factorize(A);
+  const Eigen::MatrixXd X = s.solve(B);
+  ASSERT_TRUE(s.stash());
+  EXPECT_TRUE(s.has_stash());
+  EXPECT_THROW(s.solve(B), SolverFailure);
+  s.factorize(A2);
+  EXPECT_LT((s.solve(B) - X / 2).cwiseAbs().maxCoeff(), 1e-12);
+  ASSERT_TRUE(s.unstash(A));
+  EXPECT_TRUE(s.solve(B) == X);
+  EXPECT_FALSE(s.has_stash());
+}
+
+TEST(Solver, AutoPicksByRowCount) {
+  SparseLuSolver small, large;
+  small.analyze(convex_system(20, 1u));  // 324 unknowns
+  large.analyze(convex_system(60, 1u));  // 3364 unknowns
+  EXPECT_EQ(small.backend(), LuBackend::Klu);
+  EXPECT_EQ(large.backend(), LuBackend::Multifrontal);
+  EXPECT_EQ(parse_lu_backend("multifrontal"), LuBackend::Multifrontal);
+  EXPECT_STREQ(to_string(LuBackend::Multifrontal), "multifrontal");
+}

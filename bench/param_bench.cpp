@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <functional>
+#include <cmath>
 #include <iomanip>
 #include <iostream>
 #include <map>
@@ -128,12 +129,20 @@ Eigen::MatrixX2d run_cgal(SurfaceMesh& sm, Parameterizer& p, std::string* note, 
 
 void print(const std::string& mesh, int F, const std::vector<Row>& rows, const Row& ours) {
   std::cout << "\n" << mesh << " (" << F << " faces), square border\n";
-  std::cout << std::left << std::setw(24) << "method" << std::right << std::setw(10) << "ms" << std::setw(10) << "L2"
+  std::cout << std::left << std::setw(28) << "method" << std::right << std::setw(10) << "ms" << std::setw(10) << "L2"
             << std::setw(11) << "Linf" << std::setw(8) << "flips" << std::setw(8) << "degen" << std::setw(13)
             << "ours/it ms" << std::setw(12) << "ours/it L2" << "  note\n";
   for (const Row& r : rows) {
-    std::cout << std::left << std::setw(24) << r.method << std::right << std::fixed << std::setprecision(1) << std::setw(10)
-              << r.ms << std::setprecision(4) << std::setw(10) << r.l2 << std::setprecision(2) << std::setw(11) << r.linf
+    // Large stretch (a map with near-degenerate triangles) in scientific notation: the columns stay apart.
+    auto num = [](double x, int digits, int width) {
+      std::ostringstream o;
+      if (std::isfinite(x) && std::abs(x) >= std::pow(10.0, width - digits - 3)) o << std::scientific << std::setprecision(2) << x;
+      else o << std::fixed << std::setprecision(digits) << x;
+      std::string t = o.str();
+      return std::string(static_cast<size_t>(std::max(1, width - static_cast<int>(t.size()))), ' ') + t;
+    };
+    std::cout << std::left << std::setw(28) << r.method << std::right << std::fixed << std::setprecision(1) << std::setw(10)
+              << r.ms << num(r.l2, 4, 10) << num(r.linf, 2, 11)
               << std::setw(8) << r.flipped << std::setw(8) << r.degenerate << std::setprecision(3) << std::setw(13)
               << ours.ms / r.ms << std::setw(12) << ours.l2 / r.l2 << "  " << r.note << "\n";
   }
@@ -196,8 +205,9 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
     single.note = "yoshizawa / this = " + std::to_string(ours.ms / single.ms);
     rows.push_back(ours);
     rows.push_back(single);
-    // The same Yoshizawa run on the other sparse LU backends (UMFPACK is the default).
-    for (LuBackend be : {LuBackend::Klu, LuBackend::EigenLu})
+    // The same Yoshizawa run on the other sparse LU backends (auto: KLU below 2000 unknowns, the
+    // multifrontal LU above).
+    for (LuBackend be : {LuBackend::Multifrontal, LuBackend::Umfpack, LuBackend::Klu, LuBackend::EigenLu})
       rows.push_back(measure(std::string("  yoshizawa on ") + to_string(be), d.mesh, repeats, [&, be = be] {
         return minimize_stretch(d.mesh, conn, d.loop, border.uv, {.backend = be}).uv;
       }));

@@ -533,7 +533,7 @@ struct Api::Impl {
     auto initial = s->initial;
     const int n_input_vertices = s->model->prepared.mesh.n_vertices();
     const std::weak_ptr<Session> weak = s;
-    return start_job(s, "assist", [this, initial, labels, o, solver, n_input_vertices, weak](const auto& progress) mutable {
+    return start_job(s, "assist", [initial, labels, o, solver, n_input_vertices, weak](const auto& progress) mutable {
       progress(solver == "descent" ? "descent" : "spring", 0);
       const int sweeps = std::max(1, o.descent.max_sweeps);
       o.descent.on_sweep = [&](int pass, double) { progress("descent sweep " + std::to_string(pass), double(pass) / sweeps); };

@@ -88,6 +88,7 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
   cholmod_common* c = &cc.c;
   c->supernodal = CHOLMOD_SUPERNODAL;
   c->postorder = 1;
+  c->print = 0;  // its failures become SolverFailure; nothing on stdout (a --json reader's stream)
   // AMD, as UMFPACK's symmetric strategy: METIS's nested dissection gave 7% less fill on the
   // 100k-face torus but took longer to compute than it saved (README "tried and dropped").
   c->nmethods = 1;

@@ -98,6 +98,7 @@ struct SparseLuSolver::Impl {
   bool analyzed = false, factorized = false;
   // Multifrontal only: the current factorisation is UMFPACK's, because a pivot was unsafe.
   bool fell_back = false;
+  bool mf_unavailable = false;  // its analysis failed: every factorisation is UMFPACK's
   int n_fallbacks = 0;
   void analyze_umfpack(const Eigen::SparseMatrix<double>& A) {
     if (umf.numeric) umfpack_di_free_numeric(&umf.numeric);
@@ -140,8 +141,16 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   switch (backend_) {
     case LuBackend::Auto:  // resolved above
     case LuBackend::Multifrontal:
-      impl_->mf.analyze(A);
+      if (impl_->umf.numeric) umfpack_di_free_numeric(&impl_->umf.numeric);
       if (impl_->umf.symbolic) umfpack_di_free_symbolic(&impl_->umf.symbolic);  // a fallback analyses anew
+      try {
+        impl_->mf.analyze(A);
+        impl_->mf_unavailable = false;
+      } catch (const SolverFailure&) {
+        // CHOLMOD could not analyse it (memory, index range, a front too large): UMFPACK throughout.
+        impl_->mf_unavailable = true;
+        impl_->analyze_umfpack(A);
+      }
       break;
     case LuBackend::Umfpack: impl_->analyze_umfpack(A); break;
     case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
@@ -163,10 +172,10 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
     case LuBackend::Auto:  // analyze() has resolved it
     case LuBackend::Multifrontal:
       impl_->fell_back = false;
-      if (impl_->mf.factorize(A)) break;
+      if (!impl_->mf_unavailable && impl_->mf.factorize(A)) break;
       // A pivot the no-pivoting LU cannot take (not an M-matrix): UMFPACK pivots.
       impl_->fell_back = true;
-      ++impl_->n_fallbacks;
+      if (!impl_->mf_unavailable) ++impl_->n_fallbacks;
       if (!impl_->umf.symbolic) impl_->analyze_umfpack(A);
       if (!impl_->factorize_umfpack(A)) info = Eigen::NumericalIssue;
       break;

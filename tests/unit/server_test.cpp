@@ -249,6 +249,8 @@ TEST(Server, EachTabKeepsItsOwnState) {
   EXPECT_EQ(body_json(c.Get(("/api/state?session=" + b).c_str()))["model"]["faces"], 108);
 }
 
+// A 180k-face torus: its map takes about 2 s here, well past the 0.3 s and 0.2 s of this test
+// (the 51k-face torus of before now maps in about 0.2 s).
 TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   uvbrush::server::ApiOptions o;
   o.max_jobs = 1;
@@ -256,7 +258,7 @@ TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   RunningServer srv(o);
   auto c = srv.client();
   const std::string s = new_session(c), t = new_session(c);
-  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"torus","n":160})", kJson)->status, 200);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"torus","n":300})", kJson)->status, 200);
   ASSERT_EQ(c.Post(("/api/generate?session=" + t).c_str(), R"({"shape":"cube","n":4})", kJson)->status, 200);
   ASSERT_EQ(c.Post(("/api/jobs/param?session=" + s).c_str(), "{}", kJson)->status, 202);
   // One job at a time here: a second one elsewhere is told to wait; a second in the tab, too.
@@ -277,7 +279,7 @@ TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   RunningServer srv2(limited);
   auto c2 = srv2.client();
   const std::string u = new_session(c2);
-  ASSERT_EQ(c2.Post(("/api/generate?session=" + u).c_str(), R"({"shape":"torus","n":160})", kJson)->status, 200);
+  ASSERT_EQ(c2.Post(("/api/generate?session=" + u).c_str(), R"({"shape":"torus","n":300})", kJson)->status, 200);
   ASSERT_EQ(c2.Post(("/api/jobs/param?session=" + u).c_str(), "{}", kJson)->status, 202);
   const json k = wait_job(c2, u, 60);
   EXPECT_EQ(k["state"], "cancelled");

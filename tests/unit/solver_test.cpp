@@ -71,6 +71,25 @@ TEST(Solver, MultifrontalAgreesWithUmfpackOnConvexSystems) {
   }
 }
 
+// Two charts' systems in one matrix: the elimination tree is a forest (two roots).
+TEST(Solver, MultifrontalSolvesBlockDiagonalSystems) {
+  const Eigen::SparseMatrix<double> P = convex_system(30, 2u), Q = convex_system(90, 4u);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < P.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(P, j); it; ++it) t.emplace_back(static_cast<int>(it.row()), j, it.value());
+  const int o = static_cast<int>(P.rows());
+  for (int j = 0; j < Q.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(Q, j); it; ++it) t.emplace_back(o + static_cast<int>(it.row()), o + j, it.value());
+  Eigen::SparseMatrix<double> A(P.rows() + Q.rows(), P.rows() + Q.rows());
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 2);
+  SparseLuSolver s(LuBackend::Multifrontal);
+  s.factorize(A);
+  EXPECT_EQ(s.n_fallbacks(), 0);
+  EXPECT_LT(relative_residual(A, s.solve(B), B), 1e-13);
+}
+
 TEST(Solver, MultifrontalIsBitIdenticalOnOneAndAllThreads) {
   const Eigen::SparseMatrix<double> A = convex_system(160, 3u);
   const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 2);

@@ -25,13 +25,22 @@ Connectivity::Connectivity(const Eigen::MatrixX3i& F, int n_vertices) : n_vertic
     if (F(f, 0) == F(f, 1) || F(f, 1) == F(f, 2) || F(f, 0) == F(f, 2))
       throw InvalidInput("Connectivity: face " + std::to_string(f) + " repeats a vertex");
 
-  // Pair half-edges by sorting (min, max) keys: O(F log F), no hash map.
+  // Pair half-edges by their (min, max) keys in sorted order: a counting sort by the smaller
+  // vertex, then a sort of each vertex's few half-edges by (larger vertex, half-edge). The same
+  // order as sorting all (key, h) pairs, in O(F) instead of O(F log F) (1M faces: 3M pairs).
   std::vector<std::pair<std::uint64_t, int>> keys(nh);
-  for (int h = 0; h < nh; ++h) {
-    const auto a = static_cast<std::uint64_t>(from(h)), b = static_cast<std::uint64_t>(to_[h]);
-    keys[h] = {std::min(a, b) << 32 | std::max(a, b), h};
+  {
+    std::vector<int> start(static_cast<size_t>(n_vertices) + 1, 0);
+    for (int h = 0; h < nh; ++h) ++start[static_cast<size_t>(std::min(from(h), to_[h])) + 1];
+    for (int v = 0; v < n_vertices; ++v) start[static_cast<size_t>(v) + 1] += start[static_cast<size_t>(v)];
+    std::vector<int> put(start.begin(), start.end() - 1);
+    for (int h = 0; h < nh; ++h) {
+      const auto a = static_cast<std::uint64_t>(from(h)), b = static_cast<std::uint64_t>(to_[h]);
+      keys[static_cast<size_t>(put[static_cast<size_t>(std::min(a, b))]++)] = {std::min(a, b) << 32 | std::max(a, b), h};
+    }
+    for (int v = 0; v < n_vertices; ++v)
+      std::sort(keys.begin() + start[static_cast<size_t>(v)], keys.begin() + start[static_cast<size_t>(v) + 1]);
   }
-  std::sort(keys.begin(), keys.end());
   opposite_.assign(nh, -1);
   edge_of_.assign(nh, -1);
   for (int i = 0; i < nh;) {

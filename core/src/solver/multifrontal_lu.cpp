@@ -234,7 +234,7 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
   if (failed_.load(std::memory_order_relaxed)) return;
   const Node& d = nodes_[static_cast<size_t>(s)];
   const int m = d.n_rows, nc = d.n_cols, r = m - nc;
-  std::vector<double>& front = fronts_->local();
+  std::vector<double>& front = fronts_.local();
   front.assign(static_cast<size_t>(m) * m, 0.0);
   double* F = front.data();
   for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q)
@@ -323,8 +323,6 @@ bool MultifrontalLu::factorize(const Eigen::SparseMatrix<double>& A) {
   // A pivot this small relative to the largest entry means cancellation: leave it to a pivoting LU.
   pivot_floor_ = 1e-12 * scale;
   std::vector<std::vector<double>> contribution(nodes_.size());
-  tbb::enumerable_thread_specific<std::vector<double>> fronts;  // one front workspace per thread
-  fronts_ = &fronts;
   const double* Ax = A.valuePtr();
   const int ns = static_cast<int>(nodes_.size());
   if (!contiguous_subtrees_) {
@@ -337,7 +335,6 @@ bool MultifrontalLu::factorize(const Eigen::SparseMatrix<double>& A) {
       if (nodes_[static_cast<size_t>(s)].parent < 0) g.run([this, s, Ax, &contribution, grain] { factor_subtree(s, Ax, contribution, grain); });
     g.wait();
   }
-  fronts_ = nullptr;
   if (failed_) return false;
   factorized_ = true;
   return true;
@@ -397,6 +394,7 @@ bool MultifrontalLu::unstash() {
 
 void MultifrontalLu::release() {
   std::vector<double>().swap(values_);
+  fronts_.clear();
   factorized_ = false;
 }
 

@@ -64,7 +64,9 @@ class MultifrontalLu {
   std::vector<double> stashed_;
   double flops_ = 0;
   double pivot_floor_ = 0;
-  tbb::enumerable_thread_specific<std::vector<double>>* fronts_ = nullptr;  // during factorize()
+  // One front workspace per thread, kept between factorisations (fresh pages cost more than the
+  // arithmetic of small fronts).
+  tbb::enumerable_thread_specific<std::vector<double>> fronts_;
   bool factorized_ = false;
   bool contiguous_subtrees_ = true;
   std::atomic<bool> failed_{false};

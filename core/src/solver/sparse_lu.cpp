@@ -57,8 +57,6 @@ void tune_allocator_for_factorizations() {
     if (!std::getenv("OPENBLAS_NUM_THREADS")) set(1);
 }
 
-// UMFPACK through its C interface (not Eigen's wrapper), so that one symbolic analysis can back
-// two numeric factorisations: the current one and a stashed one (stash()).
 void reexec_with_transparent_huge_pages(char** argv) {
   if (std::getenv("UVBRUSH_NO_HUGEPAGES") || std::getenv("UVBRUSH_HUGEPAGES_TRIED")) return;
   const char* old = std::getenv("GLIBC_TUNABLES");
@@ -72,6 +70,8 @@ void reexec_with_transparent_huge_pages(char** argv) {
   else ::unsetenv("GLIBC_TUNABLES");
 }
 
+// UMFPACK through its C interface (not Eigen's wrapper), so that one symbolic analysis can back
+// two numeric factorisations: the current one and a stashed one (stash()).
 struct Umfpack {
   double control[UMFPACK_CONTROL];
   double info[UMFPACK_INFO];
@@ -79,7 +79,9 @@ struct Umfpack {
   void* numeric = nullptr;
   void* stashed = nullptr;
   Umfpack() { umfpack_di_defaults(control); }
-  ~Umfpack() {
+  ~Umfpack() { reset(); }
+  /// Frees the factorisations and the analysis.
+  void reset() {
     if (numeric) umfpack_di_free_numeric(&numeric);
     if (stashed) umfpack_di_free_numeric(&stashed);
     if (symbolic) umfpack_di_free_symbolic(&symbolic);
@@ -101,9 +103,7 @@ struct SparseLuSolver::Impl {
   bool mf_unavailable = false;  // its analysis failed: every factorisation is UMFPACK's
   int n_fallbacks = 0;
   void analyze_umfpack(const Eigen::SparseMatrix<double>& A) {
-    if (umf.numeric) umfpack_di_free_numeric(&umf.numeric);
-    if (umf.stashed) umfpack_di_free_numeric(&umf.stashed);
-    if (umf.symbolic) umfpack_di_free_symbolic(&umf.symbolic);
+    umf.reset();
     const int n = static_cast<int>(A.rows());
     const int status = umfpack_di_symbolic(n, n, A.outerIndexPtr(), A.innerIndexPtr(), A.valuePtr(), &umf.symbolic, umf.control, umf.info);
     if (status != UMFPACK_OK) throw SolverFailure("sparse LU (umfpack): symbolic analysis failed (status " + std::to_string(status) + ")");
@@ -141,8 +141,7 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
   switch (backend_) {
     case LuBackend::Auto:  // resolved above
     case LuBackend::Multifrontal:
-      if (impl_->umf.numeric) umfpack_di_free_numeric(&impl_->umf.numeric);
-      if (impl_->umf.symbolic) umfpack_di_free_symbolic(&impl_->umf.symbolic);  // a fallback analyses anew
+      impl_->umf.reset();  // a fallback analyses anew
       try {
         impl_->mf.analyze(A);
         impl_->mf_unavailable = false;

@@ -10,7 +10,7 @@
 
 #include "bench.h"
 #include "uvbrush/errors.h"
-#include "uvbrush/solver/sparse_lu.h"
+#include "uvbrush/process_tuning.h"
 
 int main(int argc, char** argv) {
   uvbrush::reexec_with_transparent_huge_pages(argv);

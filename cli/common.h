@@ -3,12 +3,15 @@
 #include <CLI/CLI.hpp>
 
 #include "uvbrush/assist/reparam.h"
+#include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
+#include "uvbrush/pipeline/project.h"
 #include <nlohmann/json.hpp>
 
 #include <functional>
+#include <memory>
 #include <iostream>
 #include <string>
 
@@ -31,19 +34,44 @@ void add_remesh(CLI::App& app, Action& action);
 void add_hausdorff(CLI::App& app, Action& action);
 void add_run(CLI::App& app, Action& action);
 void add_render(CLI::App& app, Action& action);
-nlohmann::json region_json(const ::uvbrush::RegionReport& r);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
 void add_serve(CLI::App& app, Action& action);
 
-/// A mesh file as loaded plus the mesh prepared for the pipeline (repairs said on stderr).
+/// A mesh file as loaded and its Project (repairs said on stderr).
 struct Input {
   io::LoadedMesh loaded;
-  RepairResult prepared;
+  std::shared_ptr<Project> project;
+  const RepairResult& prepared() const { return project->prepared(); }
 };
+
+/// The flags of `param` (also taken by `run` and `assist` for their initial map), bound to a
+/// ParamOptions whose defaults they show; enumerations come as names.
+struct ParamFlags {
+  ParamOptions options;
+  std::string domain, method, start, lu, deprecated_solver;
+  bool no_damping = false, no_insert = false, augment = false, no_augment = false;
+  /// The options the flags give; throws InvalidOption on a bad value.
+  ParamOptions resolve() const;
+
+ private:
+  ParamOptions resolve_unchecked() const;
+};
+void add_param_flags(CLI::App* cmd, ParamFlags& flags);
+
+/// The assist flags (`assist`, and `run` / `demo` for both solvers), bound to an AssistOptions.
+struct AssistFlags {
+  AssistOptions options;
+  std::string solver, direction;
+  AssistOptions resolve() const;
+};
+void add_assist_flags(CLI::App* cmd, AssistFlags& flags);
 Input load_input(const std::string& path);
 /// The same for a mesh already in memory (generated shapes).
 Input prepare_input(io::LoadedMesh loaded);
+
+/// The CLI's wording of a core error hint: the flag that helps (empty for Hint::None).
+std::string hint_text(Hint h);
 
 /// Prints one JSON object on stdout (and nothing else there).
 inline void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }

@@ -7,7 +7,7 @@
 #include "common.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
-#include "uvbrush/solver/sparse_lu.h"
+#include "uvbrush/process_tuning.h"
 
 namespace uvbrush::cli {
 
@@ -23,12 +23,23 @@ void progress_line(const std::string& stage, double fraction) {
 
 Input prepare_input(io::LoadedMesh loaded) {
   Input in{std::move(loaded), {}};
-  in.prepared = prepare_mesh(in.loaded.mesh);
-  for (const std::string& s : in.prepared.repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+  in.project = std::make_shared<Project>(std::move(in.loaded.mesh));  // the project keeps the mesh as given
+  for (const std::string& s : in.prepared().repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
   return in;
 }
 
 Input load_input(const std::string& path) { return prepare_input(io::load_mesh(path)); }
+
+std::string hint_text(Hint h) {
+  switch (h) {
+    case Hint::None: return "";
+    case Hint::CircleDomain: return " (try --domain circle)";
+    case Hint::AllowInsertion: return " (drop --no-insert to let uvbrush split such edges)";
+    case Hint::LargerGrid: return " (use a larger --grid)";
+    case Hint::AutoLuBackend: return " (use --lu auto)";
+  }
+  return "";
+}
 
 }  // namespace uvbrush::cli
 
@@ -67,14 +78,17 @@ int main(int argc, char** argv) {
   }
   try {
     return action ? action() : kUsage;
+  } catch (const uvbrush::InvalidOption& e) {
+    std::cerr << "uvbrush: " << e.what() << " (see --help)\n";
+    return kUsage;
   } catch (const uvbrush::InvalidInput& e) {
-    std::cerr << "uvbrush: invalid input: " << e.what() << "\n";
+    std::cerr << "uvbrush: invalid input: " << e.what() << hint_text(e.hint) << "\n";
     return kInvalidInput;
   } catch (const uvbrush::IoError& e) {
     std::cerr << "uvbrush: " << e.what() << "\n";
     return kIoError;
   } catch (const uvbrush::SolverFailure& e) {
-    std::cerr << "uvbrush: solver failure: " << e.what() << "\n";
+    std::cerr << "uvbrush: solver failure: " << e.what() << hint_text(e.hint) << "\n";
     return kFailure;
   } catch (const std::bad_alloc&) {
     std::cerr << "uvbrush: out of memory\n";

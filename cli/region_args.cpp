@@ -38,23 +38,16 @@ bool RegionArgs::given() const {
   return !selection.empty() || !labels.empty() || adjust_sharp >= 0 || !adjust_spheres.empty() || !fixed_spheres.empty();
 }
 
-RegionSets RegionArgs::resolve(const io::LoadedMesh& in, const RepairResult& prepared) const {
-  const TriMesh& mesh = prepared.mesh;
-  std::vector<int> prepared_of_input(in.mesh.n_faces(), -1);
-  for (size_t i = 0; i < prepared.kept_faces.size(); ++i) prepared_of_input[prepared.kept_faces[i]] = static_cast<int>(i);
-  RegionSets sets;
-  auto add_input_ids = [&](const std::vector<int>& ids, std::vector<int>& to, const char* which) {
-    for (int f : ids) {
-      if (f < 0 || f >= in.mesh.n_faces())
-        throw InvalidInput(std::string("selection: ") + which + " face id " + std::to_string(f) + " out of range [0, " +
-                           std::to_string(in.mesh.n_faces()) + ")");
-      if (prepared_of_input[f] >= 0) to.push_back(prepared_of_input[f]);
-    }
+RegionSets RegionArgs::resolve(const Project& project) const {
+  const TriMesh& mesh = project.mesh();
+  RegionSets sets;  // input-as-loaded face ids
+  auto add_prepared = [&](const std::vector<int>& faces, std::vector<int>& to) {
+    const std::vector<int> ids = project.input_faces_of(faces);
+    to.insert(to.end(), ids.begin(), ids.end());
   };
   if (!selection.empty()) {
-    const RegionSets s = io::read_selection(selection);
-    add_input_ids(s.adjust, sets.adjust, "adjust");
-    add_input_ids(s.fixed, sets.fixed, "fixed");
+    sets = io::read_selection(selection);
+    project.check_regions(sets);
   }
   if (!labels.empty()) {
     const std::vector<int> vl = io::read_vertex_labels(labels, mesh.n_vertices());
@@ -65,25 +58,19 @@ RegionSets RegionArgs::resolve(const io::LoadedMesh& in, const RepairResult& pre
             std::find(fixed_labels.begin(), fixed_labels.end(), l) == fixed_labels.end())
           adjust.push_back(l);
     const RegionSets s = io::sets_from_vertex_labels(mesh, vl, adjust, fixed_labels);
-    sets.adjust.insert(sets.adjust.end(), s.adjust.begin(), s.adjust.end());
-    sets.fixed.insert(sets.fixed.end(), s.fixed.begin(), s.fixed.end());
+    add_prepared(s.adjust, sets.adjust);
+    add_prepared(s.fixed, sets.fixed);
   }
-  if (adjust_sharp >= 0) {
-    const Connectivity conn(mesh.F, mesh.n_vertices());
-    const auto f = faces_at_sharp_edges(mesh, conn, adjust_sharp);
-    sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
-  }
+  if (adjust_sharp >= 0) add_prepared(faces_at_sharp_edges(mesh, Connectivity(mesh.F, mesh.n_vertices()), adjust_sharp), sets.adjust);
   for (const std::string& s : adjust_spheres) {
     const Eigen::Vector4d b = parse_sphere(s, "--adjust-sphere");
-    const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
-    sets.adjust.insert(sets.adjust.end(), f.begin(), f.end());
+    add_prepared(faces_in_sphere(mesh, b.head<3>(), b(3)), sets.adjust);
   }
   for (const std::string& s : fixed_spheres) {
     const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
-    const auto f = faces_in_sphere(mesh, b.head<3>(), b(3));
-    sets.fixed.insert(sets.fixed.end(), f.begin(), f.end());
+    add_prepared(faces_in_sphere(mesh, b.head<3>(), b(3)), sets.fixed);
   }
-  if (grow > 0) sets.adjust = grow_faces(mesh, sets.adjust, grow);
+  if (grow > 0) sets.adjust = project.input_faces_of(grow_faces(mesh, project.prepared_faces_of(sets.adjust), grow));
   return sets;
 }
 

@@ -8,7 +8,7 @@
 
 #include "uvbrush/assist/regions.h"
 #include "uvbrush/io/mesh_io.h"
-#include "uvbrush/mesh/validate.h"
+#include "uvbrush/pipeline/project.h"
 
 namespace uvbrush::cli {
 
@@ -23,9 +23,9 @@ struct RegionArgs {
 
   void add_to(CLI::App* cmd);
   bool given() const;
-  /// Face sets on the prepared mesh (selection ids are of the mesh as loaded and mapped through
-  /// prepared.kept_faces). Throws InvalidInput / IoError with the user's problem in one line.
-  RegionSets resolve(const io::LoadedMesh& in, const RepairResult& prepared) const;
+  /// Face sets as ids of the mesh as loaded (selectors run on the project's repaired mesh and are
+  /// mapped back). Throws InvalidInput / IoError with the user's problem in one line.
+  RegionSets resolve(const Project& project) const;
 };
 
 }  // namespace uvbrush::cli

@@ -1,7 +1,7 @@
 include(GoogleTest)
 file(GLOB UVBRUSH_TEST_SOURCES CONFIGURE_DEPENDS unit/*.cpp support/*.cpp)
 add_executable(uvbrush_tests ${UVBRUSH_TEST_SOURCES})
-target_include_directories(uvbrush_tests PRIVATE support)
+target_include_directories(uvbrush_tests PRIVATE support ${CMAKE_SOURCE_DIR}/core/src)  # core internals for white-box tests
 target_link_libraries(uvbrush_tests PRIVATE uvbrush_io uvbrush_server GTest::gtest GTest::gmock)
 target_compile_definitions(uvbrush_tests PRIVATE
   UVBRUSH_MESH_DIR="${UVBRUSH_MESH_DIR}"

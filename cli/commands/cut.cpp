@@ -5,6 +5,7 @@
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/validate.h"
+#include "uvbrush/pipeline/project.h"
 
 namespace uvbrush::cli {
 
@@ -13,13 +14,13 @@ void add_cut(CLI::App& app, Action& action) {
   struct Args {
     std::string path, out;
     bool json = false, augment = false, no_augment = false;
-    int max_augment = 50, seed_face = 0;
+    CutOptions options;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
   cmd->add_option("-o,--output", a->out, "output OBJ of the opened disk (wedges as vertices)")->required();
-  cmd->add_option("--max-augment", a->max_augment, "cut augmentation steps at most")->check(CLI::Range(0, 10000));
-  cmd->add_option("--seed-face", a->seed_face, "face the peeling starts from")->check(CLI::NonNegativeNumber);
+  cmd->add_option("--max-augment", a->options.max_augment, "cut augmentation steps at most")->capture_default_str();
+  cmd->add_option("--seed-face", a->options.seed_face, "face the peeling starts from")->capture_default_str();
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
@@ -27,13 +28,15 @@ void add_cut(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       io::require_output_folder(a->out);
+      CutOptions o = a->options;
+      if (a->augment) o.augment = 1;
+      if (a->no_augment) o.augment = 0;
+      ParamOptions po;
+      po.cut = o;
+      check_options(po);  // the cut's ranges are the map's
       const Input input = load_input(a->path);
-      const RepairResult& prepared = input.prepared;
+      const RepairResult& prepared = input.prepared();
       const Connectivity conn(prepared.mesh.F, prepared.mesh.n_vertices());
-      CutOptions o;
-      o.max_augment = a->max_augment;
-      o.seed_face = a->seed_face;
-      o.augment = a->augment ? 1 : a->no_augment ? 0 : -1;
       if (!a->json) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
       const CutResult r = cut_to_disk(prepared.mesh, conn, o);
       io::write_obj(a->out, r.disk.mesh);

@@ -1,4 +1,5 @@
 #include "common.h"
+#include "uvbrush/pipeline/project.h"
 #include "region_args.h"
 #include "uvbrush/io/image_io.h"
 #include "uvbrush/io/mesh_io.h"
@@ -25,10 +26,8 @@ void add_render(CLI::App& app, Action& action) {
     action = [a] {
       io::require_output_folder(a->prefix + "_3d.png");
       const io::LoadedMesh in = io::load_mesh(a->path);
-      RepairResult identity;
-      identity.mesh = in.mesh;
-      for (int f = 0; f < in.mesh.n_faces(); ++f) identity.kept_faces.push_back(f);
-      const RegionSets sets = a->regions.given() ? a->regions.resolve(in, identity) : RegionSets{};
+      // Regions need the mesh's project (repairs, face ids); plain pictures take any mesh.
+      const RegionSets sets = a->regions.given() ? a->regions.resolve(Project(in.mesh)) : RegionSets{};
       const Eigen::MatrixX3i rc = io::region_colors(region_labels(sets, in.mesh.n_faces()));
       std::vector<std::string> written;
       auto write = [&](const std::string& suffix, const io::Image& im) {

@@ -14,6 +14,8 @@
 #include "uvbrush/param/boundary.h"
 #include "uvbrush/param/gi_boundary.h"
 
+#include "cut/cut_internal.h"
+
 namespace uvbrush {
 namespace {
 
@@ -72,7 +74,8 @@ void split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b) {
 }
 
 // Boundary + interior on a given disk; fills everything but the cut figures.
-void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const BoundaryUv* fixed = nullptr) {
+void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const BoundaryUv* fixed = nullptr,
+              PreparedConvexMap* prepared = nullptr) {
   require(o.corner_candidates >= 1, "parameterize", "corner_candidates must be >= 1");
   auto t0 = std::chrono::steady_clock::now();
   const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
@@ -90,10 +93,10 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   std::unique_lock<std::mutex> reuse;
   std::optional<ConvexMapSolver> own;
   ConvexMapSolver* solver_ptr = nullptr;
-  if (r.cut.prepared && r.inserted_vertices == 0 && so.backend == LuBackend::Auto &&
-      r.cut.prepared->conn->n_vertices() == dconn.n_vertices() && r.cut.prepared->conn->n_halfedges() == dconn.n_halfedges()) {
-    reuse = std::unique_lock<std::mutex>(r.cut.prepared->busy, std::try_to_lock);
-    if (reuse.owns_lock()) solver_ptr = r.cut.prepared->solver.get();
+  if (prepared && prepared->solver && r.inserted_vertices == 0 && so.backend == LuBackend::Auto &&
+      prepared->conn->n_vertices() == dconn.n_vertices() && prepared->conn->n_halfedges() == dconn.n_halfedges()) {
+    reuse = std::unique_lock<std::mutex>(prepared->busy, std::try_to_lock);
+    if (reuse.owns_lock()) solver_ptr = prepared->solver.get();
   }
   if (!solver_ptr) solver_ptr = &own.emplace(r.disk.mesh, dconn, r.disk.loop, so.backend);
   ConvexMapSolver& solver = *solver_ptr;
@@ -121,7 +124,6 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   r.time_ms["solve"] = ms_since(t0);
   solver.release_factorization();
   if (reuse.owns_lock()) reuse.unlock();
-  r.cut.prepared.reset();  // the result keeps no solver memory
 
   r.disk_uv = best.uv;
   r.weights = best.weights;
@@ -153,13 +155,30 @@ ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
   return map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
 }
 
+CutOptions detail::effective_cut_options(const ParamOptions& o) {
+  CutOptions c = o.cut;
+  c.stretch = o.stretch;
+  c.stretch.on_round = {};
+  return c;
+}
+
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed) {
+  return detail::parameterize(mesh, o, precomputed, nullptr);
+}
+
+ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
+                                 PreparedConvexMap* prepared) {
   const auto t0 = std::chrono::steady_clock::now();
   const Connectivity conn(mesh.F, mesh.n_vertices());
-  const bool is_disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
-  if (is_disk && o.cut.augment <= 0) return map_existing_disk(mesh, conn, o, t0);
+  if (conn.is_disk() && o.cut.augment <= 0) return map_existing_disk(mesh, conn, o, t0);
   ParamResult r;
-  r.cut = precomputed ? *precomputed : cut_to_disk(mesh, conn, o.cut);
+  std::shared_ptr<PreparedConvexMap> own_prepared;
+  if (!precomputed) {
+    r.cut = detail::cut_to_disk(mesh, conn, detail::effective_cut_options(o), &own_prepared);
+    prepared = own_prepared.get();
+  } else {
+    r.cut = *precomputed;
+  }
   r.was_cut = true;
   r.disk = r.cut.disk;
   r.mesh = mesh;
@@ -167,7 +186,7 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutRe
   std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   r.time_ms["cut"] = ms_since(t0);
   if (o.domain == Domain::Circle) {
-    map_disk(mesh, o, r);
+    map_disk(mesh, o, r, nullptr, prepared);
     return r;
   }
   // Square: geometry-image boundary; chords it cannot avoid are split at their midpoints (R4)
@@ -195,13 +214,14 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutRe
       r.grid_intervals = gi.grid;
       r.cut.cut_paths = gi.paths;
       r.time_ms["boundary"] = ms_since(t1);
-      map_disk(r.mesh, o, r, &gi.boundary);
+      map_disk(r.mesh, o, r, &gi.boundary, prepared);
       return r;
     }
     if (!o.allow_insertion || round >= 4)
-      throw InvalidInput(std::to_string(gi.bad_chords.size()) +
-                         " chord(s) cannot be avoided on the square; use --domain circle" +
-                         (o.allow_insertion ? "" : " or allow vertex insertion"));
+      throw InvalidInput("parameterize: " + std::to_string(gi.bad_chords.size()) +
+                             " chord(s) (interior edges with both ends on one side of the square) remain" +
+                             (o.allow_insertion ? " after 4 rounds of vertex insertion" : " and vertex insertion is off"),
+                         o.allow_insertion ? Hint::CircleDomain : Hint::AllowInsertion);
     for (auto [a, b] : gi.bad_chords) {
       split_edge(r.mesh, r.face_parent, a, b);
       ++r.inserted_vertices;
@@ -209,7 +229,7 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutRe
   }
 }
 
-ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning) {
+ParamResult detail::chart_of_uv(const TriMesh& mesh, const UvMap& uv) {
   require(uv.F_uv.rows() == mesh.F.rows(), "chart_from_uv", "UV faces and mesh faces differ in number");
   ParamResult r;
   r.mesh = mesh;
@@ -217,9 +237,9 @@ ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* war
   std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   const int nw = static_cast<int>(uv.uv.rows());
   const Connectivity chart(uv.F_uv, nw);
-  require(chart.n_components() == 1 && chart.n_boundary_loops() == 1 && chart.euler_characteristic() == 1, "init map",
+  require(chart.is_disk(), "init map",
           "the UV chart is not one disk (" + std::to_string(chart.n_components()) + " chart(s), " +
-              std::to_string(chart.n_boundary_loops()) + " boundary loop(s)); expected one square chart from uvbrush param");
+              std::to_string(chart.n_boundary_loops()) + " boundary loop(s)); expected one square chart from uvbrush");
   r.disk.wedge_vertex.assign(nw, -1);
   for (int f = 0; f < mesh.n_faces(); ++f)
     for (int k = 0; k < 3; ++k) r.disk.wedge_vertex[uv.F_uv(f, k)] = mesh.F(f, k);
@@ -237,18 +257,30 @@ ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* war
   require(count_invalid_faces(r.disk.mesh, r.disk_uv) == 0, "init map", "the UV map has flipped or degenerate triangles");
   r.uv = uv;
   r.was_cut = true;
-  // Recover the spring constants: Yoshizawa inside the given boundary.
+  r.metrics = uv_metrics(mesh, uv);
+  return r;
+}
+
+std::string detail::recover_spring_weights(ParamResult& r) {
+  // Yoshizawa inside the given boundary reproduces a uvbrush map; its final weights are the
+  // spring constants.
+  const int nw = static_cast<int>(r.disk_uv.rows());
   const Connectivity dconn(r.disk.mesh.F, nw);
   Eigen::MatrixX2d b(static_cast<Eigen::Index>(r.disk.loop.size()), 2);
-  for (size_t i = 0; i < r.disk.loop.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = uv.uv.row(r.disk.loop[i]);
+  for (size_t i = 0; i < r.disk.loop.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = r.disk_uv.row(r.disk.loop[i]);
   const StretchResult s = minimize_stretch(r.disk.mesh, dconn, r.disk.loop, b);
-  if ((s.uv - uv.uv).cwiseAbs().maxCoeff() <= 1e-8) {
+  if ((s.uv - r.disk_uv).cwiseAbs().maxCoeff() <= 1e-8) {
     r.weights = s.weights;
-  } else {
-    r.weights = convex_weights(r.disk.mesh, dconn, WeightKind::MeanValue);
-    if (warning) *warning = "the init map is not one uvbrush reproduces; the spring solver starts from mean value weights";
+    return {};
   }
-  r.metrics = uv_metrics(mesh, uv);
+  r.weights = convex_weights(r.disk.mesh, dconn, WeightKind::MeanValue);
+  return "the init map is not one uvbrush reproduces; the spring solver starts from mean value weights";
+}
+
+ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning) {
+  ParamResult r = detail::chart_of_uv(mesh, uv);
+  const std::string w = detail::recover_spring_weights(r);
+  if (warning) *warning = w;
   return r;
 }
 
@@ -276,7 +308,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     r.iterations = d.sweeps;
   } else {
     if (std::count(labels.begin(), labels.end(), Region::Fixed) > 0)
-      r.warnings.push_back("the spring solver cannot keep R_f fixed; the fixed faces are treated as unselected");
+      r.warnings.push_back(kSpringIgnoresFixed);
     SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring);
     uv = spring.run(w);
     r.iterations = spring.last_iterations();

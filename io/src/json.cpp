@@ -1,5 +1,11 @@
 #include "uvbrush/io/json.h"
 
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <type_traits>
+
+#include "uvbrush/errors.h"
 #include "uvbrush/mesh/geometry.h"
 
 namespace uvbrush::io {
@@ -66,6 +72,263 @@ nlohmann::json to_json(const TriMesh& mesh, const MeshReport& r) {
   for (const MeshProblem& p : r.problems) problems.push_back(p.message);
   j["problems"] = problems;
   return j;
+}
+
+}  // namespace uvbrush::io
+
+namespace uvbrush::io {
+namespace {
+
+using json = nlohmann::json;
+
+// Reads the value of `key` when present, with the JSON type checked; the message names the key.
+template <class T>
+void take(const json& j, const char* key, T& out) {
+  if (!j.contains(key)) return;
+  const json& v = j.at(key);
+  if constexpr (std::is_same_v<T, bool>) {
+    if (!v.is_boolean()) throw InvalidOption(std::string(key) + ": must be true or false");
+    out = v.get<bool>();
+  } else if constexpr (std::is_same_v<T, std::string>) {
+    if (!v.is_string()) throw InvalidOption(std::string(key) + ": must be a string");
+    out = v.get<std::string>();
+  } else if constexpr (std::is_integral_v<T>) {
+    if (!v.is_number()) throw InvalidOption(std::string(key) + ": must be a number");
+    const double d = v.get<double>();
+    if (d != std::floor(d)) throw InvalidOption(std::string(key) + ": must be an integer");
+    if (!(d >= static_cast<double>(std::numeric_limits<T>::lowest()) && d <= static_cast<double>(std::numeric_limits<T>::max())))
+      throw InvalidOption(std::string(key) + ": " + v.dump() + " is out of range");
+    out = static_cast<T>(d);
+  } else {
+    if (!v.is_number()) throw InvalidOption(std::string(key) + ": must be a number");
+    out = v.get<double>();
+  }
+}
+
+void only_keys(const json& j, std::initializer_list<const char*> keys, const char* what) {
+  if (!j.is_object()) throw InvalidOption(std::string(what) + ": options must be a JSON object");
+  for (auto it = j.begin(); it != j.end(); ++it)
+    if (std::none_of(keys.begin(), keys.end(), [&](const char* k) { return it.key() == k; })) {
+      std::string list;
+      for (const char* k : keys) list += (list.empty() ? "" : ", ") + std::string(k);
+      throw InvalidOption(std::string(what) + ": unknown key '" + it.key() + "' (known: " + list + ")");
+    }
+}
+
+// Enumerations by name; unknown names are option errors.
+template <class F>
+auto parse_as_option(F&& parse, const std::string& s) {
+  try {
+    return parse(s);
+  } catch (const InvalidOption&) {
+    throw;
+  } catch (const InvalidInput& e) {
+    throw InvalidOption(e.what());
+  }
+}
+
+const char* augment_name(int a) { return a < 0 ? "auto" : a > 0 ? "on" : "off"; }
+
+}  // namespace
+
+json to_json(const ParamResult& r, const ParamOptions& o) {
+  json j = to_json(r.metrics);
+  j["method"] = to_string(o.method);
+  j["domain"] = to_string(o.domain);
+  j["iterations"] = r.iterations;
+  j["l2_history"] = r.l2_history;
+  j["chords_on_a_side"] = r.chords_on_a_side;
+  j["stage_ms"] = r.time_ms;
+  j["uv_count"] = r.uv.uv.rows();
+  j["was_cut"] = r.was_cut;
+  j["grid"] = o.grid;
+  j["grid_intervals"] = r.grid_intervals;
+  j["inserted_vertices"] = r.inserted_vertices;
+  if (r.was_cut) {
+    j["cut_edges"] = r.cut.cut_edges;
+    j["cut_percent"] = r.cut.cut_percent;
+    j["cut_nodes"] = r.cut.cut_nodes;
+    j["cut_paths"] = r.cut.cut_paths;
+    j["augment_iterations"] = r.cut.augment_iterations;
+    j["augment_l2"] = r.cut.augment_l2;
+  }
+  j["options"] = to_json(o);
+  return j;
+}
+
+json to_json(const RemeshReport& r) {
+  const RemeshResult& m = r.remesh;
+  const MeshReport& c = r.check;
+  auto opt = [](const std::optional<int>& v) { return v ? json(*v) : json(nullptr); };
+  json j{{"map", to_string(r.slot)},
+         {"n", r.n},
+         {"grid", r.n},
+         {"fit", to_string(r.fit)},
+         {"requantized", r.fit == GridFit::Requantize},
+         {"max_uv_displacement", r.max_uv_displacement},
+         {"moved_nodes", r.moved_nodes},
+         {"raw_vertices", m.raw.n_vertices()},
+         {"raw_faces", m.raw.n_faces()},
+         {"vertices", m.stitched.n_vertices()},
+         {"faces", m.stitched.n_faces()},
+         {"dropped_faces", m.dropped_faces},
+         {"tips", m.tips},
+         {"fallback_samples", m.image.fallback_samples},
+         {"manifold", c.manifold},
+         {"components", c.components},
+         {"boundary_loops", opt(c.boundary_loops)},
+         {"genus", opt(c.genus)},
+         {"input_genus", opt(r.input_genus)},
+         {"adjust_faces", r.adjust_faces}};
+  json problems = json::array();
+  for (const auto& p : c.problems) problems.push_back(p.message);
+  j["problems"] = problems;
+  if (r.hausdorff) j["hausdorff"] = to_json(*r.hausdorff);
+  if (r.hausdorff_adjust)
+    j["hausdorff_adjust"] = {{"max", r.hausdorff_adjust->a_to_b.max},
+                             {"mean", r.hausdorff_adjust->a_to_b.mean},
+                             {"rms", r.hausdorff_adjust->a_to_b.rms}};
+  j["time_ms"] = r.time_ms.count("total") ? r.time_ms.at("total") : 0.0;
+  j["stage_ms"] = r.time_ms;
+  return j;
+}
+
+json to_json(const GridSupport& g) {
+  return {{"quantum", g.quantum}, {"min_grid", g.min_grid}, {"max_grid", g.max_grid}, {"suggested", g.suggested()}};
+}
+
+json to_json(const ParamOptions& o) {
+  return {{"domain", to_string(o.domain)},
+          {"method", to_string(o.method)},
+          {"grid", o.grid},
+          {"max_iterations", o.stretch.max_iterations},
+          {"eta", o.stretch.eta},
+          {"damping", o.stretch.damping},
+          {"damping_min_gain", o.stretch.damping_min_gain},
+          {"tolerance", o.stretch.relative_tolerance},
+          {"start", to_string(o.stretch.start)},
+          {"lu", to_string(o.stretch.backend)},
+          {"corner_candidates", o.corner_candidates},
+          {"insert", o.allow_insertion},
+          {"augment", augment_name(o.cut.augment)},
+          {"max_augment", o.cut.max_augment},
+          {"augment_rounds", o.cut.circle_rounds}};
+}
+
+ParamOptions param_options_from_json(const json& j, ParamOptions o) {
+  only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds"},
+            "map options");
+  std::string s;
+  if (j.contains("domain")) take(j, "domain", s), o.domain = parse_as_option(parse_domain, s);
+  if (j.contains("method")) take(j, "method", s), o.method = parse_as_option(parse_method, s);
+  if (j.contains("start")) take(j, "start", s), o.stretch.start = parse_as_option(parse_weight_kind, s);
+  if (j.contains("lu")) take(j, "lu", s), o.stretch.backend = parse_as_option(parse_lu_backend, s);
+  if (j.contains("augment")) {
+    take(j, "augment", s);
+    if (s != "auto" && s != "on" && s != "off") throw InvalidOption("augment: '" + s + "' is not auto, on or off");
+    o.cut.augment = s == "auto" ? -1 : s == "on" ? 1 : 0;
+  }
+  take(j, "grid", o.grid);
+  take(j, "max_iterations", o.stretch.max_iterations);
+  take(j, "eta", o.stretch.eta);
+  take(j, "damping", o.stretch.damping);
+  take(j, "damping_min_gain", o.stretch.damping_min_gain);
+  take(j, "tolerance", o.stretch.relative_tolerance);
+  take(j, "corner_candidates", o.corner_candidates);
+  take(j, "insert", o.allow_insertion);
+  take(j, "max_augment", o.cut.max_augment);
+  take(j, "augment_rounds", o.cut.circle_rounds);
+  check_options(o);
+  return o;
+}
+
+json to_json(const AssistOptions& o) {
+  return {{"solver", o.solver == AssistSolver::Descent ? "descent" : "spring"},
+          {"strength", o.strength},
+          {"sweeps", o.descent.max_sweeps},
+          {"direction", o.descent.gradient_direction ? "gradient" : "random"},
+          {"seed", o.descent.seed},
+          {"spring_eta", o.spring.eta},
+          {"spring_iterations", o.spring.max_iterations}};
+}
+
+AssistOptions assist_options_from_json(const json& j, AssistOptions o) {
+  only_keys(j, {"solver", "strength", "sweeps", "direction", "seed", "spring_eta", "spring_iterations"}, "assist options");
+  std::string s;
+  if (j.contains("solver")) take(j, "solver", s), o.solver = parse_as_option(parse_assist_solver, s);
+  if (j.contains("direction")) {
+    take(j, "direction", s);
+    if (s != "gradient" && s != "random") throw InvalidOption("direction: '" + s + "' is not gradient or random");
+    o.descent.gradient_direction = s == "gradient";
+  }
+  take(j, "strength", o.strength);
+  take(j, "sweeps", o.descent.max_sweeps);
+  take(j, "seed", o.descent.seed);
+  take(j, "spring_eta", o.spring.eta);
+  take(j, "spring_iterations", o.spring.max_iterations);
+  check_options(o);
+  return o;
+}
+
+json to_json(const RemeshOptions& o) {
+  return {{"grid", o.grid}, {"evaluate", o.evaluate}, {"samples", o.hausdorff.samples}, {"seed", o.hausdorff.seed}};
+}
+
+RemeshOptions remesh_options_from_json(const json& j, RemeshOptions o) {
+  only_keys(j, {"grid", "evaluate", "samples", "seed"}, "remesh options");
+  take(j, "grid", o.grid);
+  take(j, "evaluate", o.evaluate);
+  take(j, "samples", o.hausdorff.samples);
+  take(j, "seed", o.hausdorff.seed);
+  check_options(o);
+  return o;
+}
+
+json to_json(const PipelineOptions& o) {
+  json solvers = json::array();
+  for (AssistSolver s : o.solvers) solvers.push_back(s == AssistSolver::Descent ? "descent" : "spring");
+  return {{"map", to_json(o.map)}, {"assist", to_json(o.assist)}, {"solvers", solvers}, {"grids", o.grids}, {"remesh", to_json(o.remesh)}};
+}
+
+PipelineOptions pipeline_options_from_json(const json& j, PipelineOptions o) {
+  only_keys(j, {"map", "assist", "solvers", "grids", "remesh"}, "pipeline options");
+  if (j.contains("map")) o.map = param_options_from_json(j["map"], o.map);
+  if (j.contains("assist")) o.assist = assist_options_from_json(j["assist"], o.assist);
+  if (j.contains("remesh")) o.remesh = remesh_options_from_json(j["remesh"], o.remesh);
+  if (j.contains("solvers")) {
+    if (!j["solvers"].is_array()) throw InvalidOption("solvers: must be a list of descent / spring");
+    o.solvers.clear();
+    for (const json& s : j["solvers"]) {
+      if (!s.is_string()) throw InvalidOption("solvers: must be a list of descent / spring");
+      o.solvers.push_back(parse_as_option(parse_assist_solver, s.get<std::string>()));
+    }
+  }
+  if (j.contains("grids")) {
+    if (!j["grids"].is_array()) throw InvalidOption("grids: must be a list of sizes");
+    o.grids.clear();
+    for (const json& g : j["grids"]) {
+      if (!g.is_number_integer()) throw InvalidOption("grids: must be a list of integer sizes");
+      o.grids.push_back(g.get<int>());
+    }
+  }
+  check_options(o);
+  return o;
+}
+
+const char* error_type(const std::exception& e) {
+  if (dynamic_cast<const InvalidOption*>(&e)) return "usage";
+  if (dynamic_cast<const InvalidInput*>(&e)) return "invalid_input";
+  if (dynamic_cast<const IoError*>(&e)) return "io_error";
+  if (dynamic_cast<const SolverFailure*>(&e)) return "solver_failure";
+  if (dynamic_cast<const std::bad_alloc*>(&e)) return "out_of_memory";
+  return "internal";
+}
+
+Hint error_hint(const std::exception& e) {
+  if (const auto* i = dynamic_cast<const InvalidInput*>(&e)) return i->hint;
+  if (const auto* s = dynamic_cast<const SolverFailure*>(&e)) return s->hint;
+  return Hint::None;
 }
 
 }  // namespace uvbrush::io

@@ -28,6 +28,7 @@
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 #include "uvbrush/pipeline.h"
+#include "uvbrush/pipeline/project.h"
 #include "uvbrush/remesh/geometry_image.h"
 
 namespace uvbrush::server {
@@ -61,7 +62,23 @@ ApiResponse json_response(const json& j, int status = 200) {
   return r;
 }
 
-ApiResponse error_response(int status, const std::string& message) { return json_response({{"error", message}}, status); }
+// {"error": message, "type": ...}: the message for people, the type for programs (the types of
+// io::error_type(), plus "request" for a malformed request and "cancelled").
+ApiResponse error_response(int status, const std::string& message, const std::string& type = "request") {
+  return json_response({{"error", message}, {"type", type}}, status);
+}
+
+// The server's wording of a core error hint: the web control that helps.
+std::string hint_text(Hint h) {
+  switch (h) {
+    case Hint::None: return "";
+    case Hint::CircleDomain: return " (choose the circle domain)";
+    case Hint::AllowInsertion: return " (allow vertex insertion)";
+    case Hint::LargerGrid: return " (choose a larger grid)";
+    case Hint::AutoLuBackend: return " (use the automatic LU backend)";
+  }
+  return "";
+}
 
 // ---- binary frames ------------------------------------------------------------------------------
 // "UVBF", u32 header length, the JSON header padded with spaces to 4 bytes, then the arrays of
@@ -179,11 +196,10 @@ std::string random_id() {
 
 // ---- session state ------------------------------------------------------------------------------
 
-/// A mesh as uploaded and prepared; shared read-only between sessions started from the CLI's mesh.
+/// A mesh as uploaded: its name and what the UI shows of it. Each session has its own Project.
 struct Model {
-  std::string name;
-  io::LoadedMesh loaded;
-  RepairResult prepared;
+  std::string name, format;
+  TriMesh mesh;  // as loaded
   json info;
 };
 
@@ -192,43 +208,10 @@ std::shared_ptr<const Model> make_model(io::LoadedMesh loaded, const std::string
     throw HttpError(413, name + ": " + std::to_string(loaded.mesh.n_faces()) + " faces, the server takes at most " + std::to_string(max_faces));
   auto m = std::make_shared<Model>();
   m->name = name;
-  m->loaded = std::move(loaded);
-  m->prepared = prepare_mesh(m->loaded.mesh);  // throws InvalidInput naming the problem
-  m->info = io::to_json(m->prepared.mesh, m->prepared.report);
-  m->info["name"] = name;
-  m->info["format"] = m->loaded.format;
-  m->info["repairs"] = m->prepared.repairs;
-  m->info["input_faces"] = m->loaded.mesh.n_faces();
+  m->format = loaded.format;
+  m->mesh = std::move(loaded.mesh);
   return m;
 }
-
-/// The spring re-solve kept alive between strokes (the live preview).
-struct SpringPreview {
-  Connectivity conn;
-  SpringReparameterizer spring;
-  SpringPreview(const ParamResult& p)
-      : conn(p.disk.mesh.F, p.disk.mesh.n_vertices()),
-        spring(p.disk.mesh, conn, p.disk.loop, p.weights, p.disk_uv, preview_options()) {}
-  // One re-solve per stroke: the first step of eq. 3.6 gives most of the density (fandisk creases:
-  // 2.35 of the converged 2.68) at a third of the cost; "Run assisted map" with the spring
-  // solver iterates to convergence.
-  static SpringOptions preview_options() {
-    SpringOptions o;
-    o.max_iterations = 1;
-    return o;
-  }
-};
-
-struct Assisted {
-  AssistResult result;
-  std::string solver;
-  json summary;
-};
-
-struct Remeshed {
-  RemeshResult remesh;
-  json summary;
-};
 
 struct JobState {
   int id = 0;
@@ -244,39 +227,39 @@ struct JobState {
 
 struct Api::Session {
   std::string id;
-  std::mutex mutex;  // guards everything below
+  std::mutex mutex;  // guards everything below (the project guards its own results)
   Clock::time_point last_used = Clock::now();
   std::shared_ptr<const Model> model;
-  std::shared_ptr<const ParamResult> initial;
+  std::shared_ptr<Project> project;  // the pipeline: maps, caches, spring preview
   json initial_summary;
-  std::shared_ptr<const CutResult> cut;  // reused by the next map of the same model
-  std::shared_ptr<SpringPreview> preview;
-  std::shared_ptr<const Assisted> assisted;
-  std::map<std::string, std::shared_ptr<const Remeshed>> remeshes;  // "initial" / "assisted"
+  std::optional<MapSlot> assisted;   // the slot the UI calls "assisted": the last assist or preview
+  json assisted_summary;
+  std::map<std::string, json> remeshes;  // "initial" / "assisted" -> summary (the meshes live in the project)
   RegionSets selection;  // input-face ids, the last one the client sent
   JobState job;
   int next_job = 1;
 
   void reset_model(std::shared_ptr<const Model> m) {
-    model = std::move(m);
-    initial.reset();
+    auto project_of = std::make_shared<Project>(m->mesh);  // validates and repairs (InvalidInput names the problem)
+    json info = io::to_json(project_of->mesh(), project_of->prepared().report);
+    info["name"] = m->name;
+    info["format"] = m->format;
+    info["repairs"] = project_of->prepared().repairs;
+    info["input_faces"] = m->mesh.n_faces();
+    auto with_info = std::make_shared<Model>(*m);
+    with_info->info = std::move(info);
+    model = std::move(with_info);
+    project = std::move(project_of);
     initial_summary = nullptr;
-    cut.reset();
-    preview.reset();
     assisted.reset();
+    assisted_summary = nullptr;
     remeshes.clear();
     selection = {};
   }
-  const TriMesh& display_mesh() const { return initial ? initial->mesh : model->prepared.mesh; }
-  /// Input-as-loaded face id of each display face.
-  std::vector<std::int32_t> face_input() const {
-    const TriMesh& d = display_mesh();
-    std::vector<std::int32_t> out(static_cast<std::size_t>(d.n_faces()));
-    for (int f = 0; f < d.n_faces(); ++f) {
-      const int prepared = initial ? initial->face_parent[f] : f;
-      out[static_cast<std::size_t>(f)] = model->prepared.kept_faces[prepared];
-    }
-    return out;
+  MapSlot slot_of_which(const std::string& which) const {
+    if (which == "initial") return MapSlot::Initial;
+    if (!assisted) throw HttpError(409, "run the assisted map first");
+    return *assisted;
   }
 };
 
@@ -296,6 +279,9 @@ struct Api::Impl {
       std::string name = options.initial_mesh;
       if (const auto slash = name.find_last_of('/'); slash != std::string::npos) name = name.substr(slash + 1);
       initial_model = make_model(std::move(m), name, options.max_faces);
+      Session probe;  // refuse a mesh the pipeline refuses at start-up, not in every tab
+      probe.reset_model(initial_model);
+      initial_model = probe.model;
     }
   }
 
@@ -342,32 +328,16 @@ struct Api::Impl {
     if (s.job.state == "running") throw HttpError(409, "a " + s.job.kind + " job is running; cancel it or wait");
   }
 
-  // Labels per display face from input-face ids.
-  static std::vector<Region> display_labels(const Session& s, const RegionSets& sets) {
-    const int n_input = s.model->loaded.mesh.n_faces();
-    std::vector<signed char> input_label(static_cast<std::size_t>(n_input), -1);
-    for (int f : sets.adjust) input_label[static_cast<std::size_t>(f)] = 0;
-    for (int f : sets.fixed) input_label[static_cast<std::size_t>(f)] = 1;  // both: fixed
-    const std::vector<std::int32_t> fi = s.face_input();
-    std::vector<Region> labels(fi.size(), Region::None);
-    for (std::size_t f = 0; f < fi.size(); ++f) labels[f] = static_cast<Region>(input_label[static_cast<std::size_t>(fi[f])]);
-    return labels;
-  }
-
   static RegionSets parse_selection(const Session& s, const json& sel) {
     RegionSets sets;
     try {
       sets = io::parse_selection_json(dump(sel), "selection");
+      s.project->check_regions(sets);
     } catch (const IoError& e) {
       throw HttpError(400, e.what());
     } catch (const InvalidInput& e) {
       throw HttpError(400, e.what());
     }
-    const int n = s.model->loaded.mesh.n_faces();
-    for (const auto* list : {&sets.adjust, &sets.fixed})
-      for (int f : *list)
-        if (f < 0 || f >= n)
-          throw HttpError(400, "selection: face id " + std::to_string(f) + " out of range [0, " + std::to_string(n) + ")");
     return sets;
   }
 
@@ -376,9 +346,9 @@ struct Api::Impl {
     j["session"] = s.id;
     j["model"] = s.model ? s.model->info : json(nullptr);
     j["initial"] = s.initial_summary;
-    j["assisted"] = s.assisted ? s.assisted->summary : json(nullptr);
+    j["assisted"] = s.assisted_summary;
     json rm = json::object();
-    for (const auto& [k, v] : s.remeshes) rm[k] = v->summary;
+    for (const auto& [k, v] : s.remeshes) rm[k] = v;
     j["remesh"] = rm;
     j["job"] = job_json(s.job);
     j["selection"] = {{"adjust", s.selection.adjust.size()}, {"fixed", s.selection.fixed.size()}};
@@ -433,7 +403,7 @@ struct Api::Impl {
       } catch (const JobCancelled& e) {
         state = "cancelled", error = e.what();
       } catch (const InvalidInput& e) {
-        state = "failed", error = std::string("invalid input: ") + e.what();
+        state = "failed", error = std::string("invalid input: ") + e.what() + hint_text(e.hint);
       } catch (const HttpError& e) {
         state = "failed", error = e.what();
       } catch (const std::bad_alloc&) {
@@ -459,177 +429,147 @@ struct Api::Impl {
     return job_json(s->job);
   }
 
+  // Request bodies are the core options' JSON (io::*_options_from_json: defaults, known keys and
+  // ranges live there); an option error is the client's (400).
+  template <class F>
+  static auto options_from(F&& parse) {
+    try {
+      return parse();
+    } catch (const InvalidInput& e) {
+      throw HttpError(400, e.what());
+    }
+  }
+
+  static json initial_summary(const ParamResult& r, const ParamOptions& po, const Project& project) {
+    json j = io::to_json(r, po);
+    if (r.was_cut) j["cut"] = {{"cut_edges", r.cut.cut_edges}, {"cut_percent", r.cut.cut_percent}, {"augment_iterations", r.cut.augment_iterations}};
+    if (po.domain == Domain::Square) {
+      const GridSupport g = uvbrush::grid_support(r.mesh, r.uv);
+      j["grid_support"] = io::to_json(g);
+      j["grids"] = g.suggested();
+    } else {
+      j["grids"] = json::array();
+    }
+    (void)project;
+    return j;
+  }
+
   json param_job(const std::shared_ptr<Session>& s, const json& body) {
-    allow_keys(body, {"domain", "method", "grid"});
-    ParamOptions po;
-    po.domain = parse_domain(get_string(body, "domain", "square", {"square", "circle"}));
-    po.method = parse_method(get_string(body, "method", "yoshizawa", {"yoshizawa", "floater", "meanvalue", "tutte"}));
-    po.grid = get_int(body, "grid", 65, 2, 4097);
-    auto model = s->model;
-    auto cut = s->cut;
+    ParamOptions po = options_from([&] { return io::param_options_from_json(body); });
+    auto project = s->project;
     const std::weak_ptr<Session> weak = s;
-    return start_job(s, "param", [model, cut, po, weak](const auto& progress) mutable {
+    return start_job(s, "param", [project, po, weak](const auto& progress) mutable {
       const auto t0 = Clock::now();
       progress("cut", 0);
       po.cut.on_augment = [&](int step, double) { progress("cut: augmentation step " + std::to_string(step), 0.05 + 0.4 * std::min(1.0, step / 20.0)); };
       po.stretch.on_round = [&](int round, double, bool) { progress("Yoshizawa round " + std::to_string(round), 0.5 + 0.45 * std::min(1.0, round / 30.0)); };
-      const TriMesh& mesh = model->prepared.mesh;
-      const Connectivity conn(mesh.F, mesh.n_vertices());
-      const bool disk = conn.n_components() == 1 && conn.n_boundary_loops() == 1 && conn.euler_characteristic() == 1;
-      std::shared_ptr<const CutResult> c = cut;
-      std::shared_ptr<CutResult> fresh;
-      if (!disk && !c) c = fresh = std::make_shared<CutResult>(cut_to_disk(mesh, conn, po.cut));
-      progress("boundary", 0.5);
-      auto r = std::make_shared<const ParamResult>(parameterize(mesh, po, c.get()));
-      // The map has used the cut's factorisation: the session keeps the cut, not its solver memory.
-      if (fresh) fresh->prepared.reset();
+      const auto r = project->map(po);
       progress("spring preview setup", 0.97);
-      auto preview = r->metrics.flipped == 0 ? std::make_shared<SpringPreview>(*r) : nullptr;
-      json j = io::to_json(r->metrics);
-      j["domain"] = to_string(po.domain);
-      j["method"] = to_string(po.method);
-      j["grid"] = po.grid;
-      j["grid_intervals"] = r->grid_intervals;
-      j["was_cut"] = r->was_cut;
-      j["inserted_vertices"] = r->inserted_vertices;
-      if (r->was_cut) j["cut"] = {{"cut_edges", r->cut.cut_edges}, {"cut_percent", r->cut.cut_percent}, {"augment_iterations", r->cut.augment_iterations}};
+      if (r->metrics.flipped == 0) project->prepare_preview();
+      json j = initial_summary(*r, po, *project);
       j["time_ms"] = ms_since(t0);
       if (auto sp = weak.lock()) {
         std::lock_guard lock(sp->mutex);
-        if (sp->model != model) throw JobCancelled("the mesh changed while the map was computed");
-        sp->initial = r;
+        if (sp->project != project) throw JobCancelled("the mesh changed while the map was computed");
         sp->initial_summary = j;
-        sp->cut = c;
-        sp->preview = preview;
         sp->assisted.reset();
+        sp->assisted_summary = nullptr;
         sp->remeshes.clear();
       }
       return j;
     });
   }
 
-  static json assist_summary(const AssistResult& r, const ParamResult& initial, const std::string& solver, double strength) {
+  static json assist_summary(const AssistResult& r, const ParamResult& initial, const AssistOptions& o) {
     json j = io::to_json(r, initial);  // the CLI's `assist --json` keys
-    j["solver"] = solver;
-    j["strength"] = strength;
+    j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
+    j["strength"] = o.strength;
     j["warnings"] = r.warnings;
+    j["options"] = io::to_json(o);
     return j;
   }
 
-  json assist_job(const std::shared_ptr<Session>& s, const json& body) {
-    allow_keys(body, {"solver", "strength", "sweeps", "direction", "seed", "selection"});
-    if (!s->initial) throw HttpError(409, "run the initial map first");
-    AssistOptions o;
-    const std::string solver = get_string(body, "solver", "descent", {"descent", "spring"});
-    o.solver = parse_assist_solver(solver);
-    o.strength = get_number(body, "strength", 1.0, 1e-6, 1e6);
-    o.descent.max_sweeps = get_int(body, "sweeps", 20, 0, 100000);
-    o.descent.gradient_direction = get_string(body, "direction", "gradient", {"gradient", "random"}) == "gradient";
-    o.descent.seed = static_cast<std::uint64_t>(get_number(body, "seed", 1, 0, 9e15));
-    if (body.contains("selection")) s->selection = parse_selection(*s, body["selection"]);
-    const std::vector<Region> labels = display_labels(*s, s->selection);
-    if (std::none_of(labels.begin(), labels.end(), [](Region r) { return r != Region::None; }))
-      throw HttpError(400, "the selection is empty: paint R_a (or R_f) first");
-    auto initial = s->initial;
-    const int n_input_vertices = s->model->prepared.mesh.n_vertices();
+  json assist_job(const std::shared_ptr<Session>& s, json body) {
+    if (!s->project->initial()) throw HttpError(409, "run the initial map first");
+    if (body.contains("selection")) {
+      s->selection = parse_selection(*s, body["selection"]);
+      body.erase("selection");
+    }
+    AssistOptions o = options_from([&] { return io::assist_options_from_json(body); });
+    const RegionSets sets = s->selection;
+    if (sets.adjust.empty() && sets.fixed.empty()) throw HttpError(400, "the selection is empty: paint R_a (or R_f) first");
+    auto project = s->project;
     const std::weak_ptr<Session> weak = s;
-    return start_job(s, "assist", [initial, labels, o, solver, n_input_vertices, weak](const auto& progress) mutable {
-      progress(solver == "descent" ? "descent" : "spring", 0);
+    return start_job(s, "assist", [project, sets, o, weak](const auto& progress) mutable {
+      progress(o.solver == AssistSolver::Descent ? "descent" : "spring", 0);
       const int sweeps = std::max(1, o.descent.max_sweeps);
       o.descent.on_sweep = [&](int pass, double) { progress("descent sweep " + std::to_string(pass), double(pass) / sweeps); };
-      auto a = std::make_shared<Assisted>();
-      a->result = assist(*initial, labels, n_input_vertices, o);
-      a->solver = solver;
-      a->summary = assist_summary(a->result, *initial, solver, o.strength);
+      const auto initial = project->initial();
+      const auto r = project->assist(sets, o);
+      json j = assist_summary(*r, *initial, o);
       if (auto sp = weak.lock()) {
         std::lock_guard lock(sp->mutex);
-        if (sp->initial != initial) throw JobCancelled("the initial map changed while this ran");
-        sp->assisted = a;
+        if (sp->project != project) throw JobCancelled("the mesh changed while this ran");
+        sp->assisted = slot_of(o.solver);
+        sp->assisted_summary = j;
         sp->remeshes.erase("assisted");
       }
-      return a->summary;
+      return j;
     });
   }
 
-  json remesh_job(const std::shared_ptr<Session>& s, const json& body) {
-    allow_keys(body, {"which", "grid"});
-    const std::string which = get_string(body, "which", "initial", {"initial", "assisted"});
-    if (!s->initial) throw HttpError(409, "run the initial map first");
-    if (which == "assisted" && !s->assisted) throw HttpError(409, "run the assisted map first");
+  json remesh_job(const std::shared_ptr<Session>& s, const json& body0) {
+    json body = body0;
+    std::string which = "initial";
+    if (body.contains("which")) {
+      which = get_string(body, "which", "initial", {"initial", "assisted"});
+      body.erase("which");
+    }
+    const auto initial = s->project->initial();
+    if (!initial) throw HttpError(409, "run the initial map first");
+    const MapSlot slot = s->slot_of_which(which);
     if (s->initial_summary.value("domain", "square") != "square") throw HttpError(409, "geometry images need a square map");
-    const int grid = get_int(body, "grid", s->initial_summary.value("grid", 65), 2, 2049);
-    const int G = s->initial->grid_intervals;
-    if (G > 0 && (grid - 1) % G != 0)
-      throw HttpError(400, "grid " + std::to_string(grid) + " does not fit the map's boundary quantum " + std::to_string(G) +
-                               " (n - 1 must be a multiple of it); re-run the map with grid " + std::to_string(grid));
-    auto initial = s->initial;
-    auto assisted = s->assisted;
-    auto model = s->model;
-    const std::vector<Region> labels = display_labels(*s, s->selection);
+    RemeshOptions o = options_from([&] { return io::remesh_options_from_json(body); });
+    if (o.grid > options.max_grid) throw HttpError(400, "grid: " + std::to_string(o.grid) + " is above this server's limit " + std::to_string(options.max_grid));
+    const GridSupport support = uvbrush::grid_support(initial->mesh, initial->uv);
+    if (support.fit(o.grid) == GridFit::TooCoarse)
+      throw HttpError(400, "grid " + std::to_string(o.grid) + " is too coarse for this cut: the smallest size this map supports is " +
+                               std::to_string(support.min_grid));
+    auto project = s->project;
+    const RegionSets sets = s->selection;
     const std::weak_ptr<Session> weak = s;
-    return start_job(s, "remesh", [initial, assisted, model, labels, which, grid, weak](const auto& progress) {
-      const auto t0 = Clock::now();
-      progress("sampling", 0.05);
-      const UvMap& uv = which == "assisted" ? assisted->result.uv : initial->uv;
-      auto r = std::make_shared<Remeshed>();
-      r->remesh = remesh_geometry_image(initial->mesh, uv, grid);
-      const MeshReport rep = validate(r->remesh.stitched);
-      progress("Hausdorff distance", 0.3);
-      const TriMesh& input = model->prepared.mesh;
-      const HausdorffResult h = hausdorff(input, r->remesh.stitched);
-      json j{{"which", which}, {"grid", grid}, {"vertices", r->remesh.stitched.n_vertices()}, {"faces", r->remesh.stitched.n_faces()},
-             {"manifold", rep.manifold}, {"genus", rep.genus ? json(*rep.genus) : json(nullptr)},
-             {"boundary_loops", rep.boundary_loops ? json(*rep.boundary_loops) : json(nullptr)}, {"hausdorff", io::to_json(h)}};
-      std::vector<int> adjust;
-      for (int f = 0; f < initial->mesh.n_faces(); ++f)
-        if (labels[static_cast<std::size_t>(f)] == Region::Adjust && initial->face_parent[f] == f) adjust.push_back(f);
-      if (!adjust.empty()) {
-        progress("Hausdorff distance on R_a", 0.7);
-        HausdorffOptions ho;
-        ho.faces_a = adjust;
-        const HausdorffResult hr = hausdorff(input, r->remesh.stitched, ho);
-        j["hausdorff_adjust"] = {{"max", hr.a_to_b.max}, {"mean", hr.a_to_b.mean}, {"rms", hr.a_to_b.rms}};
-      }
-      j["time_ms"] = ms_since(t0);
-      r->summary = j;
+    return start_job(s, "remesh", [project, sets, slot, which, o, weak](const auto& progress) mutable {
+      o.on_progress = progress;
+      const auto r = project->remesh(slot, o, sets);
+      json j = io::to_json(*r);
+      j["which"] = which;
       if (auto sp = weak.lock()) {
         std::lock_guard lock(sp->mutex);
-        if (sp->initial != initial) throw JobCancelled("the map changed while this ran");
-        sp->remeshes[which] = r;
+        if (sp->project != project || (which == "assisted" && sp->assisted != slot)) throw JobCancelled("the map changed while this ran");
+        sp->remeshes[which] = j;
       }
       return j;
     });
   }
 
   // The spring re-solve for the current strokes, synchronously (tens of ms on fandisk).
-  ApiResponse preview(Session& s, const json& body) {
-    allow_keys(body, {"strength", "selection"});
-    if (!s.initial || !s.preview) throw HttpError(409, "run the initial map first");
-    const double strength = get_number(body, "strength", 1.0, 1e-6, 1e6);
-    if (body.contains("selection")) s.selection = parse_selection(s, body["selection"]);
-    const auto t0 = Clock::now();
-    const std::vector<Region> labels = display_labels(s, s.selection);
-    const TriMesh& mesh = s.initial->mesh;
-    const Connectivity conn(mesh.F, mesh.n_vertices());
-    const Eigen::VectorXd w = face_weights(mesh, conn, labels, strength, s.model->prepared.mesh.n_vertices());
-    AssistResult r;
-    r.uv.uv = s.preview->spring.run(w);
-    r.uv.F_uv = s.initial->uv.F_uv;
-    r.iterations = s.preview->spring.last_iterations();
-    r.metrics = uv_metrics(mesh, r.uv);
-    r.adjust = region_report(mesh, r.uv.F_uv, s.initial->uv.uv, r.uv.uv, labels, Region::Adjust);
-    r.fixed = region_report(mesh, r.uv.F_uv, s.initial->uv.uv, r.uv.uv, labels, Region::Fixed);
-    if (!s.selection.fixed.empty()) r.warnings.push_back("the spring solver cannot keep R_f fixed; the fixed faces are treated as unselected");
-    r.time_ms = ms_since(t0);
-    auto a = std::make_shared<Assisted>();
-    a->solver = "spring";
-    a->summary = assist_summary(r, *s.initial, "spring", strength);
-    a->summary["preview"] = true;
-    a->result = std::move(r);
-    s.assisted = a;
+  ApiResponse preview(Session& s, json body) {
+    const auto initial = s.project->initial();
+    if (!initial) throw HttpError(409, "run the initial map first");
+    if (body.contains("selection")) {
+      s.selection = parse_selection(s, body["selection"]);
+      body.erase("selection");
+    }
+    allow_keys(body, {"strength"});
+    AssistOptions o = options_from([&] { return io::assist_options_from_json(body); });
+    o.solver = AssistSolver::Spring;
+    const auto r = s.project->preview(s.selection, o.strength);
+    s.assisted = MapSlot::Preview;
+    s.assisted_summary = assist_summary(*r, *initial, o);
+    s.assisted_summary["preview"] = true;
     s.remeshes.erase("assisted");
-    Frame frame(json{{"metrics", a->summary}});
-    add_uv_arrays(frame, mesh, a->result.uv);
+    Frame frame(json{{"metrics", s.assisted_summary}});
+    add_uv_arrays(frame, initial->mesh, r->uv);
     return frame.response();
   }
 
@@ -651,25 +591,26 @@ struct Api::Impl {
       return r;
     }
     if (what == "obj") {
-      if (!s.initial) throw HttpError(409, "run the initial map first");
-      if (which == "assisted" && !s.assisted) throw HttpError(409, "run the assisted map first");
-      const UvMap& uv = which == "assisted" ? s.assisted->result.uv : s.initial->uv;
+      const auto initial = s.project->initial();
+      if (!initial) throw HttpError(409, "run the initial map first");
+      const UvMap uv = s.project->uv(s.slot_of_which(which));
       r.content_type = "text/plain";
-      r.body = io::obj_text(s.initial->mesh, &uv);
+      r.body = io::obj_text(initial->mesh, &uv);
       r.filename = stem + "_" + which + ".obj";
       return r;
     }
     if (what == "remesh" || what == "gi_png") {
-      const auto it = s.remeshes.find(which);
-      if (it == s.remeshes.end()) throw HttpError(409, "compute the " + which + " remesh first");
-      const int n = it->second->remesh.image.n;
+      if (!s.remeshes.count(which)) throw HttpError(409, "compute the " + which + " remesh first");
+      const auto rm = s.project->last_remesh(s.slot_of_which(which));
+      if (!rm) throw HttpError(409, "compute the " + which + " remesh first");
+      const int n = rm->remesh.image.n;
       if (what == "remesh") {
         r.content_type = "text/plain";
-        r.body = io::obj_text(it->second->remesh.stitched, nullptr);
+        r.body = io::obj_text(rm->remesh.stitched, nullptr);
         r.filename = stem + "_remesh_" + which + "_" + std::to_string(n) + ".obj";
       } else {
         r.content_type = "image/png";
-        r.body = io::geometry_image_png(it->second->remesh.image);
+        r.body = io::geometry_image_png(rm->remesh.image);
         r.filename = stem + "_gi_" + which + "_" + std::to_string(n) + ".png";
       }
       return r;
@@ -709,7 +650,7 @@ struct Api::Impl {
     }
     static const char* known[] = {"/api/state", "/api/load", "/api/generate", "/api/geometry", "/api/sharp", "/api/selection",
                                   "/api/jobs/param", "/api/jobs/assist", "/api/jobs/remesh", "/api/job", "/api/job/cancel",
-                                  "/api/preview", "/api/uv", "/api/remesh", "/api/export"};
+                                  "/api/preview", "/api/uv", "/api/remesh", "/api/export", "/api/grids"};
     if (std::find(std::begin(known), std::end(known), p) == std::end(known)) {
       if (p == "/api/health" || p == "/api/session") throw HttpError(405, req.method + " is not allowed on " + p);
       throw HttpError(404, "no such route: " + p);
@@ -752,23 +693,42 @@ struct Api::Impl {
     }
     require_model(*s);
     if (p == "/api/geometry") {
-      const TriMesh& d = s->display_mesh();
-      Frame frame(json{{"name", s->model->name}, {"vertices", d.n_vertices()}, {"faces", d.n_faces()}, {"input_faces", s->model->loaded.mesh.n_faces()}});
+      const auto initial = s->project->initial();  // one snapshot: mesh and ids of the same map
+      const TriMesh& d = initial ? initial->mesh : s->project->mesh();
+      Frame frame(json{{"name", s->model->name}, {"vertices", d.n_vertices()}, {"faces", d.n_faces()}, {"input_faces", s->model->mesh.n_faces()}});
       frame.f32("positions", positions_f32(d));
       frame.u32("faces", faces_u32(d));
-      frame.i32("face_input", s->face_input());
+      const std::vector<int> fi = s->project->input_faces_of_map(initial.get());
+      frame.i32("face_input", std::vector<std::int32_t>(fi.begin(), fi.end()));
       return frame.response();
+    }
+    if (p == "/api/grids") {
+      const auto initial = s->project->initial();
+      if (!initial) throw HttpError(409, "run the initial map first");
+      if (s->initial_summary.value("domain", "square") != "square") throw HttpError(409, "geometry images need a square map");
+      const GridSupport g = uvbrush::grid_support(initial->mesh, initial->uv);
+      json j = io::to_json(g);
+      j["max_grid"] = std::min(g.max_grid, options.max_grid);
+      j["suggested"] = g.suggested(std::min(1025, options.max_grid));
+      if (const auto it = req.params.find("n"); it != req.params.end()) {
+        int n = 0;
+        try {
+          n = std::stoi(it->second);
+        } catch (const std::exception&) {
+          throw HttpError(400, "n: '" + it->second + "' is not an integer");
+        }
+        if (n > options.max_grid) throw HttpError(400, "n: " + std::to_string(n) + " is above this server's limit " + std::to_string(options.max_grid));
+        j["n"] = n;
+        j["fit"] = to_string(g.fit(n));
+      }
+      return json_response(j);
     }
     if (p == "/api/sharp") {
       const json body = parse_body(req, options.max_json_bytes);
       allow_keys(body, {"angle"});
       const double angle = get_number(body, "angle", 30, 0, 180);
-      const TriMesh& m = s->model->prepared.mesh;
-      const std::vector<int> faces = faces_at_sharp_edges(m, Connectivity(m.F, m.n_vertices()), angle);
-      std::vector<int> input;
-      input.reserve(faces.size());
-      for (int f : faces) input.push_back(s->model->prepared.kept_faces[f]);
-      return json_response({{"adjust", input}});
+      const TriMesh& m = s->project->mesh();
+      return json_response({{"adjust", s->project->input_faces_of(faces_at_sharp_edges(m, Connectivity(m.F, m.n_vertices()), angle))}});
     }
     if (p == "/api/selection") {
       if (get) return json_response(json::parse(io::selection_json(s->selection)));
@@ -795,20 +755,23 @@ struct Api::Impl {
       const auto it = req.params.find("which");
       const std::string which = it == req.params.end() ? "initial" : it->second;
       if (which != "initial" && which != "assisted") throw HttpError(400, "which: '" + which + "' is not initial or assisted");
-      if (!s->initial) throw HttpError(409, "run the initial map first");
-      if (which == "assisted" && !s->assisted) throw HttpError(409, "run the assisted map first");
-      const json summary = which == "assisted" ? s->assisted->summary : s->initial_summary;
+      const auto initial = s->project->initial();
+      if (!initial) throw HttpError(409, "run the initial map first");
+      const UvMap uv = s->project->uv(s->slot_of_which(which));
+      const json summary = which == "assisted" ? s->assisted_summary : s->initial_summary;
       Frame frame(json{{"which", which}, {"metrics", summary}});
-      add_uv_arrays(frame, s->initial->mesh, which == "assisted" ? s->assisted->result.uv : s->initial->uv);
+      add_uv_arrays(frame, initial->mesh, uv);
       return frame.response();
     }
     if (p == "/api/remesh") {
       const auto it = req.params.find("which");
       const std::string which = it == req.params.end() ? "initial" : it->second;
-      const auto rm = s->remeshes.find(which);
-      if (rm == s->remeshes.end()) throw HttpError(409, "compute the " + which + " remesh first");
-      const TriMesh& m = rm->second->remesh.stitched;
-      Frame frame(json{{"which", which}, {"summary", rm->second->summary}});
+      const auto summary = s->remeshes.find(which);
+      if (summary == s->remeshes.end()) throw HttpError(409, "compute the " + which + " remesh first");
+      const auto rm = s->project->last_remesh(s->slot_of_which(which));
+      if (!rm) throw HttpError(409, "compute the " + which + " remesh first");
+      const TriMesh& m = rm->remesh.stitched;
+      Frame frame(json{{"which", which}, {"summary", summary->second}});
       frame.f32("positions", positions_f32(m));
       frame.u32("faces", faces_u32(m));
       return frame.response();
@@ -844,18 +807,20 @@ ApiResponse Api::handle(const ApiRequest& req) {
     return impl_->route(req);
   } catch (const HttpError& e) {
     return error_response(e.status, e.what());
+  } catch (const InvalidOption& e) {
+    return error_response(400, e.what(), io::error_type(e));
   } catch (const InvalidInput& e) {
-    return error_response(422, std::string("invalid input: ") + e.what());
+    return error_response(422, std::string("invalid input: ") + e.what() + hint_text(e.hint), io::error_type(e));
   } catch (const IoError& e) {
-    return error_response(422, e.what());
+    return error_response(422, e.what(), io::error_type(e));
   } catch (const SolverFailure& e) {
-    return error_response(422, std::string("solver failure: ") + e.what());
+    return error_response(422, std::string("solver failure: ") + e.what() + hint_text(e.hint), io::error_type(e));
   } catch (const JobCancelled& e) {
-    return error_response(409, e.what());
-  } catch (const std::bad_alloc&) {
-    return error_response(413, "out of memory: the request needs more memory than the server has");
+    return error_response(409, e.what(), "cancelled");
+  } catch (const std::bad_alloc& e) {
+    return error_response(413, "out of memory: the request needs more memory than the server has", io::error_type(e));
   } catch (const std::exception& e) {
-    return error_response(500, std::string("internal error: ") + e.what());
+    return error_response(500, std::string("internal error: ") + e.what(), io::error_type(e));
   }
 }
 

@@ -1,6 +1,6 @@
 #include <gtest/gtest.h>
 
-#include "uvbrush/solver/sparse_lu.h"
+#include "uvbrush/process_tuning.h"
 
 int main(int argc, char** argv) {
   uvbrush::tune_allocator_for_factorizations();

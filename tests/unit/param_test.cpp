@@ -3,6 +3,8 @@
 
 #include <random>
 
+#include "cut/cut_internal.h"
+#include "uvbrush/pipeline/project.h"
 #include "test_meshes.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/validate.h"
@@ -134,14 +136,15 @@ TEST(Param, DenseBackendAgreesOnSmallCharts) {
 TEST(Param, ReusedCutFactorisationGivesTheSameMap) {
   const TriMesh torus = generate_torus(120);  // 7200 vertices: UMFPACK
   const Connectivity conn(torus.F, torus.n_vertices());
-  CutResult cut = cut_to_disk(torus, conn);
-  ASSERT_TRUE(cut.prepared) << "augmentation kept the first cut, so its system should be handed on";
-  CutResult fresh = cut;
-  fresh.prepared.reset();
-  const ParamResult a = parameterize(torus, {}, &cut), b = parameterize(torus, {}, &fresh);
+  std::shared_ptr<PreparedConvexMap> prepared;
+  const CutResult cut = detail::cut_to_disk(torus, conn, detail::effective_cut_options({}), &prepared);
+  ASSERT_TRUE(prepared) << "augmentation kept the first cut, so its system should be handed on";
+  const ParamResult a = detail::parameterize(torus, {}, &cut, prepared.get()), b = parameterize(torus, {}, &cut);
   EXPECT_EQ(a.metrics.l2_stretch, b.metrics.l2_stretch);
   EXPECT_LT((a.uv.uv - b.uv.uv).cwiseAbs().maxCoeff(), 1e-13);
-  EXPECT_FALSE(a.cut.prepared) << "the result should not keep solver memory";
+  // The Project hands it on too and keeps no solver in any result: the same map again.
+  Project project(torus);
+  EXPECT_EQ(project.map()->metrics.l2_stretch, a.metrics.l2_stretch);
 }
 
 }  // namespace

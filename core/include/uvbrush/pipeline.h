@@ -29,8 +29,9 @@ const char* to_string(Method m);
 struct ParamOptions {
   Domain domain = Domain::Square;
   Method method = Method::Yoshizawa;
-  StretchOptions stretch = {};   ///< Yoshizawa settings (start weights are taken from `method`
-                                 ///< for plain maps and stay Floater's for Yoshizawa)
+  StretchOptions stretch = {};   ///< Yoshizawa settings; a plain map (`method` Floater, MeanValue,
+                                 ///< Tutte) is one solve with those weights, Yoshizawa starts from
+                                 ///< stretch.start (mean value by default)
   int corner_candidates = 1;     ///< square corner phases to try, keeping the lowest L2; >= 1
   CutOptions cut = {};           ///< topological surgery for meshes that are not disks
   bool allow_insertion = true;   ///< split unavoidable chords (R4) instead of failing
@@ -77,6 +78,10 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {}, 
 /// reproduce the given UVs to 1e-8, `*warning` says so and the mean value weights are used.
 /// Throws InvalidInput when the chart is not one square disk or has flipped triangles.
 ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning = nullptr);
+
+/// The warning of a spring re-solve given R_f faces (it treats them as unselected).
+inline constexpr const char* kSpringIgnoresFixed =
+    "the spring solver cannot keep R_f fixed; the fixed faces are treated as unselected";
 
 /// Which re-parameterization of the seed thesis to run.
 enum class AssistSolver { Descent, Spring };

@@ -1,5 +1,7 @@
 #include "uvbrush/cut/cut_to_disk.h"
 
+#include "cut/cut_internal.h"
+
 #include <algorithm>
 #include <cmath>
 #include <limits>
@@ -286,6 +288,11 @@ Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vecto
 }
 
 CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& o) {
+  return detail::cut_to_disk(mesh, conn, o, nullptr);
+}
+
+CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& o,
+                              std::shared_ptr<PreparedConvexMap>* keep_solver) {
   require(conn.n_components() == 1, "cut_to_disk",
           "mesh has " + std::to_string(conn.n_components()) + " connected components (expected 1)");
   require(o.seed_face >= 0 && o.seed_face < mesh.n_faces(), "cut_to_disk", "seed face out of range");
@@ -316,8 +323,9 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
       prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
       const Connectivity& dc = *prep->conn;
       const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
-      StretchOptions so;
-      so.max_iterations = o.augment_iterations;
+      StretchOptions so = o.stretch;
+      so.on_round = {};
+      so.max_iterations = o.circle_rounds;
       so.screen_above = screen_above;
       prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
       if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
@@ -331,7 +339,7 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
     const auto ve = vertex_edges(conn);
     Eigen::MatrixX2d uv;
     double S0 = 0;  // the current cut's first-solve L2
-    double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity(), &r.prepared);
+    double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep_solver);
     r.augment_l2.push_back(S);
     for (int step = 0; step < o.max_augment; ++step) {
       std::vector<char> on_cut(mesh.n_vertices(), 0);
@@ -386,7 +394,7 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
       S0 = S20;
       r.is_cut = std::move(trial);
       r.disk = std::move(d2);
-      r.prepared.reset();  // it was the old disk's
+      if (keep_solver) keep_solver->reset();  // it was the old disk's
       uv = std::move(uv2);
       S = S2;
       r.augment_l2.push_back(S);

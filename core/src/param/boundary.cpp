@@ -100,8 +100,7 @@ BoundaryUv square_boundary_with_corners(const TriMesh& disk, const Connectivity&
 BoundaryUv square_boundary(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
                            int candidate) {
   const int m = static_cast<int>(loop.size());
-  require(m >= 4, "square_boundary",
-          "the boundary has " + std::to_string(m) + " vertices; the square needs at least 4 (use --domain circle)");
+  if (m < 4) throw InvalidInput("square_boundary: the boundary has " + std::to_string(m) + " vertices; the square needs at least 4", Hint::CircleDomain);
   const auto s = cumulative_length(disk, loop);
   const double L = s.back();
   auto arc_at = [&](long p) { return s[p % m] + static_cast<double>(p / m) * L; };

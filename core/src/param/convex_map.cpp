@@ -197,7 +197,6 @@ bool ConvexMapSolver::stash_factorization() {
 
 void ConvexMapSolver::release_factorization() { impl_->lu.release(); }
 
-int ConvexMapSolver::n_interior() const { return static_cast<int>(impl_->rows.size()); }
 int ConvexMapSolver::n_factorizations() const { return impl_->n_factorizations; }
 double ConvexMapSolver::last_residual() const { return impl_->residual; }
 

@@ -40,7 +40,8 @@ void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* wh
   if (bad > 0)
     throw SolverFailure(std::string(where) + ": " + std::to_string(bad) +
                         " flipped or degenerate UV triangle(s) after a convex-combination solve; the boundary "
-                        "has chords on a side (vertex insertion on the square is not implemented yet: use --domain circle) or the mesh has degenerate faces");
+                        "has chords on a side (interior edges with both ends on one side of the square) or the mesh has degenerate faces",
+                        Hint::CircleDomain);
 }
 
 }  // namespace

@@ -10,22 +10,14 @@
 #include <numeric>
 #include <string>
 
+#include "remesh/square_chart.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/geometry.h"
+#include "uvbrush/remesh/requantize.h"
 
 namespace uvbrush {
 namespace {
-
-// Perimeter coordinate in [0, 4) of a UV on the unit square's boundary, counter-clockwise from
-// (0, 0); `hint` resolves corners (a corner belongs to two sides).
-double perimeter_coordinate(double u, double v) {
-  const double eps = 1e-9;
-  if (v <= eps && u < 1 - eps) return std::max(0.0, u);
-  if (u >= 1 - eps && v < 1 - eps) return 1 + std::max(0.0, v);
-  if (v >= 1 - eps && u > eps) return 2 + (1 - std::min(1.0, u));
-  return 3 + (1 - std::min(1.0, v));
-}
 
 int find(std::vector<int>& p, int x) {
   while (p[x] != x) x = p[x] = p[p[x]];
@@ -35,62 +27,24 @@ int find(std::vector<int>& p, int x) {
 }  // namespace
 
 RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) {
-  require(n >= 2 && n <= 8193, "remesh", "grid size n must be in [2, 8193], got " + std::to_string(n));
-  require(uv.F_uv.rows() == mesh.F.rows(), "remesh", "UV faces and mesh faces differ in number");
+  require(n >= kMinGrid && n <= kMaxGrid, "remesh",
+          "grid size n must be in [" + std::to_string(kMinGrid) + ", " + std::to_string(kMaxGrid) + "], got " + std::to_string(n));
   const int G = n - 1;
   const long NP = 4L * G;  // perimeter samples
-  const int nw = static_cast<int>(uv.uv.rows());
-  for (int w = 0; w < nw; ++w)
-    if (!uv.uv.row(w).allFinite() || uv.uv.row(w).minCoeff() < -1e-9 || uv.uv.row(w).maxCoeff() > 1 + 1e-9)
-      throw InvalidInput("remesh: UV " + std::to_string(w) + " lies outside the unit square (expected a map from uvbrush param)");
-  const Connectivity chart(uv.F_uv, nw);
-  require(chart.n_components() == 1 && chart.n_boundary_loops() == 1 && chart.euler_characteristic() == 1, "remesh",
-          "the UV map is not one disk chart (" + std::to_string(chart.n_boundary_loops()) + " boundary loops)");
-  std::vector<int> vertex_of(nw, -1);
-  for (int f = 0; f < mesh.n_faces(); ++f)
-    for (int k = 0; k < 3; ++k) vertex_of[uv.F_uv(f, k)] = mesh.F(f, k);
-  const std::vector<int>& loop = chart.boundary_loops()[0];
-  const int m = static_cast<int>(loop.size());
-
-  // Seam structure from the chart: loop edges keyed by their 3D edge; mates share a key.
-  auto key = [&](int p) {
-    const int a = vertex_of[loop[p % m]], b = vertex_of[loop[(p + 1) % m]];
-    return std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b));
-  };
-  std::map<std::uint64_t, std::vector<int>> uses;
-  for (int p = 0; p < m; ++p) uses[key(p)].push_back(p);
-  std::vector<int> mate(m, -1);
-  std::map<int, int> seam_degree;
-  for (const auto& [k, ps] : uses) {
-    ++seam_degree[static_cast<int>(k >> 32)], ++seam_degree[static_cast<int>(k & 0xffffffffu)];
-    if (ps.size() == 2) mate[ps[0]] = ps[1], mate[ps[1]] = ps[0];
-    require(ps.size() <= 2, "remesh", "a 3D edge appears more than twice on the chart boundary");
-  }
+  const detail::SquareChart sc = detail::read_square_chart(mesh, uv, "remesh");
+  const Connectivity chart(uv.F_uv, sc.n_wedges);
+  const std::vector<int>& vertex_of = sc.vertex_of;
+  const std::vector<int>& loop = sc.loop;
+  const std::vector<int>& mate = sc.mate;
+  const int m = sc.m();
   // Perimeter positions in sample units, unwrapped to increase along the loop.
-  std::vector<double> T(m + 1);
-  for (int p = 0; p < m; ++p) {
-    const double u = uv.uv(loop[p], 0), v = uv.uv(loop[p], 1);
-    require(std::min({u, 1 - u, v, 1 - v}) <= 1e-9, "remesh", "a boundary UV is not on the unit square's perimeter");
-    T[p] = perimeter_coordinate(u, v) * G;
-  }
-  // Start the walk at a node (or at wedge 0) and unwrap.
-  auto is_node = [&](int p) {
-    const double u = uv.uv(loop[p], 0), v = uv.uv(loop[p], 1);
-    const bool corner = (u <= 1e-12 || u >= 1 - 1e-12) && (v <= 1e-12 || v >= 1 - 1e-12);
-    return corner || seam_degree[vertex_of[loop[p]]] != 2;
-  };
   std::vector<double> Tu(m + 1);
-  for (int p = 0; p < m; ++p) {
-    Tu[p] = T[p];
-    if (p > 0) while (Tu[p] < Tu[p - 1] - 1e-9) Tu[p] += static_cast<double>(NP);
-  }
-  Tu[m] = Tu[0] + static_cast<double>(NP);
-  require(Tu[m - 1] <= Tu[m] + 1e-9, "remesh", "boundary UVs do not run once around the square");
+  for (int p = 0; p <= m; ++p) Tu[p] = sc.T[p] * G;
   for (int p = 0; p < m; ++p)
-    if (is_node(p) && std::abs(Tu[p] - std::round(Tu[p])) > 1e-6)
+    if (sc.is_node[p] && std::abs(Tu[p] - std::round(Tu[p])) > 1e-6)
       throw InvalidInput("remesh: cut-node UV (" + std::to_string(uv.uv(loop[p], 0)) + ", " + std::to_string(uv.uv(loop[p], 1)) +
                          ") is not on the " + std::to_string(n) + "x" + std::to_string(n) +
-                         " grid; parameterize with --grid " + std::to_string(n) + " (or a size n with n - 1 a multiple of its G)");
+                         " grid; re-quantise the map for this size first (requantize_square_map)");
 
   RemeshResult out;
   GeometryImage& img = out.image;

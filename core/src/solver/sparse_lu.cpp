@@ -1,6 +1,5 @@
 #include "uvbrush/solver/sparse_lu.h"
 
-#include <Eigen/CholmodSupport>
 #include <Eigen/KLUSupport>
 #include <Eigen/LU>
 #include <Eigen/SparseLU>
@@ -40,34 +39,6 @@ const char* to_string(LuBackend b) {
     case LuBackend::Multifrontal: return "multifrontal";
   }
   return "?";
-}
-
-void tune_allocator_for_factorizations() {
-  // Every numeric factorisation allocates and frees large work arrays. glibc would return them
-  // to the kernel each time (mmap/trim), and the page faults of re-touching them cost about as
-  // much as the factorisation itself on a VM; keeping the memory in the heap halves solve time.
-  mallopt(M_MMAP_THRESHOLD, 1 << 30);
-  mallopt(M_TRIM_THRESHOLD, 1 << 30);
-  mallopt(M_TOP_PAD, 256 << 20);
-  // OpenBLAS's threads spin (sched_yield) between the small dense kernels of UMFPACK's fronts and
-  // take the second core from TBB and the main thread: one BLAS thread measured 18% faster on the
-  // 100k-face cut. Looked up at run time: the BLAS may be another implementation.
-  using SetThreads = void (*)(int);
-  if (auto set = reinterpret_cast<SetThreads>(::dlsym(RTLD_DEFAULT, "openblas_set_num_threads")))
-    if (!std::getenv("OPENBLAS_NUM_THREADS")) set(1);
-}
-
-void reexec_with_transparent_huge_pages(char** argv) {
-  if (std::getenv("UVBRUSH_NO_HUGEPAGES") || std::getenv("UVBRUSH_HUGEPAGES_TRIED")) return;
-  const char* old = std::getenv("GLIBC_TUNABLES");
-  const std::string current = old ? old : "";
-  if (current.find("glibc.malloc.hugetlb") != std::string::npos) return;
-  const std::string tunables = current.empty() ? "glibc.malloc.hugetlb=1" : current + ":glibc.malloc.hugetlb=1";
-  if (::setenv("GLIBC_TUNABLES", tunables.c_str(), 1) != 0 || ::setenv("UVBRUSH_HUGEPAGES_TRIED", "1", 1) != 0) return;
-  ::execv("/proc/self/exe", argv);
-  // Not executable (no /proc?): carry on as we are, with the environment as it was.
-  if (old) ::setenv("GLIBC_TUNABLES", old, 1);
-  else ::unsetenv("GLIBC_TUNABLES");
 }
 
 // UMFPACK through its C interface (not Eigen's wrapper), so that one symbolic analysis can back
@@ -157,7 +128,7 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
     case LuBackend::Dense:
       if (A.rows() > kMaxDenseRows)
         throw InvalidInput("solver: the dense LU takes at most " + std::to_string(kMaxDenseRows) + " unknowns, this system has " +
-                           std::to_string(A.rows()) + " (use --solver auto)");
+                           std::to_string(A.rows()), Hint::AutoLuBackend);
       break;
   }
   impl_->analyzed = true;
@@ -281,36 +252,6 @@ Eigen::MatrixXd SparseLuSolver::solve(const Eigen::MatrixXd& B) {
   }
   if (info != Eigen::Success || !X.allFinite())
     throw SolverFailure(std::string("sparse LU (") + to_string(backend_) + "): solve failed");
-  return X;
-}
-
-struct SpdSolver::Impl {
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> llt;
-  bool analyzed = false, factorized = false;
-};
-
-SpdSolver::SpdSolver() : impl_(std::make_unique<Impl>()) {}
-SpdSolver::~SpdSolver() = default;
-SpdSolver::SpdSolver(SpdSolver&&) noexcept = default;
-SpdSolver& SpdSolver::operator=(SpdSolver&&) noexcept = default;
-
-void SpdSolver::analyze(const Eigen::SparseMatrix<double>& A) {
-  require(A.rows() == A.cols(), "SpdSolver::analyze", "matrix is not square");
-  impl_->llt.analyzePattern(A);
-  impl_->analyzed = true;
-}
-
-void SpdSolver::factorize(const Eigen::SparseMatrix<double>& A) {
-  if (!impl_->analyzed) analyze(A);
-  impl_->llt.factorize(A);
-  if (impl_->llt.info() != Eigen::Success) throw SolverFailure("CHOLMOD: matrix is not positive definite");
-  impl_->factorized = true;
-}
-
-Eigen::MatrixXd SpdSolver::solve(const Eigen::MatrixXd& B) {
-  if (!impl_->factorized) throw SolverFailure("CHOLMOD: solve() before factorize()");
-  Eigen::MatrixXd X = impl_->llt.solve(B);
-  if (impl_->llt.info() != Eigen::Success || !X.allFinite()) throw SolverFailure("CHOLMOD: solve failed");
   return X;
 }
 

@@ -4,6 +4,7 @@
 #include "uvbrush/mesh/tri_mesh.h"
 #include "uvbrush/param/convex_map.h"
 #include "uvbrush/param/disk.h"
+#include "uvbrush/param/stretch.h"
 
 #include <functional>
 #include <memory>
@@ -21,7 +22,11 @@ struct CutOptions {
   /// Yoshizawa rounds of each circle map inside the augmentation loop. 1 by measurement (README
   /// "Performance", 11 closed shared meshes): the final L2 is lower or equal on 10 (armadillo
   /// 2.437 -> 1.587, cow 1.943 -> 1.568) and 2% higher on fandisk, with 2 solves per trial, not 6.
-  int augment_iterations = 1;
+  int circle_rounds = 1;
+  /// Settings of those circle maps (weights, eta, damping, LU backend); `max_iterations` is
+  /// replaced by circle_rounds and the callback is not used. parameterize() passes its own
+  /// ParamOptions::stretch here, so the cut and the final map solve alike.
+  StretchOptions stretch = {};
   /// A trial whose first (mean-value) circle map is more than this fraction worse than the
   /// current cut's is rejected before its Yoshizawa rounds. 0.01 by measurement (README
   /// "Performance"): on the shared meshes every rejected trial was >= 3.3% worse there and every
@@ -45,9 +50,6 @@ struct CutResult {
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
-  /// When augmentation kept the first cut: its disk's analysed system, holding the factorisation
-  /// of the mean-value map (the square map's first solve). parameterize() uses and drops it.
-  std::shared_ptr<PreparedConvexMap> prepared;
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

@@ -55,6 +55,9 @@ class Connectivity {
   int n_referenced_vertices() const { return n_referenced_; }
   /// Euler characteristic over referenced vertices: V - E + F.
   int euler_characteristic() const { return n_referenced_ - n_edges() + n_faces(); }
+  /// One connected topological disk: one component, one boundary loop, Euler characteristic 1.
+  /// The single test of "is this a disk" that every stage uses.
+  bool is_disk() const { return n_components() == 1 && n_boundary_loops() == 1 && euler_characteristic() == 1; }
   /// Genus of a connected mesh, (2 - chi - b) / 2.
   int genus() const { return (2 - euler_characteristic() - n_boundary_loops()) / 2; }
 

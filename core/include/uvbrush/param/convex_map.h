@@ -48,7 +48,6 @@ class ConvexMapSolver {
   /// Frees the current factorisation (memory), keeping the analysis and any stash.
   void release_factorization();
 
-  int n_interior() const;
   int n_factorizations() const;
   /// Relative residual max |A x - b| / max |b| of the last solve.
   double last_residual() const;

@@ -29,8 +29,8 @@ struct RemeshResult {
 /// multiples of 1/G with G dividing n - 1, mates mirrored: what `uvbrush param` writes) on an
 /// n x n grid and triangulates it, splitting each cell along its shorter 3D diagonal. Boundary
 /// samples come from the boundary walk and are copied between mates, so the seams weld exactly.
-/// Throws InvalidInput when the chart is not one square disk or its boundary quantum does not
-/// divide n - 1 ("parameterize with --grid n").
+/// Throws InvalidInput when the chart is not one square disk or a cut-node is off the n-grid
+/// (requantize_square_map() first; Project::remesh() does that by itself).
 RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n);
 
 }  // namespace uvbrush

@@ -6,19 +6,6 @@
 
 namespace uvbrush {
 
-/// Process-wide tuning for repeated factorisations, called once from main(): glibc malloc keeps
-/// large freed blocks in the heap (no page faults re-touching work arrays), and OpenBLAS runs one
-/// thread unless OPENBLAS_NUM_THREADS says otherwise (its spinning threads cost more than they give).
-void tune_allocator_for_factorizations();
-
-/// Re-executes the program once (same argv, same pid) with glibc's malloc asking for transparent
-/// huge pages (GLIBC_TUNABLES=glibc.malloc.hugetlb=1): page faults on fresh heap memory cost this
-/// VM's kernel more than the factorisations themselves, and 2 MB pages make them 512x fewer
-/// (measured: `uvbrush param` on a 1M-face torus 39.8 -> 27.0 s; README "Performance").
-/// Does nothing when UVBRUSH_NO_HUGEPAGES is set, when the tunable is already there, or when
-/// /proc/self/exe cannot be executed. Call first thing in main().
-void reexec_with_transparent_huge_pages(char** argv);
-
 /// Which sparse LU factorisation backs SparseLuSolver.
 enum class LuBackend {
   Auto,      ///< dense below kAutoDenseRows, KLU below kAutoKluRows, multifrontal above (measured, README)
@@ -76,23 +63,6 @@ class SparseLuSolver {
  private:
   struct Impl;
   LuBackend backend_;
-  std::unique_ptr<Impl> impl_;
-};
-
-/// Symmetric positive definite solver (CHOLMOD supernodal LLT) with the same contract.
-class SpdSolver {
- public:
-  SpdSolver();
-  ~SpdSolver();
-  SpdSolver(SpdSolver&&) noexcept;
-  SpdSolver& operator=(SpdSolver&&) noexcept;
-  void analyze(const Eigen::SparseMatrix<double>& A);
-  /// Throws SolverFailure if `A` is not positive definite.
-  void factorize(const Eigen::SparseMatrix<double>& A);
-  Eigen::MatrixXd solve(const Eigen::MatrixXd& B);
-
- private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

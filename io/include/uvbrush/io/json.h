@@ -3,10 +3,12 @@
 #include <nlohmann/json.hpp>
 
 #include "uvbrush/assist/reparam.h"
+#include "uvbrush/errors.h"
 #include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 #include "uvbrush/pipeline.h"
+#include "uvbrush/pipeline/project.h"
 
 namespace uvbrush::io {
 
@@ -27,5 +29,38 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial);
 
 /// JSON of Metro distances: max, mean, rms, a_to_b_*, b_to_a_*, diag, *_pct_diag, samples_*.
 nlohmann::json to_json(const HausdorffResult& r);
+
+/// JSON of the initial map (the `uvbrush param --json` contract): the metrics keys plus method,
+/// domain, iterations, l2_history, chords_on_a_side, stage_ms, uv_count, was_cut and, when cut,
+/// cut_edges, cut_percent, cut_nodes, cut_paths, augment_iterations, augment_l2, grid_intervals,
+/// inserted_vertices; `options` echoes the settings.
+nlohmann::json to_json(const ParamResult& r, const ParamOptions& options);
+
+/// JSON of a remesh report (the one every front end sends): map, n, grid, fit, requantized,
+/// max_uv_displacement, moved_nodes, raw_vertices, raw_faces, vertices, faces, dropped_faces,
+/// tips, fallback_samples, manifold, components, boundary_loops, genus, input_genus, problems,
+/// hausdorff and hausdorff_adjust (when measured), adjust_faces, time_ms, stage_ms.
+nlohmann::json to_json(const RemeshReport& r);
+
+/// JSON of what a map supports: quantum, min_grid, max_grid, suggested.
+nlohmann::json to_json(const GridSupport& g);
+
+/// The options of each stage as flat JSON objects whose keys are the CLI's flag names with '_'
+/// for '-': from_json starts from the defaults, takes only known keys (InvalidOption otherwise,
+/// naming the key), and checks the ranges (check_options); to_json writes every field.
+nlohmann::json to_json(const ParamOptions& o);
+nlohmann::json to_json(const AssistOptions& o);
+nlohmann::json to_json(const RemeshOptions& o);
+nlohmann::json to_json(const PipelineOptions& o);
+ParamOptions param_options_from_json(const nlohmann::json& j, ParamOptions defaults = {});
+AssistOptions assist_options_from_json(const nlohmann::json& j, AssistOptions defaults = {});
+RemeshOptions remesh_options_from_json(const nlohmann::json& j, RemeshOptions defaults = {});
+PipelineOptions pipeline_options_from_json(const nlohmann::json& j, PipelineOptions defaults = {});
+
+/// The error type of an exception as the front ends report it: "usage" (InvalidOption),
+/// "invalid_input", "io_error", "solver_failure", "out_of_memory" or "internal".
+const char* error_type(const std::exception& e);
+/// The hint of an InvalidInput / SolverFailure (Hint::None for others).
+Hint error_hint(const std::exception& e);
 
 }  // namespace uvbrush::io

@@ -1,0 +1,34 @@
+#pragma once
+
+// Internal: the cut and the map hand an analysed system between them (the cut's mean-value
+// factorisation of its disk serves the square map's first solve). The Project owns it; results
+// never carry it (STYLE.md 4).
+
+#include "uvbrush/cut/cut_to_disk.h"
+#include "uvbrush/param/convex_map.h"
+#include "uvbrush/pipeline.h"
+
+#include <memory>
+
+namespace uvbrush::detail {
+
+/// cut_to_disk(); when augmentation keeps the first cut, *keep_solver receives its disk's analysed
+/// system with the mean-value factorisation stashed (else it is reset).
+CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& options,
+                      std::shared_ptr<PreparedConvexMap>* keep_solver);
+
+/// parameterize() with a precomputed cut of `mesh` (may be null) and that cut's prepared system
+/// (may be null; used only while its disk is the one mapped).
+ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options, const CutResult* cut,
+                         PreparedConvexMap* prepared);
+
+/// The CutOptions parameterize() runs the cut with: options.cut plus the map's stretch settings.
+CutOptions effective_cut_options(const ParamOptions& options);
+
+/// chart_from_uv() without recovering the spring constants (weights stay empty).
+ParamResult chart_of_uv(const TriMesh& mesh, const UvMap& uv);
+/// Recovers ParamResult::weights of a chart by Yoshizawa inside its boundary; returns a warning
+/// (empty when reproduced) and falls back to mean value weights.
+std::string recover_spring_weights(ParamResult& chart);
+
+}  // namespace uvbrush::detail

@@ -1,0 +1,434 @@
+#include "uvbrush/pipeline/project.h"
+
+#include <algorithm>
+#include <chrono>
+#include <mutex>
+#include <numeric>
+#include <sstream>
+#include <unordered_map>
+
+#include "cut/cut_internal.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/mesh/connectivity.h"
+
+namespace uvbrush {
+namespace {
+
+double ms_since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
+}
+
+bool same_cut_options(const CutOptions& a, const CutOptions& b) {
+  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment &&
+         a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
+         a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
+         a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
+         a.stretch.relative_tolerance == b.stretch.relative_tolerance && a.stretch.backend == b.stretch.backend;
+}
+
+// Parents of faces appended by vertex insertion in a map read back from a file: the split face
+// shares an edge with its appended half, so take the parent of an earlier face across an edge.
+std::vector<int> recover_face_parents(const TriMesh& m, int n_known) {
+  std::vector<int> parent(m.n_faces(), -1);
+  std::iota(parent.begin(), parent.begin() + n_known, 0);
+  std::unordered_map<std::uint64_t, std::vector<int>> faces_of_edge;
+  auto key = [](int a, int b) { return std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b)); };
+  for (int f = 0; f < m.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k) faces_of_edge[key(m.F(f, k), m.F(f, (k + 1) % 3))].push_back(f);
+  for (bool changed = true; changed;) {
+    changed = false;
+    for (int f = n_known; f < m.n_faces(); ++f) {
+      if (parent[f] >= 0) continue;
+      for (int k = 0; k < 3 && parent[f] < 0; ++k)
+        for (int g : faces_of_edge[key(m.F(f, k), m.F(f, (k + 1) % 3))])
+          if (g < f && parent[g] >= 0) {
+            parent[f] = parent[g];
+            changed = true;
+            break;
+          }
+    }
+  }
+  for (int& p : parent) p = std::max(p, 0);
+  return parent;
+}
+
+void in_range(double v, double lo, double hi, const char* name) {
+  if (!(v >= lo && v <= hi)) {
+    std::ostringstream m;
+    m << name << ": " << v << " is outside [" << lo << ", " << hi << "]";
+    throw InvalidOption(m.str());
+  }
+}
+
+}  // namespace
+
+void check_options(const ParamOptions& o) {
+  in_range(o.grid, kMinGrid, 4194305, "grid");
+  in_range(o.stretch.max_iterations, 0, 10000, "max_iterations");
+  in_range(o.stretch.eta, 1e-6, 1, "eta");
+  in_range(o.stretch.damping_min_gain, 0, 1, "damping_min_gain");
+  in_range(o.stretch.relative_tolerance, 0, 1, "relative_tolerance");
+  in_range(o.corner_candidates, 1, 64, "corner_candidates");
+  in_range(o.cut.max_augment, 0, 10000, "max_augment");
+  in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
+  in_range(o.cut.augment, -1, 1, "augment");
+  in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");
+}
+
+void check_options(const AssistOptions& o) {
+  in_range(o.strength, 1e-6, 1e6, "strength");
+  in_range(o.descent.max_sweeps, 0, 100000, "sweeps");
+  in_range(o.descent.max_evaluations, 1, 1000, "max_evaluations");
+  in_range(o.spring.eta, 1e-3, 1, "spring_eta");
+  in_range(o.spring.max_iterations, 1, 1000, "spring_iterations");
+}
+
+void check_options(const RemeshOptions& o) {
+  in_range(o.grid, kMinGrid, kMaxGrid, "grid");
+  in_range(static_cast<double>(o.hausdorff.samples), 0, 1e9, "samples");
+}
+
+void check_options(const PipelineOptions& o) {
+  check_options(o.map);
+  check_options(o.assist);
+  check_options(o.remesh);
+  if (o.grids.empty()) throw InvalidOption("grids: at least one size is needed");
+  for (int n : o.grids) in_range(n, kMinGrid, kMaxGrid, "grids");
+}
+
+MapSlot parse_map_slot(const std::string& s) {
+  if (s == "initial") return MapSlot::Initial;
+  if (s == "descent") return MapSlot::Descent;
+  if (s == "spring") return MapSlot::Spring;
+  if (s == "preview") return MapSlot::Preview;
+  throw InvalidInput("map: unknown '" + s + "' (expected initial, descent, spring or preview)");
+}
+
+const char* to_string(MapSlot s) {
+  switch (s) {
+    case MapSlot::Initial: return "initial";
+    case MapSlot::Descent: return "descent";
+    case MapSlot::Spring: return "spring";
+    case MapSlot::Preview: return "preview";
+  }
+  return "?";
+}
+
+MapSlot slot_of(AssistSolver s) { return s == AssistSolver::Descent ? MapSlot::Descent : MapSlot::Spring; }
+
+struct Project::Impl {
+  TriMesh input;
+  RepairResult prepared;
+  std::vector<int> prepared_of_input;  // -1: dropped by a repair
+  std::optional<int> genus;
+
+  // Caches (private; STYLE.md 9).
+  std::shared_ptr<const CutResult> cut;
+  CutOptions cut_options;
+  std::shared_ptr<PreparedConvexMap> cut_solver;  // the cut's analysed system, until a map used it
+  std::unique_ptr<Connectivity> preview_conn;
+  std::unique_ptr<SpringReparameterizer> preview_spring;
+  bool weights_recovered = true;
+
+  mutable std::mutex mutex;  // guards the published results below
+  std::shared_ptr<const ParamResult> initial;
+  std::map<MapSlot, std::shared_ptr<const AssistResult>> assisted;
+  std::map<MapSlot, std::shared_ptr<const RemeshReport>> remeshes;
+  std::vector<std::string> warnings;
+
+  void publish_initial(std::shared_ptr<const ParamResult> r, std::vector<std::string> w) {
+    std::lock_guard lock(mutex);
+    initial = std::move(r);
+    assisted.clear();
+    remeshes.clear();
+    warnings = std::move(w);
+  }
+  std::shared_ptr<const ParamResult> require_initial() const {
+    std::lock_guard lock(mutex);
+    if (!initial) throw InvalidInput("project: no initial map yet (compute the map first)");
+    return initial;
+  }
+  // Spring constants of an adopted map are recovered when a spring solver first needs them.
+  std::shared_ptr<const ParamResult> initial_with_weights() {
+    auto p = require_initial();
+    if (weights_recovered) return p;
+    auto copy = std::make_shared<ParamResult>(*p);
+    const std::string w = detail::recover_spring_weights(*copy);
+    weights_recovered = true;
+    std::lock_guard lock(mutex);
+    if (!w.empty()) warnings.push_back(w);
+    initial = copy;
+    return copy;
+  }
+};
+
+Project::Project(TriMesh input) : impl_(std::make_unique<Impl>()) {
+  impl_->input = std::move(input);
+  impl_->prepared = prepare_mesh(impl_->input);
+  impl_->prepared_of_input.assign(impl_->input.n_faces(), -1);
+  for (size_t i = 0; i < impl_->prepared.kept_faces.size(); ++i)
+    impl_->prepared_of_input[impl_->prepared.kept_faces[i]] = static_cast<int>(i);
+  impl_->genus = impl_->prepared.report.genus;
+}
+
+Project::~Project() = default;
+Project::Project(Project&&) noexcept = default;
+Project& Project::operator=(Project&&) noexcept = default;
+
+const TriMesh& Project::input() const { return impl_->input; }
+const RepairResult& Project::prepared() const { return impl_->prepared; }
+
+void Project::check_regions(const RegionSets& sets) const {
+  const int n = impl_->input.n_faces();
+  for (const auto* list : {&sets.adjust, &sets.fixed})
+    for (int f : *list)
+      if (f < 0 || f >= n)
+        throw InvalidInput("selection: " + std::string(list == &sets.adjust ? "adjust" : "fixed") + " face id " +
+                           std::to_string(f) + " out of range [0, " + std::to_string(n) + ")");
+}
+
+std::vector<int> Project::input_faces_of(const std::vector<int>& prepared_faces) const {
+  std::vector<int> out;
+  out.reserve(prepared_faces.size());
+  for (int f : prepared_faces) {
+    require(f >= 0 && f < mesh().n_faces(), "project", "face id " + std::to_string(f) + " out of range");
+    out.push_back(impl_->prepared.kept_faces[f]);
+  }
+  return out;
+}
+
+std::vector<int> Project::prepared_faces_of(const std::vector<int>& input_faces) const {
+  check_regions({input_faces, {}});
+  std::vector<int> out;
+  out.reserve(input_faces.size());
+  for (int f : input_faces)
+    if (impl_->prepared_of_input[f] >= 0) out.push_back(impl_->prepared_of_input[f]);
+  return out;
+}
+
+RegionSets Project::prepared_regions(const RegionSets& sets, int* n_both) const {
+  check_regions(sets);
+  const std::vector<Region> labels = region_labels({prepared_faces_of(sets.adjust), prepared_faces_of(sets.fixed)},
+                                                   mesh().n_faces(), n_both);
+  RegionSets out;
+  for (int f = 0; f < mesh().n_faces(); ++f) {
+    if (labels[f] == Region::Adjust) out.adjust.push_back(f);
+    if (labels[f] == Region::Fixed) out.fixed.push_back(f);
+  }
+  return out;
+}
+
+std::vector<Region> Project::map_labels(const RegionSets& sets) const {
+  const auto init = impl_->require_initial();
+  const std::vector<Region> base = region_labels(prepared_regions(sets), mesh().n_faces());
+  std::vector<Region> labels(init->mesh.n_faces());
+  for (int f = 0; f < init->mesh.n_faces(); ++f) labels[f] = base[init->face_parent[f]];
+  return labels;
+}
+
+std::vector<int> Project::input_faces_of_map(const ParamResult* init) const {
+  const int nf = init ? init->mesh.n_faces() : mesh().n_faces();
+  std::vector<int> out(nf);
+  for (int f = 0; f < nf; ++f) out[f] = impl_->prepared.kept_faces[init ? init->face_parent[f] : f];
+  return out;
+}
+
+std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
+  const TriMesh& m = mesh();
+  const Connectivity conn(m.F, m.n_vertices());
+  const CutOptions co = detail::effective_cut_options(o);
+  const bool needs_cut = !conn.is_disk() || o.cut.augment > 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  if (needs_cut && !(impl_->cut && same_cut_options(co, impl_->cut_options))) {
+    impl_->cut_solver.reset();
+    impl_->cut = std::make_shared<const CutResult>(detail::cut_to_disk(m, conn, co, &impl_->cut_solver));
+    impl_->cut_options = co;
+  }
+  const double cut_ms = ms_since(t0);
+  auto r = std::make_shared<ParamResult>(
+      detail::parameterize(m, o, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
+  impl_->cut_solver.reset();  // its factorisation served this map's first solve
+  if (needs_cut) r->time_ms["cut"] = cut_ms;
+  impl_->preview_spring.reset();
+  impl_->preview_conn.reset();
+  impl_->weights_recovered = true;
+  impl_->publish_initial(r, {});
+  return r;
+}
+
+std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, const UvMap& uv) {
+  const TriMesh& m = mesh();
+  if (map_mesh.n_vertices() < m.n_vertices() || map_mesh.n_faces() < m.n_faces() ||
+      !(map_mesh.V.topRows(m.n_vertices()) == m.V) || !(map_mesh.F.topRows(m.n_faces()) == m.F))
+    throw InvalidInput("init map: its mesh is not this mesh (the first " + std::to_string(m.n_vertices()) + " vertices and " +
+                       std::to_string(m.n_faces()) + " faces must be equal; it has " + std::to_string(map_mesh.n_vertices()) +
+                       " and " + std::to_string(map_mesh.n_faces()) + ")");
+  auto r = std::make_shared<ParamResult>(detail::chart_of_uv(map_mesh, uv));
+  r->face_parent = recover_face_parents(map_mesh, m.n_faces());
+  r->inserted_vertices = map_mesh.n_vertices() - m.n_vertices();
+  impl_->preview_spring.reset();
+  impl_->preview_conn.reset();
+  impl_->weights_recovered = false;
+  impl_->publish_initial(r, {});
+  return r;
+}
+
+std::shared_ptr<const ParamResult> Project::initial() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->initial;
+}
+
+std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, const AssistOptions& o) {
+  const std::vector<Region> labels = map_labels(sets);
+  const auto init = o.solver == AssistSolver::Spring ? impl_->initial_with_weights() : impl_->require_initial();
+  auto r = std::make_shared<const AssistResult>(uvbrush::assist(*init, labels, mesh().n_vertices(), o));
+  std::lock_guard lock(impl_->mutex);
+  impl_->assisted[slot_of(o.solver)] = r;
+  impl_->remeshes.erase(slot_of(o.solver));
+  return r;
+}
+
+void Project::prepare_preview() {
+  const auto init = impl_->initial_with_weights();
+  if (impl_->preview_spring) return;
+  require(init->metrics.flipped == 0, "preview", "the initial map has flipped triangles");
+  // One re-solve per stroke: the first step of eq. 3.6 gives most of the density (fandisk creases:
+  // 2.35 of the converged 2.68) at a third of the cost; the spring solver of assist() iterates.
+  SpringOptions so;
+  so.max_iterations = 1;
+  impl_->preview_conn = std::make_unique<Connectivity>(init->disk.mesh.F, init->disk.mesh.n_vertices());
+  impl_->preview_spring = std::make_unique<SpringReparameterizer>(init->disk.mesh, *impl_->preview_conn, init->disk.loop,
+                                                                  init->weights, init->disk_uv, so);
+}
+
+std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, double strength) {
+  require(strength > 0, "preview", "strength must be > 0");
+  const auto t0 = std::chrono::steady_clock::now();
+  prepare_preview();
+  const auto init = impl_->require_initial();
+  const std::vector<Region> labels = map_labels(sets);
+  const TriMesh& m = init->mesh;
+  const Connectivity conn(m.F, m.n_vertices());
+  auto r = std::make_shared<AssistResult>();
+  r->uv.uv = impl_->preview_spring->run(face_weights(m, conn, labels, strength, mesh().n_vertices()));
+  r->uv.F_uv = init->uv.F_uv;
+  r->iterations = impl_->preview_spring->last_iterations();
+  r->metrics = uv_metrics(m, r->uv);
+  r->adjust = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Adjust);
+  r->fixed = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Fixed);
+  if (r->fixed.faces > 0) r->warnings.push_back(kSpringIgnoresFixed);
+  r->time_ms = ms_since(t0);
+  std::lock_guard lock(impl_->mutex);
+  impl_->assisted[MapSlot::Preview] = r;
+  impl_->remeshes.erase(MapSlot::Preview);
+  return r;
+}
+
+std::shared_ptr<const AssistResult> Project::assisted(MapSlot slot) const {
+  std::lock_guard lock(impl_->mutex);
+  const auto it = impl_->assisted.find(slot);
+  return it == impl_->assisted.end() ? nullptr : it->second;
+}
+
+UvMap Project::uv(MapSlot slot) const {
+  if (slot == MapSlot::Initial) return impl_->require_initial()->uv;
+  const auto a = assisted(slot);
+  if (!a) throw InvalidInput(std::string("project: no ") + to_string(slot) + " map yet");
+  return a->uv;
+}
+
+GridSupport Project::grid_support() const {
+  const auto init = impl_->require_initial();
+  return uvbrush::grid_support(init->mesh, init->uv);
+}
+
+std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOptions& o, const RegionSets& sets) {
+  const auto t0 = std::chrono::steady_clock::now();
+  const auto init = impl_->require_initial();
+  const UvMap map_uv = uv(slot);
+  auto progress = [&](const char* stage, double f) {
+    if (o.on_progress) o.on_progress(stage, f);
+  };
+  auto r = std::make_shared<RemeshReport>();
+  r->slot = slot;
+  r->n = o.grid;
+  progress("re-quantization", 0.0);
+  const RequantizeResult q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
+  r->fit = q.changed ? GridFit::Requantize : GridFit::Exact;
+  r->max_uv_displacement = q.max_uv_displacement;
+  r->moved_nodes = q.moved_nodes;
+  r->time_ms["requantize"] = ms_since(t0);
+  auto t1 = std::chrono::steady_clock::now();
+  progress("sampling", 0.05);
+  r->remesh = remesh_geometry_image(init->mesh, q.uv, o.grid);
+  r->check = validate(r->remesh.stitched);
+  r->input_genus = impl_->genus;
+  r->time_ms["sample"] = ms_since(t1);
+  if (o.evaluate) {
+    t1 = std::chrono::steady_clock::now();
+    progress("Hausdorff distance", 0.3);
+    r->hausdorff = hausdorff(mesh(), r->remesh.stitched, o.hausdorff);
+    const RegionSets painted = prepared_regions(sets);
+    r->adjust_faces = static_cast<int>(painted.adjust.size());
+    if (!painted.adjust.empty()) {
+      progress("Hausdorff distance on R_a", 0.7);
+      HausdorffOptions ho = o.hausdorff;
+      ho.faces_a = painted.adjust;
+      r->hausdorff_adjust = hausdorff(mesh(), r->remesh.stitched, ho);
+    }
+    r->time_ms["hausdorff"] = ms_since(t1);
+  }
+  r->time_ms["total"] = ms_since(t0);
+  progress("done", 1.0);
+  std::lock_guard lock(impl_->mutex);
+  if (impl_->initial == init) impl_->remeshes[slot] = r;
+  return r;
+}
+
+std::shared_ptr<const RemeshReport> Project::last_remesh(MapSlot slot) const {
+  std::lock_guard lock(impl_->mutex);
+  const auto it = impl_->remeshes.find(slot);
+  return it == impl_->remeshes.end() ? nullptr : it->second;
+}
+
+std::vector<std::string> Project::warnings() const {
+  std::lock_guard lock(impl_->mutex);
+  return impl_->warnings;
+}
+
+PipelineResult run_pipeline(Project& project, const RegionSets& input_faces, const PipelineOptions& o) {
+  const auto t0 = std::chrono::steady_clock::now();
+  PipelineResult out;
+  out.regions = project.prepared_regions(input_faces, &out.n_both);
+  const bool painted = !out.regions.adjust.empty() || !out.regions.fixed.empty();
+  const int steps = 1 + (painted ? static_cast<int>(o.solvers.size()) : 0) +
+                    static_cast<int>(o.grids.size() * (1 + (painted ? o.solvers.size() : 0)));
+  int done = 0;
+  auto progress = [&](const std::string& stage) {
+    if (o.on_progress) o.on_progress(stage, double(++done) / steps);
+  };
+  out.initial = project.map(o.map);
+  out.initial_maps = 1;
+  progress("initial map");
+  std::vector<MapSlot> slots{MapSlot::Initial};
+  if (painted)
+    for (AssistSolver s : o.solvers) {
+      AssistOptions ao = o.assist;
+      ao.solver = s;
+      out.assisted[slot_of(s)] = project.assist(input_faces, ao);
+      slots.push_back(slot_of(s));
+      progress(std::string("assisted map (") + (s == AssistSolver::Descent ? "descent" : "spring") + ")");
+    }
+  if (o.map.domain == Domain::Square)
+    for (int n : o.grids)
+      for (MapSlot slot : slots) {
+        RemeshOptions ro = o.remesh;
+        ro.grid = n;
+        out.remeshes.push_back(project.remesh(slot, ro, input_faces));
+        progress("remesh " + std::to_string(n) + " of the " + to_string(slot) + " map");
+      }
+  out.time_ms = ms_since(t0);
+  return out;
+}
+
+}  // namespace uvbrush

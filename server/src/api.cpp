@@ -435,6 +435,8 @@ struct Api::Impl {
   static auto options_from(F&& parse) {
     try {
       return parse();
+    } catch (const InvalidOption&) {
+      throw;  // 400, type "usage"
     } catch (const InvalidInput& e) {
       throw HttpError(400, e.what());
     }

@@ -79,6 +79,33 @@ TEST(Cli, GenerateThenParamKeepsTheVertexList) {
   EXPECT_FALSE(std::filesystem::exists(dir + "/tp.obj"));
 }
 
+// `param` with its defaults, then `remesh` at any size: re-quantised, watertight, the input genus.
+TEST(Cli, ParamDefaultsThenRemeshAtAnyGrid) {
+  const std::string dir = test::temp_dir("requant");
+  ASSERT_EQ(test::run(cli() + " generate torus --n 20 -o " + dir + "/t.obj 2>/dev/null"), 0);
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/m.obj 2>/dev/null"), 0);
+  for (int n : {23, 64, 257}) {
+    std::string out;
+    ASSERT_EQ(test::run(cli() + " remesh " + dir + "/m.obj --grid " + std::to_string(n) + " -o " + dir + "/r.obj --json", &out), 0) << n;
+    const auto j = nlohmann::json::parse(out);
+    EXPECT_EQ(j["genus"], 1) << n;
+    EXPECT_EQ(j["boundary_loops"], 0) << n;
+    EXPECT_TRUE(j["manifold"].get<bool>()) << n;
+    EXPECT_EQ(j["requantized"].get<bool>(), n != 257) << n;
+    EXPECT_EQ(j["max_uv_displacement"].get<double>() > 0, n != 257) << n;
+  }
+  // The CLI adds its own flag to a core hint; a bad flag value is a usage error (2).
+  std::ofstream(dir + "/tri.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n";
+  std::string err;
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/tri.obj -o " + dir + "/x.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("--domain circle"));
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --eta 7 2>/dev/null"), 2);
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --domain disc 2>/dev/null"), 2);
+  // --solver on param is the deprecated spelling of --lu: it still works, with a warning.
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --solver klu 2>&1", &err), 0);
+  EXPECT_THAT(err, HasSubstr("deprecated"));
+}
+
 }  // namespace
 }  // namespace uvbrush
 

@@ -161,7 +161,8 @@ TEST(Numerics, TinyMeshesGiveAMapOrAClearRefusal) {
     parameterize(one);
     FAIL();
   } catch (const InvalidInput& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("--domain circle"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("square needs at least 4"));
+    EXPECT_EQ(e.hint, Hint::CircleDomain);  // the front ends name their own control
   }
   const ParamResult c = parameterize(one, {.domain = Domain::Circle});
   EXPECT_TRUE(c.uv.uv.allFinite());

@@ -7,6 +7,9 @@
 #include <filesystem>
 #include <fstream>
 
+#include "uvbrush/remesh/requantize.h"
+#include "uvbrush/pipeline/project.h"
+#include "uvbrush/metrics/stretch_metrics.h"
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
@@ -48,11 +51,74 @@ TEST(Remesh, GridThatDoesNotMatchTheQuantumIsRefusedWithAHint) {
     remesh_geometry_image(p.mesh, p.uv, 23);
     FAIL();
   } catch (const InvalidInput& e) {
-    EXPECT_THAT(e.what(), ::testing::HasSubstr("--grid 23"));
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("re-quantise"));
+    EXPECT_THAT(e.what(), ::testing::Not(::testing::HasSubstr("--")));  // core names no CLI flag
   }
   // A multiple of the quantum is fine: G = 32 divides 64.
   EXPECT_NO_THROW(remesh_geometry_image(p.mesh, p.uv, 65));
+  // The rule lives in GridSupport: 65 and 129 exact, 23 re-quantised, 1 out of range.
+  const GridSupport g = grid_support(p.mesh, p.uv);
+  EXPECT_EQ(32 % g.quantum, 0);
+  EXPECT_EQ(g.fit(65), GridFit::Exact);
+  EXPECT_EQ(g.fit(129), GridFit::Exact);
+  EXPECT_EQ(g.fit(23), GridFit::Requantize);
+  EXPECT_THROW(g.fit(1), InvalidInput);
+  if (g.min_grid > 2) EXPECT_EQ(g.fit(g.min_grid - 1), GridFit::TooCoarse);
 }
+
+// ALGORITHMS.md 7.3: identity when the quantum fits, else nodes on the new grid, mates mirrored,
+// flip-free, and a watertight remesh of the input genus.
+TEST(Requantize, IdentityWhenItFitsAndAWatertightMapOtherwise) {
+  const ParamResult p = parameterize(generate_torus(24), {.grid = 65});
+  const RequantizeResult same = requantize_square_map(p.mesh, p.uv, 129);
+  EXPECT_FALSE(same.changed);
+  EXPECT_EQ(same.max_uv_displacement, 0);
+  EXPECT_EQ((same.uv.uv - p.uv.uv).cwiseAbs().maxCoeff(), 0);
+  for (int n : {9, 23, 32, 45, 100}) {
+    const RequantizeResult q = requantize_square_map(p.mesh, p.uv, n);
+    EXPECT_TRUE(q.changed) << n;
+    EXPECT_GT(q.max_uv_displacement, 0) << n;
+    EXPECT_LT(q.max_uv_displacement, 0.2) << n;
+    EXPECT_EQ(uv_metrics(p.mesh, q.uv).flipped, 0) << n;
+    EXPECT_EQ(grid_support(p.mesh, q.uv).fit(n), GridFit::Exact) << n;  // every node on the n-grid now
+    const RemeshResult r = remesh_geometry_image(p.mesh, q.uv, n);
+    expect_closed_with_genus(r.stitched, 1, "torus at n = " + std::to_string(n));
+  }
+  // Too coarse: fewer intervals per side than cut-paths on a side.
+  const GridSupport g = grid_support(p.mesh, p.uv);
+  if (g.min_grid > 2)
+    EXPECT_THAT([&] { requantize_square_map(p.mesh, p.uv, g.min_grid - 1); },
+                ::testing::ThrowsMessage<InvalidInput>(::testing::HasSubstr("too coarse")));
+}
+
+// The Project serves every size from one map: `param` defaults then any grid.
+class SharedRequantize : public ::testing::TestWithParam<std::pair<const char*, int>> {};
+
+TEST_P(SharedRequantize, OneMapServesEveryGrid) {
+  UVBRUSH_LOAD_SHARED(in, GetParam().first);
+  Project project(in.mesh);
+  project.map();
+  for (int n : {23, 32, 45, 64, 65, 100, 129, 257}) {
+    const auto r = project.remesh(MapSlot::Initial, {.grid = n, .evaluate = false});
+    EXPECT_EQ(r->remesh.raw.n_faces(), 2 * (n - 1) * (n - 1));
+    expect_closed_with_genus(r->remesh.stitched, GetParam().second, std::string(GetParam().first) + " n=" + std::to_string(n));
+    if (n == 257) {
+      EXPECT_EQ(r->fit, GridFit::Exact);
+      EXPECT_EQ(r->max_uv_displacement, 0);
+    } else if (r->fit == GridFit::Requantize) {
+      EXPECT_GT(r->max_uv_displacement, 0);
+      EXPECT_LT(r->max_uv_displacement, 0.1) << n;
+    }
+  }
+}
+
+INSTANTIATE_TEST_SUITE_P(Meshes, SharedRequantize,
+                         ::testing::Values(std::pair{"fandisk.obj", 0}, std::pair{"rocker-arm.obj", 1},
+                                           std::pair{"3holes.off", 3}),
+                         [](const auto& info) {
+                           std::string s = info.param.first;
+                           return s.substr(0, s.find_first_of(".-"));
+                         });
 
 TEST(Remesh, PlanarSquareWithIdentityMapIsReproduced) {
   const TriMesh g = generate_grid(8);

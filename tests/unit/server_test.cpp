@@ -149,8 +149,28 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   EXPECT_EQ(job["result"]["genus"], 0);
   EXPECT_EQ(job["result"]["boundary_loops"], 0);
   EXPECT_TRUE(job["result"]["manifold"].get<bool>());
-  // A grid that does not fit the boundary quantum is refused with the reason.
-  expect_error(c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 64})", kJson), 400, "multiple");
+  // The server says which sizes the map supports; one that does not fit the boundary quantum is
+  // re-quantised, one below the cut's minimum is refused with the reason.
+  const json grids = body_json(c.Get(("/api/grids" + q + "&n=64").c_str()));
+  ASSERT_TRUE(grids.contains("quantum")) << grids.dump();
+  EXPECT_EQ(64 % grids["quantum"].get<int>(), 0);
+  EXPECT_EQ(grids["fit"], "requantize");
+  EXPECT_FALSE(grids["suggested"].empty());
+  r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 64})", kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_TRUE(job["result"]["requantized"].get<bool>());
+  EXPECT_GT(job["result"]["max_uv_displacement"].get<double>(), 0);
+  EXPECT_EQ(job["result"]["genus"], 0);
+  EXPECT_EQ(job["result"]["boundary_loops"], 0);
+  const int coarse = grids["min_grid"].get<int>() - 1;
+  if (coarse >= 2)
+    expect_error(c.Post(("/api/jobs/remesh" + q).c_str(), json{{"grid", coarse}}.dump(), kJson), 400, "too coarse");
+  // Errors carry their type as well as the message.
+  r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 1})", kJson);
+  EXPECT_EQ(r->status, 400);
+  EXPECT_EQ(body_json(r)["type"], "usage");
 
   // Exports parse with the library's own readers.
   r = c.Get(("/api/export" + q + "&what=obj&which=assisted").c_str());

@@ -316,12 +316,13 @@ function applyState(s: Json): void {
     : 'drop a mesh file anywhere, or open / generate one';
   const sel = $<HTMLSelectElement>('remesh-grid');
   const i = s.initial;
-  const G = i?.grid_intervals || (i ? i.grid - 1 : 0);
-  const options: number[] = [];
-  if (i && i.domain === 'square') for (let k = 1; G * k + 1 <= 1025 && options.length < 12; k *= 2) options.push(G * k + 1);
+  // The sizes come from the server (core's GridSupport): any of them is served by this map,
+  // re-quantised when its boundary does not fit.
+  const options: number[] = i && i.domain === 'square' && Array.isArray(i.grids) ? i.grids : [];
   const keep = sel.value;
   sel.innerHTML = options.map((n) => `<option>${n}</option>`).join('');
   if (options.map(String).includes(keep)) sel.value = keep;
+  else if (i && options.includes(i.grid)) sel.value = String(i.grid);  // the size the map was built for
   $<HTMLButtonElement>('run-remesh').disabled = options.length === 0;
   renderMetrics();
 }

@@ -163,7 +163,7 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
       continue;
     }
     const Connectivity c0(prepared.mesh.F, prepared.mesh.n_vertices());
-    const bool is_disk = c0.n_components() == 1 && c0.n_boundary_loops() == 1 && c0.euler_characteristic() == 1;
+    const bool is_disk = c0.is_disk();
     // A mesh that is not a disk is cut by uvbrush's surgery first; every method then maps the
     // same disk (and the fixed-border ones the same square border).
     // For a cut mesh the border is the one `uvbrush param` uses: the geometry-image square

@@ -211,7 +211,7 @@ ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, con
     const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
     GiBoundary gi = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1);
     if (gi.feasible) {
-      r.grid_intervals = gi.grid;
+      r.grid_intervals = gi.grid_intervals;
       r.cut.cut_paths = gi.paths;
       r.time_ms["boundary"] = ms_since(t1);
       map_disk(r.mesh, o, r, &gi.boundary, prepared);

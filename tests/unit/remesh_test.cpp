@@ -63,7 +63,9 @@ TEST(Remesh, GridThatDoesNotMatchTheQuantumIsRefusedWithAHint) {
   EXPECT_EQ(g.fit(129), GridFit::Exact);
   EXPECT_EQ(g.fit(23), GridFit::Requantize);
   EXPECT_THROW(g.fit(1), InvalidInput);
-  if (g.min_grid > 2) EXPECT_EQ(g.fit(g.min_grid - 1), GridFit::TooCoarse);
+  if (g.min_grid > 2) {
+    EXPECT_EQ(g.fit(g.min_grid - 1), GridFit::TooCoarse);
+  }
 }
 
 // ALGORITHMS.md 7.3: identity when the quantum fits, else nodes on the new grid, mates mirrored,
@@ -86,9 +88,10 @@ TEST(Requantize, IdentityWhenItFitsAndAWatertightMapOtherwise) {
   }
   // Too coarse: fewer intervals per side than cut-paths on a side.
   const GridSupport g = grid_support(p.mesh, p.uv);
-  if (g.min_grid > 2)
+  if (g.min_grid > 2) {
     EXPECT_THAT([&] { requantize_square_map(p.mesh, p.uv, g.min_grid - 1); },
                 ::testing::ThrowsMessage<InvalidInput>(::testing::HasSubstr("too coarse")));
+  }
 }
 
 // The Project serves every size from one map: `param` defaults then any grid.

@@ -165,8 +165,9 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   EXPECT_EQ(job["result"]["genus"], 0);
   EXPECT_EQ(job["result"]["boundary_loops"], 0);
   const int coarse = grids["min_grid"].get<int>() - 1;
-  if (coarse >= 2)
+  if (coarse >= 2) {
     expect_error(c.Post(("/api/jobs/remesh" + q).c_str(), json{{"grid", coarse}}.dump(), kJson), 400, "too coarse");
+  }
   // Errors carry their type as well as the message.
   r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 1})", kJson);
   EXPECT_EQ(r->status, 400);

@@ -93,7 +93,7 @@ GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn
   for (Path& p : paths)
     if (mate[p.start % m] >= 0) p.mate = path_of_edge[mate[p.start % m]];
   if (static_cast<long>(paths.size()) > N)
-    throw InvalidInput("geometry_image_boundary: grid too coarse for a cut with " + std::to_string(paths.size()) + " paths");
+    throw InvalidInput("geometry_image_boundary: grid too coarse for a cut with " + std::to_string(paths.size()) + " paths", Hint::LargerGrid);
 
   // Step A: integer lengths, mates equal, summing to N.
   const double L = arc[m];
@@ -282,7 +282,7 @@ GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn
   }
 
   // Step C: placement, mates mirrored exactly.
-  out.grid = G;
+  out.grid_intervals = G;
   out.paths = static_cast<int>(best.paths.size());
   out.rotation = best_r;
   out.corner_cost = best_cost;

@@ -15,7 +15,7 @@ namespace uvbrush {
 /// on both sides), the four corners at cut-nodes, no interior edge with both ends on one side.
 struct GiBoundary {
   BoundaryUv boundary;             ///< UV per loop position, loop order; corners = loop positions
-  int grid = 0;                    ///< G: intervals per side
+  int grid_intervals = 0;          ///< G: intervals per side
   int paths = 0;                   ///< cut-paths after corner promotion
   std::vector<int> node_positions; ///< loop positions that are nodes (corners included)
   std::vector<int> mate_of_position;  ///< loop edge i (w_i -> w_i+1) -> mate loop edge, -1 if unmated

@@ -1,8 +1,9 @@
 #pragma once
 
 // The JSON + binary API of `uvbrush serve`, independent of the HTTP library: a request in, a
-// response out. Every route calls the same pipeline functions as the CLI (parameterize, assist,
-// remesh_geometry_image, hausdorff, the selection parser); nothing here re-implements a rule.
+// response out. A session is a core Project plus job state; request bodies are the core options'
+// JSON (io::*_options_from_json) and every route calls the Project, as the CLI does; nothing
+// here re-implements a rule, a default or a cache.
 // Thread-safe: handle() may be called from any number of threads at once.
 
 #include <atomic>
@@ -23,7 +24,8 @@ struct ApiRequest {
   std::string body;
 };
 
-/// One response: JSON ({"error": message} for every 4xx), or bytes with their content type.
+/// One response: JSON ({"error": message, "type": error type} for every 4xx/5xx), or bytes with
+/// their content type.
 struct ApiResponse {
   int status = 200;
   std::string content_type = "application/json";

@@ -44,6 +44,14 @@ std::vector<Path> paths_of(const SquareChart& c) {
   for (int p = 0; p < m; ++p)
     if (c.is_node[p]) nodes.push_back(p);
   require(nodes.size() >= 4, "requantize", "the square chart has fewer than 4 cut-nodes (its corners)");
+  for (int corner = 0; corner < 4; ++corner) {
+    bool found = false;
+    for (int p : nodes) {
+      const double t = std::fmod(c.T[p], 4.0);
+      found = found || std::abs(t - corner) < 1e-9 || (corner == 0 && std::abs(t - 4) < 1e-9);
+    }
+    require(found, "requantize", "no boundary wedge sits on corner " + std::to_string(corner) + " of the square");
+  }
   std::vector<Path> paths(nodes.size());
   std::vector<int> path_of_edge(m, -1);
   for (size_t k = 0; k < nodes.size(); ++k) {
@@ -274,12 +282,15 @@ RequantizeResult requantize_square_map(const TriMesh& mesh, const UvMap& uv, int
   flat.V = Eigen::MatrixX3d::Zero(c.n_wedges, 3);
   flat.V.leftCols<2>() = uv.uv;
   flat.F = uv.F_uv;
+  require(count_invalid_faces(flat, uv.uv) == 0, "requantize", "the UV map has flipped or degenerate triangles");
   const Connectivity conn(flat.F, c.n_wedges);
   ConvexMapSolver solver(flat, conn, c.loop, backend);
   Eigen::MatrixX2d moved = solver.solve(convex_weights(flat, conn, WeightKind::MeanValue), boundary);
   for (int w = 0; w < c.n_wedges; ++w)
     if (c.vertex_of[w] < 0) moved.row(w) = uv.uv.row(w);  // unreferenced wedges stay
   for (int p = 0; p < m; ++p) moved.row(c.loop[p]) = boundary.row(p);
+  if (!moved.allFinite())
+    throw SolverFailure("requantize: the re-embedding for grid " + std::to_string(n) + " is not finite (degenerate UV triangles)");
   const int flipped = count_invalid_faces(flat, moved);
   if (flipped > 0)
     throw SolverFailure("requantize: re-embedding for grid " + std::to_string(n) + " flipped " + std::to_string(flipped) +

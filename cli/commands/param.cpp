@@ -55,7 +55,9 @@ ParamOptions ParamFlags::resolve_unchecked() const {
   std::string backend = lu;
   if (!deprecated_solver.empty()) {
     std::cerr << "uvbrush: warning: param --solver is deprecated; use --lu " << deprecated_solver << "\n";
-    if (backend.empty()) backend = deprecated_solver;
+    if (!backend.empty() && backend != deprecated_solver)
+      throw InvalidOption("--solver " + deprecated_solver + " and --lu " + backend + " disagree (--solver is the old name of --lu)");
+    backend = deprecated_solver;
   }
   if (!backend.empty()) o.stretch.backend = parse_lu_backend(backend);
   if (no_damping) o.stretch.damping = false;

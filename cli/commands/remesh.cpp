@@ -36,6 +36,7 @@ void add_remesh(CLI::App& app, Action& action) {
       Project project(in.mesh);
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);
+      for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";
       io::write_obj(a->out, r->remesh.stitched);
       if (!a->raw.empty()) io::write_obj(a->raw, r->remesh.raw);
       if (!a->image.empty()) io::write_geometry_image(a->image, r->remesh.image);

@@ -98,6 +98,7 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
   for (const auto& [slot, ar] : r.assisted)
     io::write_obj(a.out + "/assisted_" + std::string(to_string(slot)) + ".obj", initial.mesh, &ar->uv);
   for (const auto& rm : r.remeshes) {
+    for (const std::string& w : rm->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
     remeshes.push_back(io::to_json(*rm));
     const std::string label = to_string(rm->slot), tag = label + "_" + std::to_string(rm->n);
     io::write_obj(a.out + "/remesh_" + tag + ".obj", rm->remesh.stitched);

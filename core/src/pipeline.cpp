@@ -237,7 +237,7 @@ ParamResult detail::chart_of_uv(const TriMesh& mesh, const UvMap& uv) {
   std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   const int nw = static_cast<int>(uv.uv.rows());
   const Connectivity chart(uv.F_uv, nw);
-  require(chart.is_disk(), "init map",
+  require(chart.is_disk(), "map",
           "the UV chart is not one disk (" + std::to_string(chart.n_components()) + " chart(s), " +
               std::to_string(chart.n_boundary_loops()) + " boundary loop(s)); expected one square chart from uvbrush");
   r.disk.wedge_vertex.assign(nw, -1);
@@ -251,10 +251,11 @@ ParamResult detail::chart_of_uv(const TriMesh& mesh, const UvMap& uv) {
   for (int w : r.disk.loop) {
     const double s = uv.uv(w, 0), t = uv.uv(w, 1);
     require(std::min({s, 1 - s, t, 1 - t}) <= 1e-9 && s >= -1e-12 && t >= -1e-12 && s <= 1 + 1e-12 && t <= 1 + 1e-12,
-            "init map", "boundary UV " + std::to_string(w) + " is not on the unit square's perimeter");
+            "map", "boundary UV " + std::to_string(w) +
+                       " is not on the unit square's perimeter (a square map is needed: a circle map has no geometry image)");
   }
   r.disk_uv = uv.uv;
-  require(count_invalid_faces(r.disk.mesh, r.disk_uv) == 0, "init map", "the UV map has flipped or degenerate triangles");
+  require(count_invalid_faces(r.disk.mesh, r.disk_uv) == 0, "map", "the UV map has flipped or degenerate triangles");
   r.uv = uv;
   r.was_cut = true;
   r.metrics = uv_metrics(mesh, uv);

@@ -96,7 +96,9 @@ void take(const json& j, const char* key, T& out) {
     if (!v.is_number()) throw InvalidOption(std::string(key) + ": must be a number");
     const double d = v.get<double>();
     if (d != std::floor(d)) throw InvalidOption(std::string(key) + ": must be an integer");
-    if (!(d >= static_cast<double>(std::numeric_limits<T>::lowest()) && d <= static_cast<double>(std::numeric_limits<T>::max())))
+    // Strict below 2^63 / 2^64: those maxima round up as doubles.
+    const double hi = static_cast<double>(std::numeric_limits<T>::max());
+    if (!(d >= static_cast<double>(std::numeric_limits<T>::lowest()) && (sizeof(T) >= 8 ? d < hi : d <= hi)))
       throw InvalidOption(std::string(key) + ": " + v.dump() + " is out of range");
     out = static_cast<T>(d);
   } else {
@@ -179,7 +181,9 @@ json to_json(const RemeshReport& r) {
          {"boundary_loops", opt(c.boundary_loops)},
          {"genus", opt(c.genus)},
          {"input_genus", opt(r.input_genus)},
-         {"adjust_faces", r.adjust_faces}};
+         {"adjust_faces", r.adjust_faces},
+         {"topology_kept", r.topology_kept},
+         {"warnings", r.warnings}};
   json problems = json::array();
   for (const auto& p : c.problems) problems.push_back(p.message);
   j["problems"] = problems;
@@ -308,7 +312,8 @@ PipelineOptions pipeline_options_from_json(const json& j, PipelineOptions o) {
     if (!j["grids"].is_array()) throw InvalidOption("grids: must be a list of sizes");
     o.grids.clear();
     for (const json& g : j["grids"]) {
-      if (!g.is_number_integer()) throw InvalidOption("grids: must be a list of integer sizes");
+      if (!g.is_number_integer() || g.get<double>() < kMinGrid || g.get<double>() > kMaxGrid)
+        throw InvalidOption("grids: must be a list of integer sizes in [" + std::to_string(kMinGrid) + ", " + std::to_string(kMaxGrid) + "]");
       o.grids.push_back(g.get<int>());
     }
   }

@@ -404,6 +404,8 @@ struct Api::Impl {
         state = "cancelled", error = e.what();
       } catch (const InvalidInput& e) {
         state = "failed", error = std::string("invalid input: ") + e.what() + hint_text(e.hint);
+      } catch (const SolverFailure& e) {
+        state = "failed", error = std::string("solver failure: ") + e.what() + hint_text(e.hint);
       } catch (const HttpError& e) {
         state = "failed", error = e.what();
       } catch (const std::bad_alloc&) {
@@ -466,9 +468,22 @@ struct Api::Impl {
       po.cut.on_augment = [&](int step, double) { progress("cut: augmentation step " + std::to_string(step), 0.05 + 0.4 * std::min(1.0, step / 20.0)); };
       po.stretch.on_round = [&](int round, double, bool) { progress("Yoshizawa round " + std::to_string(round), 0.5 + 0.45 * std::min(1.0, round / 30.0)); };
       const auto r = project->map(po);
-      progress("spring preview setup", 0.97);
-      if (r->metrics.flipped == 0) project->prepare_preview();
-      json j = initial_summary(*r, po, *project);
+      json j;
+      try {
+        progress("spring preview setup", 0.97);
+        if (r->metrics.flipped == 0) project->prepare_preview();
+        j = initial_summary(*r, po, *project);
+      } catch (...) {
+        // The project holds the new map already: the session forgets the old map's summaries.
+        if (auto sp = weak.lock()) {
+          std::lock_guard lock(sp->mutex);
+          sp->initial_summary = nullptr;
+          sp->assisted.reset();
+          sp->assisted_summary = nullptr;
+          sp->remeshes.clear();
+        }
+        throw;
+      }
       j["time_ms"] = ms_since(t0);
       if (auto sp = weak.lock()) {
         std::lock_guard lock(sp->mutex);
@@ -530,8 +545,11 @@ struct Api::Impl {
     const auto initial = s->project->initial();
     if (!initial) throw HttpError(409, "run the initial map first");
     const MapSlot slot = s->slot_of_which(which);
+    if (!s->initial_summary.is_object()) throw HttpError(409, "the initial map is not ready yet");
     if (s->initial_summary.value("domain", "square") != "square") throw HttpError(409, "geometry images need a square map");
     RemeshOptions o = options_from([&] { return io::remesh_options_from_json(body); });
+    if (o.hausdorff.samples > options.max_samples)
+      throw HttpError(400, "samples: " + std::to_string(o.hausdorff.samples) + " is above this server's limit " + std::to_string(options.max_samples));
     if (o.grid > options.max_grid) throw HttpError(400, "grid: " + std::to_string(o.grid) + " is above this server's limit " + std::to_string(options.max_grid));
     const GridSupport support = uvbrush::grid_support(initial->mesh, initial->uv);
     if (support.fit(o.grid) == GridFit::TooCoarse)
@@ -707,6 +725,7 @@ struct Api::Impl {
     if (p == "/api/grids") {
       const auto initial = s->project->initial();
       if (!initial) throw HttpError(409, "run the initial map first");
+      if (!s->initial_summary.is_object()) throw HttpError(409, "the initial map is not ready yet");
       if (s->initial_summary.value("domain", "square") != "square") throw HttpError(409, "geometry images need a square map");
       const GridSupport g = uvbrush::grid_support(initial->mesh, initial->uv);
       json j = io::to_json(g);
@@ -714,12 +733,14 @@ struct Api::Impl {
       j["suggested"] = g.suggested(std::min(1025, options.max_grid));
       if (const auto it = req.params.find("n"); it != req.params.end()) {
         int n = 0;
+        std::size_t used = 0;
         try {
-          n = std::stoi(it->second);
+          n = std::stoi(it->second, &used);
         } catch (const std::exception&) {
-          throw HttpError(400, "n: '" + it->second + "' is not an integer");
+          used = 0;
         }
-        if (n > options.max_grid) throw HttpError(400, "n: " + std::to_string(n) + " is above this server's limit " + std::to_string(options.max_grid));
+        if (used == 0 || used != it->second.size()) throw HttpError(400, "n: '" + it->second + "' is not an integer");
+        if (n < kMinGrid || n > options.max_grid) throw HttpError(400, "n: " + std::to_string(n) + " is outside [2, " + std::to_string(options.max_grid) + "]");
         j["n"] = n;
         j["fit"] = to_string(g.fit(n));
       }

@@ -85,7 +85,7 @@ void check_options(const AssistOptions& o) {
 
 void check_options(const RemeshOptions& o) {
   in_range(o.grid, kMinGrid, kMaxGrid, "grid");
-  in_range(static_cast<double>(o.hausdorff.samples), 0, 1e9, "samples");
+  in_range(static_cast<double>(o.hausdorff.samples), 0, 1e8, "samples");
 }
 
 void check_options(const PipelineOptions& o) {
@@ -364,6 +364,19 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   r->check = validate(r->remesh.stitched);
   r->input_genus = impl_->genus;
   r->time_ms["sample"] = ms_since(t1);
+  const MeshReport& in = impl_->prepared.report;
+  if (!r->check.manifold) {
+    r->topology_kept = false;
+    r->warnings.push_back("the " + std::to_string(o.grid) + "x" + std::to_string(o.grid) +
+                          " remesh is not manifold (the grid is too coarse for some cut-paths): " +
+                          (r->check.problems.empty() ? std::string("?") : r->check.problems.front().message));
+  } else if (r->check.genus != in.genus || r->check.boundary_loops != in.boundary_loops) {
+    r->topology_kept = false;
+    r->warnings.push_back("the " + std::to_string(o.grid) + "x" + std::to_string(o.grid) + " remesh has genus " +
+                          std::to_string(r->check.genus.value_or(-1)) + " and " + std::to_string(r->check.boundary_loops.value_or(-1)) +
+                          " boundary loop(s), the mesh " + std::to_string(in.genus.value_or(-1)) + " and " +
+                          std::to_string(in.boundary_loops.value_or(-1)) + " (the grid is too coarse for some cut-paths)");
+  }
   if (o.evaluate) {
     t1 = std::chrono::steady_clock::now();
     progress("Hausdorff distance", 0.3);

@@ -48,6 +48,10 @@ struct RemeshReport {
   std::optional<HausdorffResult> hausdorff;         ///< input vs remesh (when evaluated)
   std::optional<HausdorffResult> hausdorff_adjust;  ///< input's R_a faces -> remesh (when painted)
   int adjust_faces = 0;              ///< R_a faces of the input the restricted distance sampled
+  /// True when the stitched remesh is manifold with the input's genus and boundary loop count;
+  /// false at sizes too coarse for the cut's short paths (then `warnings` says what changed).
+  bool topology_kept = true;
+  std::vector<std::string> warnings;
   std::map<std::string, double> time_ms;
 };
 

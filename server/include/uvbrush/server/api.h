@@ -39,6 +39,7 @@ struct ApiOptions {
   std::size_t max_json_bytes = std::size_t(64) << 20;     ///< a JSON body at most
   int max_faces = 4'000'000;     ///< faces of an uploaded or generated mesh at most
   int max_sessions = 64;         ///< browser tabs (sessions) kept; the least recently used idle one goes
+  long max_samples = 20'000'000;  ///< Metro samples per direction a remesh request may ask for
   int max_grid = 2049;           ///< remesh size n at most (memory: 2049^2 samples ~ 0.5 GB)
   int max_jobs = 2;              ///< jobs running at once over all sessions (429 beyond)
   double job_time_limit_s = 900; ///< a job is cancelled after this long

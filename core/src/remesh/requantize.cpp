@@ -92,9 +92,9 @@ int busiest_side(const std::vector<Path>& paths) {
   return *std::max_element(count.begin(), count.end());
 }
 
-bool on_grid(const SquareChart& c, int G) {
+bool on_grid(const SquareChart& c, int G, double tolerance = kOnGrid) {
   for (int p = 0; p < c.m(); ++p)
-    if (c.is_node[p] && std::abs(c.T[p] * G - std::round(c.T[p] * G)) > kOnGrid) return false;
+    if (c.is_node[p] && std::abs(c.T[p] * G - std::round(c.T[p] * G)) > tolerance) return false;
   return true;
 }
 
@@ -202,8 +202,10 @@ GridSupport grid_support(const TriMesh& mesh, const UvMap& uv) {
   const SquareChart c = detail::read_square_chart(mesh, uv, "grid support");
   GridSupport g;
   g.min_grid = std::max(kMinGrid, busiest_side(paths_of(c)) + 1);
+  // A tolerance 1000x below the sampler's, so that every multiple of the quantum up to 1000 of it
+  // is on the grid for the sampler too (node positions of uvbrush maps are exact to ~1e-13).
   for (int G = 1; G < kMaxGrid; ++G)
-    if (on_grid(c, G)) {
+    if (on_grid(c, G, kOnGrid * 1e-3)) {
       g.quantum = G;
       break;
     }

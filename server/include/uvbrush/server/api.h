@@ -61,10 +61,10 @@ class Api {
   int sessions() const;
   int running_jobs() const;
 
-  struct Session;  // per browser tab (defined in api.cpp)
+  struct Session;  // per browser tab (server/src/session.h)
+  struct Impl;     // sessions, jobs and routes (server/src/api_impl.h)
 
  private:
-  struct Impl;
   std::unique_ptr<Impl> impl_;
 };
 

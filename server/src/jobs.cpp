@@ -1,0 +1,251 @@
+// The long-running work of a session: map, assist and remesh jobs on their own threads.
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <thread>
+
+#include "api_impl.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/image_io.h"
+#include "uvbrush/io/json.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/pipeline/project.h"
+
+namespace uvbrush::server {
+
+using namespace detail;
+
+json Api::Impl::start_job(
+    const std::shared_ptr<Session>& s, const std::string& kind,
+    std::function<json(const std::function<void(const std::string&, double)>&)> work) {
+  require_idle(*s);
+  if (running.fetch_add(1) >= options.max_jobs) {
+    running.fetch_sub(1);
+    throw HttpError(429, "server busy: " + std::to_string(options.max_jobs) +
+                             " jobs are running; try again shortly");
+  }
+  auto cancel = std::make_shared<std::atomic<bool>>(false);
+  s->job = JobState{};
+  s->job.id = s->next_job++;
+  s->job.kind = kind;
+  s->job.state = "running";
+  s->job.stage = "queued";
+  s->job.start = Clock::now();
+  s->job.cancel = cancel;
+  const int id = s->job.id;
+  const double limit = options.job_time_limit_s;
+  const auto start = s->job.start;
+  std::weak_ptr<Session> weak = s;
+  auto progress = [weak, cancel, id, limit, start](const std::string& stage, double fraction) {
+    if (cancel->load()) throw JobCancelled("cancelled");
+    if (std::chrono::duration<double>(Clock::now() - start).count() > limit)
+      throw JobCancelled("time limit of " + io::format_double(limit) + " s reached");
+    if (auto sp = weak.lock()) {
+      std::lock_guard lock(sp->mutex);
+      if (sp->job.id == id)
+        sp->job.stage = stage, sp->job.progress = std::clamp(fraction, 0.0, 1.0);
+    }
+  };
+  std::thread([this, weak, work = std::move(work), progress, id] {
+    std::string state = "done", error;
+    json result;
+    try {
+      result = work(progress);
+    } catch (const JobCancelled& e) {
+      state = "cancelled", error = e.what();
+    } catch (const InvalidInput& e) {
+      state = "failed", error = std::string("invalid input: ") + e.what() + hint_text(e.hint);
+    } catch (const SolverFailure& e) {
+      state = "failed", error = std::string("solver failure: ") + e.what() + hint_text(e.hint);
+    } catch (const HttpError& e) {
+      state = "failed", error = e.what();
+    } catch (const std::bad_alloc&) {
+      state = "failed", error = "out of memory";
+    } catch (const std::exception& e) {
+      state = "failed", error = e.what();
+    }
+    if (auto sp = weak.lock()) {
+      std::lock_guard lock(sp->mutex);
+      if (sp->job.id == id) {
+        sp->job.state = state;
+        sp->job.error = error;
+        sp->job.result = result;
+        sp->job.progress = state == "done" ? 1.0 : sp->job.progress;
+        sp->job.elapsed_ms = ms_since(sp->job.start);
+      }
+    }
+    // Notify under the lock: once it is released the destructor may free this Impl.
+    std::lock_guard lock(jobs_mutex);
+    running.fetch_sub(1);
+    jobs_done.notify_all();
+  }).detach();
+  return job_json(s->job);
+}
+
+json Api::Impl::job_json(const JobState& job) {
+  json j{{"id", job.id},
+         {"kind", job.kind},
+         {"state", job.state},
+         {"stage", job.stage},
+         {"progress", job.progress}};
+  j["elapsed_ms"] = job.state == "running" ? ms_since(job.start) : job.elapsed_ms;
+  if (!job.error.empty()) j["error"] = job.error;
+  if (!job.result.is_null()) j["result"] = job.result;
+  return j;
+}
+
+json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po) {
+  json j = io::to_json(r, po);
+  if (r.was_cut)
+    j["cut"] = {{"cut_edges", r.cut.cut_edges},
+                {"cut_percent", r.cut.cut_percent},
+                {"augment_iterations", r.cut.augment_iterations}};
+  if (po.domain == Domain::Square) {
+    const GridSupport g = uvbrush::grid_support(r.mesh, r.uv);
+    j["grid_support"] = io::to_json(g);
+    j["grids"] = g.suggested();
+  } else {
+    j["grids"] = json::array();
+  }
+
+  return j;
+}
+
+json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
+  ParamOptions po = options_from([&] { return io::param_options_from_json(body); });
+  auto project = s->project;
+  const std::weak_ptr<Session> weak = s;
+  return start_job(s, "param", [project, po, weak](const auto& progress) mutable {
+    const auto t0 = Clock::now();
+    progress("cut", 0);
+    po.cut.on_augment = [&](int step, double) {
+      progress("cut: augmentation step " + std::to_string(step),
+               0.05 + 0.4 * std::min(1.0, step / 20.0));
+    };
+    po.stretch.on_round = [&](int round, double, bool) {
+      progress("Yoshizawa round " + std::to_string(round),
+               0.5 + 0.45 * std::min(1.0, round / 30.0));
+    };
+    const auto r = project->map(po);
+    json j;
+    try {
+      progress("spring preview setup", 0.97);
+      if (r->metrics.flipped == 0) project->prepare_preview();
+      j = initial_summary(*r, po);
+    } catch (...) {
+      // The project holds the new map already: the session forgets the old map's summaries.
+      if (auto sp = weak.lock()) {
+        std::lock_guard lock(sp->mutex);
+        sp->initial_summary = nullptr;
+        sp->assisted.reset();
+        sp->assisted_summary = nullptr;
+        sp->remeshes.clear();
+      }
+      throw;
+    }
+    j["time_ms"] = ms_since(t0);
+    if (auto sp = weak.lock()) {
+      std::lock_guard lock(sp->mutex);
+      if (sp->project != project) throw JobCancelled("the mesh changed while the map was computed");
+      sp->initial_summary = j;
+      sp->assisted.reset();
+      sp->assisted_summary = nullptr;
+      sp->remeshes.clear();
+    }
+    return j;
+  });
+}
+
+json Api::Impl::assist_summary(const AssistResult& r, const ParamResult& initial,
+                               const AssistOptions& o) {
+  json j = io::to_json(r, initial);  // the CLI's `assist --json` keys
+  j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
+  j["strength"] = o.strength;
+  j["warnings"] = r.warnings;
+  j["options"] = io::to_json(o);
+  return j;
+}
+
+json Api::Impl::assist_job(const std::shared_ptr<Session>& s, json body) {
+  if (!s->project->initial()) throw HttpError(409, "run the initial map first");
+  if (body.contains("selection")) {
+    s->selection = parse_selection(*s, body["selection"]);
+    body.erase("selection");
+  }
+  AssistOptions o = options_from([&] { return io::assist_options_from_json(body); });
+  const RegionSets sets = s->selection;
+  if (sets.adjust.empty() && sets.fixed.empty())
+    throw HttpError(400, "the selection is empty: paint R_a (or R_f) first");
+  auto project = s->project;
+  const std::weak_ptr<Session> weak = s;
+  return start_job(s, "assist", [project, sets, o, weak](const auto& progress) mutable {
+    progress(o.solver == AssistSolver::Descent ? "descent" : "spring", 0);
+    const int sweeps = std::max(1, o.descent.max_sweeps);
+    o.descent.on_sweep = [&](int pass, double) {
+      progress("descent sweep " + std::to_string(pass), double(pass) / sweeps);
+    };
+    const auto initial = project->initial();
+    const auto r = project->assist(sets, o);
+    json j = assist_summary(*r, *initial, o);
+    if (auto sp = weak.lock()) {
+      std::lock_guard lock(sp->mutex);
+      if (sp->project != project) throw JobCancelled("the mesh changed while this ran");
+      sp->assisted = slot_of(o.solver);
+      sp->assisted_summary = j;
+      sp->remeshes.erase("assisted");
+    }
+    return j;
+  });
+}
+
+json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0) {
+  json body = body0;
+  std::string which = "initial";
+  if (body.contains("which")) {
+    which = get_string(body, "which", "initial", {"initial", "assisted"});
+    body.erase("which");
+  }
+  const auto initial = s->project->initial();
+  if (!initial) throw HttpError(409, "run the initial map first");
+  const MapSlot slot = s->slot_of_which(which);
+  if (!s->initial_summary.is_object()) throw HttpError(409, "the initial map is not ready yet");
+  if (s->initial_summary.value("domain", "square") != "square")
+    throw HttpError(409, "geometry images need a square map");
+  RemeshOptions o = options_from([&] { return io::remesh_options_from_json(body); });
+  if (o.hausdorff.samples > options.max_samples)
+    throw HttpError(400, "samples: " + std::to_string(o.hausdorff.samples) +
+                             " is above this server's limit " +
+                             std::to_string(options.max_samples));
+  if (o.grid > options.max_grid)
+    throw HttpError(400, "grid: " + std::to_string(o.grid) + " is above this server's limit " +
+                             std::to_string(options.max_grid));
+  const GridSupport support = uvbrush::grid_support(initial->mesh, initial->uv);
+  if (support.fit(o.grid) == GridFit::TooCoarse)
+    throw HttpError(400,
+                    "grid " + std::to_string(o.grid) +
+                        " is too coarse for this cut: the smallest size this map supports is " +
+                        std::to_string(support.min_grid));
+  auto project = s->project;
+  const RegionSets sets = s->selection;
+  const std::weak_ptr<Session> weak = s;
+  return start_job(s, "remesh",
+                   [project, sets, slot, which, o, weak](const auto& progress) mutable {
+                     o.on_progress = progress;
+                     const auto r = project->remesh(slot, o, sets);
+                     json j = io::to_json(*r);
+                     j["which"] = which;
+                     if (auto sp = weak.lock()) {
+                       std::lock_guard lock(sp->mutex);
+                       if (sp->project != project || (which == "assisted" && sp->assisted != slot))
+                         throw JobCancelled("the map changed while this ran");
+                       sp->remeshes[which] = j;
+                     }
+                     return j;
+                   });
+}
+
+}  // namespace uvbrush::server

@@ -1,0 +1,68 @@
+#pragma once
+
+// Internal: a browser tab's state: a core Project plus the job and the summaries the UI shows.
+
+#include <atomic>
+#include <map>
+#include <memory>
+#include <mutex>
+#include <optional>
+#include <string>
+
+#include "request.h"
+#include "uvbrush/io/mesh_io.h"
+#include "uvbrush/pipeline/project.h"
+
+namespace uvbrush::server {
+namespace detail {
+
+/// A mesh as uploaded: its name and what the UI shows of it. Each session has its own Project.
+struct Model {
+  std::string name, format;
+  TriMesh mesh;  // as loaded
+  json info;
+};
+
+std::shared_ptr<const Model> make_model(io::LoadedMesh loaded, const std::string& name,
+                                        int max_faces);
+
+struct JobState {
+  int id = 0;
+  std::string kind, state = "idle", stage, error;
+  double progress = 0;
+  json result;
+  Clock::time_point start{};
+  double elapsed_ms = 0;
+  std::shared_ptr<std::atomic<bool>> cancel;
+};
+
+}  // namespace detail
+
+struct Api::Session {
+  using json = detail::json;
+  using Clock = detail::Clock;
+
+  std::string id;
+  std::mutex mutex;  // guards everything below (the project guards its own results)
+  Clock::time_point last_used = Clock::now();
+  std::shared_ptr<const detail::Model> model;
+  std::shared_ptr<Project> project;  // the pipeline: maps, caches, spring preview
+  json initial_summary;
+  std::optional<MapSlot> assisted;  // the slot the UI calls "assisted": the last assist or preview
+  json assisted_summary;
+  std::map<std::string, json>
+      remeshes;          // "initial" / "assisted" -> summary (the meshes live in the project)
+  RegionSets selection;  // input-face ids, the last one the client sent
+  detail::JobState job;
+  int next_job = 1;
+
+  /// A new mesh: its own Project (validated and repaired), every map and summary dropped.
+  void reset_model(std::shared_ptr<const detail::Model> m);
+  MapSlot slot_of_which(const std::string& which) const {
+    if (which == "initial") return MapSlot::Initial;
+    if (!assisted) throw detail::HttpError(409, "run the assisted map first");
+    return *assisted;
+  }
+};
+
+}  // namespace uvbrush::server

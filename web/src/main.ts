@@ -314,17 +314,33 @@ function applyState(s: Json): void {
   $('mesh-info').textContent = m
     ? `${m.name}: ${m.vertices} V, ${m.faces} F, genus ${m.genus ?? '?'}, ${m.boundary_loops ?? '?'} boundary loops${m.repairs?.length ? ' (' + m.repairs.join('; ') + ')' : ''}`
     : 'drop a mesh file anywhere, or open / generate one';
-  const sel = $<HTMLSelectElement>('remesh-grid');
+  const input = $<HTMLInputElement>('remesh-grid');
   const i = s.initial;
-  // The sizes come from the server (core's GridSupport): any of them is served by this map,
-  // re-quantised when its boundary does not fit.
+  // Any n: the server (core's GridSupport) says which sizes this map serves as it is and which it
+  // re-quantises; the list only suggests some.
   const options: number[] = i && i.domain === 'square' && Array.isArray(i.grids) ? i.grids : [];
-  const keep = sel.value;
-  sel.innerHTML = options.map((n) => `<option>${n}</option>`).join('');
-  if (options.map(String).includes(keep)) sel.value = keep;
-  else if (i && options.includes(i.grid)) sel.value = String(i.grid);  // the size the map was built for
+  $('remesh-grids').innerHTML = options.map((n) => `<option value="${n}"></option>`).join('');
+  if (!input.value || !(parseInt(input.value) >= 2)) input.value = i && options.includes(i.grid) ? String(i.grid) : options.length ? String(options[0]) : '';
+  input.disabled = options.length === 0;
+  if (options.length) void showGridFit();
   $<HTMLButtonElement>('run-remesh').disabled = options.length === 0;
   renderMetrics();
+}
+
+// How the map serves the chosen size, as the server says.
+async function showGridFit(): Promise<void> {
+  const n = parseInt($<HTMLInputElement>('remesh-grid').value);
+  const out = $('grid-fit');
+  if (!(n >= 2) || !state?.initial) {
+    out.textContent = '';
+    return;
+  }
+  try {
+    const g = await api.get('/api/grids', { n });
+    out.textContent = g.fit === 'exact' ? 'exact fit' : g.fit === 'requantize' ? 're-quantised' : `too coarse (min ${g.min_grid})`;
+  } catch (e) {
+    out.textContent = (e as Error).message;
+  }
 }
 
 async function loadGeometry(): Promise<void> {
@@ -410,10 +426,11 @@ $('run-assist').addEventListener('click', () =>
   }),
 );
 
+$('remesh-grid').addEventListener('change', () => void showGridFit());
 $('run-remesh').addEventListener('click', () =>
   guarded(async () => {
     if (which === 'assisted' && state.assisted?.preview) await api.post('/api/selection', selectionJson());
-    await runJob('/api/jobs/remesh', { which, grid: parseInt($<HTMLSelectElement>('remesh-grid').value) });
+    await runJob('/api/jobs/remesh', { which, grid: parseInt($<HTMLInputElement>('remesh-grid').value) });
     applyState(await api.get('/api/state'));
     await showRemesh();
     renderMetrics();

@@ -23,10 +23,15 @@ Api::Impl::Impl(ApiOptions o) : options(std::move(o)) {
     Session probe;  // refuse a mesh the pipeline refuses at start-up, not in every tab
     probe.reset_model(initial_model);
     initial_model = probe.model;
+    initial_project = probe.project;  // a prototype: every tab gets an unmapped copy
   }
 }
 
 std::shared_ptr<Api::Session> Api::Impl::create_session() {
+  // The new tab's project is made outside the lock: copying a large mesh must not stall others.
+  auto s = std::make_shared<Session>();
+  s->id = random_id();
+  if (initial_model) s->reset_model(initial_model, initial_project->unmapped_copy());
   std::lock_guard lock(mutex);
   const auto now = Clock::now();
   for (auto it = sessions.begin(); it != sessions.end();) {
@@ -49,9 +54,6 @@ std::shared_ptr<Api::Session> Api::Impl::create_session() {
       throw HttpError(429, "too many sessions with running jobs; try again later");
     sessions.erase(victim);
   }
-  auto s = std::make_shared<Session>();
-  s->id = random_id();
-  if (initial_model) s->reset_model(initial_model);
   sessions[s->id] = s;
   return s;
 }

@@ -24,6 +24,7 @@ struct Api::Impl {
   mutable std::mutex mutex;  // guards sessions
   std::map<std::string, std::shared_ptr<Session>> sessions;
   std::shared_ptr<const detail::Model> initial_model;
+  std::shared_ptr<const Project> initial_project;  // of initial_model; never mapped
   std::atomic<int> running{0};
   std::mutex jobs_mutex;
   std::condition_variable jobs_done;

@@ -22,16 +22,22 @@ std::shared_ptr<const Model> make_model(io::LoadedMesh loaded, const std::string
 using namespace detail;
 
 void Api::Session::reset_model(std::shared_ptr<const Model> m) {
-  auto project_of =
-      std::make_shared<Project>(m->mesh);  // validates and repairs (InvalidInput names the problem)
-  json info = io::to_json(project_of->mesh(), project_of->prepared().report);
-  info["name"] = m->name;
-  info["format"] = m->format;
-  info["repairs"] = project_of->prepared().repairs;
-  info["input_faces"] = m->mesh.n_faces();
-  auto with_info = std::make_shared<Model>(*m);
-  with_info->info = std::move(info);
-  model = std::move(with_info);
+  reset_model(m, Project(m->mesh));  // validates and repairs (InvalidInput names the problem)
+}
+
+void Api::Session::reset_model(std::shared_ptr<const Model> m, Project p) {
+  auto project_of = std::make_shared<Project>(std::move(p));
+  if (m->info.is_null()) {
+    json info = io::to_json(project_of->mesh(), project_of->prepared().report);
+    info["name"] = m->name;
+    info["format"] = m->format;
+    info["repairs"] = project_of->prepared().repairs;
+    info["input_faces"] = m->mesh.n_faces();
+    auto with_info = std::make_shared<Model>(*m);
+    with_info->info = std::move(info);
+    m = std::move(with_info);
+  }
+  model = std::move(m);
   project = std::move(project_of);
   initial_summary = nullptr;
   assisted.reset();

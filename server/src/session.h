@@ -58,6 +58,8 @@ struct Api::Session {
 
   /// A new mesh: its own Project (validated and repaired), every map and summary dropped.
   void reset_model(std::shared_ptr<const detail::Model> m);
+  /// The same with a project of that mesh made already (the server's startup mesh).
+  void reset_model(std::shared_ptr<const detail::Model> m, Project project);
   MapSlot slot_of_which(const std::string& which) const {
     if (which == "initial") return MapSlot::Initial;
     if (!assisted) throw detail::HttpError(409, "run the assisted map first");

@@ -171,6 +171,17 @@ Project::Project(TriMesh input) : impl_(std::make_unique<Impl>()) {
   impl_->genus = impl_->prepared.report.genus;
 }
 
+Project Project::unmapped_copy() const {
+  Project p;
+  p.impl_->input = impl_->input;
+  p.impl_->prepared = impl_->prepared;
+  p.impl_->prepared_of_input = impl_->prepared_of_input;
+  p.impl_->genus = impl_->genus;
+  return p;
+}
+
+Project::Project() : impl_(std::make_unique<Impl>()) {}
+
 Project::~Project() = default;
 Project::Project(Project&&) noexcept = default;
 Project& Project::operator=(Project&&) noexcept = default;

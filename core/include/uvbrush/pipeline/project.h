@@ -81,6 +81,10 @@ class Project {
   Project(Project&&) noexcept;
   Project& operator=(Project&&) noexcept;
 
+  /// A project of the same mesh with none of this one's maps or caches (skips the validation:
+  /// a server's tabs that start from one mesh).
+  Project unmapped_copy() const;
+
   const TriMesh& input() const;          ///< as given
   const RepairResult& prepared() const;  ///< the repaired mesh, its repairs, kept_faces, report
   const TriMesh& mesh() const { return prepared().mesh; }
@@ -137,6 +141,7 @@ class Project {
   std::vector<std::string> warnings() const;
 
  private:
+  Project();  // empty, for unmapped_copy()
   struct Impl;
   std::unique_ptr<Impl> impl_;
 };

@@ -194,6 +194,7 @@ json to_json(const RemeshReport& r) {
                              {"rms", r.hausdorff_adjust->a_to_b.rms}};
   j["time_ms"] = r.time_ms.count("total") ? r.time_ms.at("total") : 0.0;
   j["stage_ms"] = r.time_ms;
+  j["options"] = to_json(r.options);
   return j;
 }
 

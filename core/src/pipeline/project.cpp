@@ -363,6 +363,8 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   auto r = std::make_shared<RemeshReport>();
   r->slot = slot;
   r->n = o.grid;
+  r->options = o;
+  r->options.on_progress = {};
   progress("re-quantization", 0.0);
   const RequantizeResult q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
   r->fit = q.changed ? GridFit::Requantize : GridFit::Exact;

@@ -185,7 +185,7 @@ GridFit GridSupport::fit(int n) const {
 }
 
 std::vector<int> GridSupport::suggested(int up_to) const {
-  std::vector<int> out{23, 32, 45, 64};
+  std::vector<int> out(kThesisGrids.begin(), kThesisGrids.end());
   for (int n = 3; n <= up_to; n = 2 * n - 1) out.push_back(n);
   if (quantum > 0)
     for (long n = quantum + 1; n <= up_to; n += quantum) {

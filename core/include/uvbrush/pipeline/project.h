@@ -39,6 +39,7 @@ struct RemeshOptions {
 struct RemeshReport {
   MapSlot slot = MapSlot::Initial;
   int n = 0;                         ///< grid size n (n x n samples)
+  RemeshOptions options;             ///< what it ran with (without the callback)
   RemeshResult remesh;
   GridFit fit = GridFit::Exact;      ///< how the map served n
   double max_uv_displacement = 0;    ///< of the re-quantization (0 when exact)
@@ -151,7 +152,7 @@ struct PipelineOptions {
   ParamOptions map = {};      ///< the one initial map (every grid size is served from it)
   AssistOptions assist = {};  ///< shared by every solver run (`solver` is taken from `solvers`)
   std::vector<AssistSolver> solvers = {AssistSolver::Descent, AssistSolver::Spring};
-  std::vector<int> grids = {23, 32, 45, 64};  ///< remesh sizes: the thesis's M1..M4 (Table 4.4)
+  std::vector<int> grids = {kThesisGrids.begin(), kThesisGrids.end()};  ///< remesh sizes (M1..M4)
   RemeshOptions remesh = {};  ///< `grid` is taken from `grids`
   /// Progress: (stage, fraction in [0, 1]). Optional.
   std::function<void(const std::string&, double)> on_progress = {};

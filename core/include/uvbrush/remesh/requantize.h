@@ -4,6 +4,7 @@
 #include "uvbrush/param/uv_map.h"
 #include "uvbrush/solver/sparse_lu.h"
 
+#include <array>
 #include <vector>
 
 namespace uvbrush {
@@ -11,6 +12,8 @@ namespace uvbrush {
 /// Geometry-image sizes n accepted anywhere (n x n samples).
 inline constexpr int kMinGrid = 2;
 inline constexpr int kMaxGrid = 8193;
+/// The seed thesis's remesh sizes M1..M4 (Table 4.4: 968, 1922, 3872, 7938 faces).
+inline constexpr std::array<int, 4> kThesisGrids = {23, 32, 45, 64};
 
 /// How a square map serves a remesh of size n.
 enum class GridFit {

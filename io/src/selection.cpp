@@ -46,6 +46,10 @@ RegionSets parse_selection_json(const std::string& text, const std::string& name
   } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for 6e6666
     throw IoError(name + ": malformed JSON (" + std::string(e.what()).substr(0, 160) + ")");
   }
+  return selection_from_json(j, name);
+}
+
+RegionSets selection_from_json(const nlohmann::json& j, const std::string& name) {
   if (!j.is_object()) throw IoError(name + ": expected an object {\"adjust\": [...], \"fixed\": [...]}");
   RegionSets s;
   for (auto it = j.begin(); it != j.end(); ++it) {

@@ -25,7 +25,7 @@ using namespace detail;
 RegionSets Api::Impl::parse_selection(const Session& s, const json& sel) {
   RegionSets sets;
   try {
-    sets = io::parse_selection_json(dump(sel), "selection");
+    sets = io::selection_from_json(sel, "selection");  // no dump(): a deep value must not recurse
     s.project->check_regions(sets);
   } catch (const IoError& e) {
     throw HttpError(400, e.what());

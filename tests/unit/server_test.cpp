@@ -204,6 +204,13 @@ TEST(Server, RejectsMalformedRequestsWithJsonErrors) {
   expect_error(c.Get(("/api/load" + q).c_str()), 405, "not allowed");
   expect_error(c.Post(("/api/jobs/param" + q).c_str(), "{}", kJson), 409, "no mesh loaded");
   expect_error(c.Post(("/api/generate" + q).c_str(), "{not json", kJson), 400, "malformed JSON");
+  {
+    // A selection nested 100,000 levels deep (200 KB) is refused, not recursed into (issue 19).
+    std::string deep = std::string(100000, '[') + std::string(100000, ']');
+    const auto g = c.Post(("/api/generate" + q).c_str(), R"({"n": 2})", kJson);
+    ASSERT_EQ(g->status, 200) << g->body;
+    expect_error(c.Post(("/api/selection" + q).c_str(), "{\"adjust\": " + deep + "}", kJson), 400, "not an integer");
+  }
   expect_error(c.Post(("/api/generate" + q).c_str(), "[1,2]", kJson), 400, "must be an object");
   expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"cube","n":"7"})", kJson), 400, "n: must be a number");
   expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"klein"})", kJson), 400, "not one of");

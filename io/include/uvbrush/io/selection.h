@@ -3,6 +3,8 @@
 #include "uvbrush/assist/regions.h"
 #include "uvbrush/mesh/tri_mesh.h"
 
+#include <nlohmann/json.hpp>
+
 #include <string>
 #include <vector>
 
@@ -13,6 +15,9 @@ namespace uvbrush::io {
 /// malformed JSON, unknown keys, or non-integer ids (the message names the problem).
 RegionSets parse_selection_json(const std::string& text, const std::string& name = "<selection>");
 RegionSets read_selection(const std::string& path);
+/// The same from a parsed JSON value: it walks only the two id arrays (never serialises), so a
+/// deeply nested value is refused, not recursed into.
+RegionSets selection_from_json(const nlohmann::json& j, const std::string& name = "<selection>");
 /// The selection file format written back (sorted ids).
 std::string selection_json(const RegionSets& sets);
 

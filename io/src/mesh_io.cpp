@@ -1,5 +1,10 @@
 #include "uvbrush/io/mesh_io.h"
 
+#include <fcntl.h>
+#include <sys/random.h>
+
+#include <cerrno>
+
 #include <assimp/Importer.hpp>
 #include <assimp/postprocess.h>
 #include <assimp/scene.h>
@@ -743,10 +748,32 @@ void require_output_folder(const std::string& path) {
 void write_file_atomic(const std::string& path, const std::string& content) {
   namespace fs = std::filesystem;
   require_output_folder(path);
-  const fs::path target(path);
-  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
   std::error_code ec;
-  const fs::path tmp = dir / ("." + target.filename().string() + ".tmp." + std::to_string(::getpid()));
+  // A symlinked output writes its target (atomically, beside the target); anything that exists and
+  // is not a regular file (a device, a FIFO, a socket) is refused rather than replaced.
+  fs::path target(path);
+  if (fs::is_symlink(fs::symlink_status(target, ec))) {
+    const fs::path resolved = fs::weakly_canonical(target, ec);
+    if (ec) throw IoError(path + ": cannot resolve the symbolic link");
+    target = resolved;
+    require_output_folder(target.string());
+  }
+  const fs::file_status st = fs::status(target, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) throw IoError(path + ": not a regular file (refusing to replace it)");
+  const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
+  // The temporary name is unpredictable and created exclusively, never through a planted link.
+  int fd = -1;
+  fs::path tmp;
+  for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
+    unsigned char r[8];
+    if (::getrandom(r, sizeof r, 0) != static_cast<ssize_t>(sizeof r)) throw IoError(path + ": no random bytes for a temporary name");
+    char hex[17];
+    for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", r[i]);
+    tmp = dir / ("." + target.filename().string() + ".tmp." + hex);
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    if (fd < 0 && errno != EEXIST) throw IoError(path + ": cannot create " + tmp.string() + " (" + std::strerror(errno) + ")");
+  }
+  if (fd < 0) throw IoError(path + ": cannot create a temporary file beside it");
   const std::string tmp_s = tmp.string();
   if (tmp_s.size() < sizeof g_tmp_path) {
     g_tmp_active = 0;
@@ -756,15 +783,22 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   struct Clear {
     ~Clear() { g_tmp_active = 0; }
   } clear;
-  {
-    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
-    if (!out) throw IoError(path + ": cannot create " + tmp.string());
-    out.write(content.data(), static_cast<std::streamsize>(content.size()));
-    out.flush();
-    if (!out) {
+  const char* p = content.data();
+  std::size_t left = content.size();
+  while (left > 0) {
+    const ssize_t n = ::write(fd, p, left);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) {
+      ::close(fd);
       fs::remove(tmp, ec);
       throw IoError(path + ": write failed (disk full?)");
     }
+    p += n;
+    left -= static_cast<std::size_t>(n);
+  }
+  if (::close(fd) != 0) {
+    fs::remove(tmp, ec);
+    throw IoError(path + ": write failed (disk full?)");
   }
   fs::rename(tmp, target, ec);
   if (ec) {

@@ -66,6 +66,29 @@ class Server : public httplib::Server {
   void raise_backlog(int n) { ::listen(svr_sock_.load(), n); }
 };
 
+// What a page of another site could do to a server on this machine (README "Threat model"):
+// DNS rebinding (a foreign Host), cross-origin writes (a foreign Origin or Sec-Fetch-Site), and
+// "simple" cross-origin POSTs that skip the CORS preflight (JSON as text/plain). Empty = allowed.
+std::string refuse_foreign(const httplib::Request& req, const std::string& bound_host, int port) {
+  const std::string p = std::to_string(port);
+  const std::string host = req.get_header_value("Host");
+  const bool host_ok = host == "127.0.0.1:" + p || host == "localhost:" + p || host == "[::1]:" + p ||
+                       host == bound_host + ":" + p || host == "[" + bound_host + "]:" + p;
+  if (!host_ok) return "Host '" + host + "' is not this server (only 127.0.0.1:" + p + " or localhost:" + p + ")";
+  if (req.method == "GET" || req.method == "HEAD") return "";
+  if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + host)
+    return "cross-origin request from '" + req.get_header_value("Origin") + "' refused";
+  if (req.has_header("Sec-Fetch-Site")) {
+    const std::string site = req.get_header_value("Sec-Fetch-Site");
+    if (site != "same-origin" && site != "none") return "cross-site request refused (Sec-Fetch-Site: " + site + ")";
+  }
+  if (!req.body.empty() && req.path != "/api/load") {
+    const std::string type = req.get_header_value("Content-Type");
+    if (type.rfind("application/json", 0) != 0) return "Content-Type must be application/json, got '" + type + "'";
+  }
+  return "";
+}
+
 }  // namespace
 
 void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
@@ -81,7 +104,14 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   svr.set_keep_alive_timeout(5);
   svr.set_keep_alive_max_count(1000);
 
-  auto to_api = [&api](const httplib::Request& req, httplib::Response& res) {
+  int port = http.port;  // the bound port, known before the first request
+  auto to_api = [&api, &port, &http](const httplib::Request& req, httplib::Response& res) {
+    if (const std::string why = refuse_foreign(req, http.host, port); !why.empty()) {
+      const bool host = why.rfind("Host", 0) == 0, type = why.rfind("Content-Type", 0) == 0;
+      res.status = host ? 421 : type ? 415 : 403;
+      res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
+      return;
+    }
     ApiRequest a;
     a.method = req.method;
     a.path = req.path;
@@ -133,7 +163,6 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     res.set_content(nlohmann::json{{"error", msg}}.dump(), "application/json");
   });
 
-  int port = http.port;
   if (port == 0) {
     port = svr.bind_to_any_port(http.host);
     if (port < 0) throw IoError("cannot bind " + http.host + " to any port");

@@ -3,7 +3,10 @@
 #include <algorithm>
 #include <cmath>
 #include <mutex>
-#include <random>
+#include <cerrno>
+#include <cstdio>
+
+#include <sys/random.h>
 
 #include "uvbrush/io/json.h"
 #include "uvbrush/io/mesh_io.h"
@@ -93,12 +96,18 @@ int get_int(const json& j, const char* key, int def, int lo, int hi) {
 }
 
 std::string random_id() {
-  static std::mutex m;
-  static std::mt19937_64 rng(std::random_device{}());
-  std::lock_guard lock(m);
+  // The id is a tab's only credential: 128 bits from the OS CSPRNG (getrandom), never a seeded
+  // PRNG whose state observed ids would give away.
+  unsigned char r[16];
+  std::size_t got = 0;
+  while (got < sizeof r) {
+    const ssize_t n = ::getrandom(r + got, sizeof r - got, 0);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) throw std::runtime_error("no random bytes from the OS for a session id");
+    got += static_cast<std::size_t>(n);
+  }
   char buf[33];
-  std::snprintf(buf, sizeof buf, "%016llx%016llx", static_cast<unsigned long long>(rng()),
-                static_cast<unsigned long long>(rng()));
+  for (int i = 0; i < 16; ++i) std::snprintf(buf + 2 * i, 3, "%02x", r[i]);
   return buf;
 }
 

@@ -1,6 +1,9 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <sys/stat.h>
+#include <unistd.h>
+
 #include <filesystem>
 #include <fstream>
 #include <cstring>
@@ -293,6 +296,47 @@ TEST(FuzzRegressions, AssimpContainerChecksRejectHostileFiles) {
   const std::uint32_t n = 1000;
   std::memcpy(&stl[80], &n, 4);
   EXPECT_THROW(io::parse_with_assimp(stl, "stl"), IoError);
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 19, items 6 and 7: writes never follow a planted link, never replace what is not a regular
+// file, and a symlinked output writes its target.
+TEST(Io, AtomicWritesRefuseDevicesAndFollowOnlyTheOutputsOwnLink) {
+  namespace fs = std::filesystem;
+  const std::string dir = test::temp_dir("atomic");
+  // A FIFO (a device would do the same) is refused, not replaced by a regular file.
+  const std::string fifo = dir + "/pipe";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  EXPECT_THAT([&] { io::write_file_atomic(fifo, "x"); },
+              testing::ThrowsMessage<IoError>(testing::HasSubstr("not a regular file")));
+  EXPECT_TRUE(fs::is_fifo(fifo));
+  // The output's own symlink: its target gets the content, the link stays a link.
+  const std::string target = dir + "/target.txt", link = dir + "/link.txt";
+  std::ofstream(target) << "old";
+  fs::create_symlink(target, link);
+  io::write_file_atomic(link, "new");
+  EXPECT_TRUE(fs::is_symlink(link));
+  std::ifstream in(target);
+  std::string got((std::istreambuf_iterator<char>(in)), {});
+  EXPECT_EQ(got, "new");
+  // A link planted where the old scheme put its temporary file (.NAME.tmp.PID) is never followed.
+  const std::string victim = dir + "/victim.txt";
+  std::ofstream(victim) << "precious";
+  fs::create_symlink(victim, dir + "/.out.obj.tmp." + std::to_string(::getpid()));
+  io::write_file_atomic(dir + "/out.obj", "data");
+  std::ifstream v(victim);
+  std::string kept((std::istreambuf_iterator<char>(v)), {});
+  EXPECT_EQ(kept, "precious");
+  // No temporary file is left behind.
+  int tmp_files = 0;
+  for (const auto& e : fs::directory_iterator(dir))
+    tmp_files += e.path().filename().string().find(".tmp.") != std::string::npos && !fs::is_symlink(e.symlink_status());
+  EXPECT_EQ(tmp_files, 0);
 }
 
 }  // namespace

@@ -9,6 +9,7 @@
 #include <atomic>
 #include <chrono>
 #include <future>
+#include <set>
 #include <thread>
 
 #include <nlohmann/json.hpp>
@@ -389,3 +390,46 @@ TEST(Server, BoundedLoadTestHasNoServerErrors) {
   const json h = body_json(c.Get("/api/health"));
   EXPECT_EQ(h["sessions"], 0);
 }
+
+namespace {
+
+// Issue 19, items 2 and 3: a page of another site cannot drive the server on this machine.
+TEST(Server, RefusesForeignPagesAndDnsRebinding) {
+  RunningServer srv;
+  auto c = srv.client();
+  // DNS rebinding: a foreign Host never reaches the API (the mesh named on the command line).
+  auto r = c.Get("/api/health", {{"Host", "attacker.example"}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 421) << r->body;
+  r = c.Get("/api/health");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  // Cross-origin writes: a foreign Origin or Sec-Fetch-Site, and JSON sent as text/plain.
+  r = c.Post("/api/session", {{"Origin", "http://evil.example"}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << r->body;
+  r = c.Post("/api/session", {{"Sec-Fetch-Site", "cross-site"}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << r->body;
+  EXPECT_EQ(body_json(c.Get("/api/health"))["sessions"], 0) << "the refused requests made no session";
+  const std::string s = new_session(c);
+  r = c.Post(("/api/generate?session=" + s).c_str(), R"({"n": 3})", "text/plain");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 415) << r->body;
+  // The same-origin page works: its Origin is the server's own.
+  r = c.Post(("/api/generate?session=" + s).c_str(), {{"Origin", "http://127.0.0.1:" + std::to_string(srv.port())}},
+             R"({"n": 3})", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  // Session ids: 128 bits of hex, all distinct.
+  std::set<std::string> ids;
+  for (int i = 0; i < 32; ++i) {
+    const std::string id = new_session(c);
+    EXPECT_EQ(id.size(), 32u);
+    EXPECT_EQ(id.find_first_not_of("0123456789abcdef"), std::string::npos) << id;
+    ids.insert(id);
+  }
+  EXPECT_EQ(ids.size(), 32u);
+}
+
+}  // namespace

@@ -54,7 +54,8 @@ export class Api {
   }
 
   private async request(method: string, path: string, body?: BodyInit, withSession = true, params: Record<string, string | number> = {}): Promise<any> {
-    const res = await fetch(withSession ? this.url(path, params) : path, { method, body });
+    const headers: Record<string, string> = typeof body === 'string' ? { 'Content-Type': 'application/json' } : {};
+    const res = await fetch(withSession ? this.url(path, params) : path, { method, body, headers });
     const type = res.headers.get('content-type') ?? '';
     if (!res.ok) {
       let msg = `${res.status} ${res.statusText}`;

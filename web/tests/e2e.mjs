@@ -98,7 +98,7 @@ try {
 
   // A stroke over a crease: two visible faces next to sharp edges, some pixels apart.
   const sharp = await page.evaluate(async () => {
-    const res = await fetch(`/api/sharp?session=${sessionStorage.getItem('uvbrush.session')}`, { method: 'POST', body: '{"angle":30}' });
+    const res = await fetch(`/api/sharp?session=${sessionStorage.getItem('uvbrush.session')}`, { method: 'POST', body: '{"angle":30}', headers: { 'Content-Type': 'application/json' } });
     const ids = (await res.json()).adjust;
     const faces = window.uvbrush.displayFacesOfInput(ids);
     const pts = [];

@@ -16,7 +16,7 @@ namespace uvbrush::cli {
 
 void add_assist_flags(CLI::App* cmd, AssistFlags& f) {
   AssistOptions& o = f.options;
-  cmd->add_option("--solver", f.solver, "descent (keeps R_f) or spring (fast, ignores R_f)");
+  cmd->add_option("--solver", f.solver, "descent or spring (fast); both keep R_f bit-identical");
   cmd->add_option("--strength", o.strength, "multiplies the R_a weight of the thesis's eq. 3.4")->capture_default_str();
   cmd->add_option("--spring-eta", o.spring.eta, "spring exponent: D_ij /= Lw(v_j)^eta")->capture_default_str();
   cmd->add_option("--direction", f.direction, "descent line-search direction: gradient (default) or random (the thesis's)");

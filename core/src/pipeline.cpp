@@ -285,6 +285,17 @@ ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* war
   return r;
 }
 
+std::vector<int> fixed_wedges(const TriMesh& disk, const std::vector<Region>& labels) {
+  std::vector<char> on(static_cast<size_t>(disk.n_vertices()), 0);
+  for (int f = 0; f < disk.n_faces(); ++f)
+    if (labels[static_cast<size_t>(f)] == Region::Fixed)
+      for (int k = 0; k < 3; ++k) on[static_cast<size_t>(disk.F(f, k))] = 1;
+  std::vector<int> out;
+  for (int w = 0; w < disk.n_vertices(); ++w)
+    if (on[static_cast<size_t>(w)]) out.push_back(w);
+  return out;
+}
+
 AssistSolver parse_assist_solver(const std::string& s) {
   if (s == "descent") return AssistSolver::Descent;
   if (s == "spring") return AssistSolver::Spring;
@@ -308,11 +319,21 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     uv = d.uv;
     r.iterations = d.sweeps;
   } else {
-    if (std::count(labels.begin(), labels.end(), Region::Fixed) > 0)
-      r.warnings.push_back(kSpringIgnoresFixed);
-    SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring);
-    uv = spring.run(w);
-    r.iterations = spring.last_iterations();
+    // R_f's wedges are constrained like the boundary (ALGORITHMS.md 17.6), so they stay
+    // bit-identical; should the constraint fold a triangle, the descent (which keeps R_f by never
+    // moving it) serves instead, and the result says so.
+    const std::vector<int> fixed = fixed_wedges(disk, labels);
+    try {
+      SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring, fixed);
+      uv = spring.run(w);
+      r.iterations = spring.last_iterations();
+    } catch (const SolverFailure& e) {
+      if (fixed.empty()) throw;
+      r.warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");
+      const DescentResult d = descent_reparameterize(disk, dconn, initial.disk_uv, w, labels, o.descent);
+      uv = d.uv;
+      r.iterations = d.sweeps;
+    }
   }
   r.weighted_after = weighted_stretch(disk, uv, w).mesh;
   r.uv.uv = uv;

@@ -9,6 +9,7 @@
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/selection.h"
+#include "uvbrush/pipeline/project.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/param/stretch.h"
@@ -178,6 +179,39 @@ TEST(AssistCli, BadSelectionsFailWithoutOutput) {
   const auto j = nlohmann::json::parse(out);
   for (const char* k : {"L2_stretch", "flipped", "adjust", "fixed", "max_fixed_uv_change"}) EXPECT_TRUE(j.contains(k)) << k;
   EXPECT_GT(j["adjust"]["density_after"].get<double>(), j["adjust"]["density_before"].get<double>());
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 20 (spring with R_f): the spring re-solve and the live preview keep every R_f wedge
+// bit-identical (constrained like the boundary), flip-free, with no warning.
+TEST(Assist, SpringKeepsTheFixedRegionBitIdentical) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  Project project(in.mesh);
+  const auto p = project.map();
+  const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(in.mesh, conn, 30);
+  s.fixed = faces_in_sphere(in.mesh, Eigen::Vector3d(2.6, 15, -0.9), 1.5);
+  const std::vector<Region> labels = project.map_labels(s);
+  for (bool preview : {false, true}) {
+    const auto r = preview ? project.preview(s) : project.assist(s, {.solver = AssistSolver::Spring});
+    EXPECT_EQ(r->fixed.max_uv_change, 0.0) << preview;
+    EXPECT_EQ(r->metrics.flipped, 0) << preview;
+    EXPECT_TRUE(r->warnings.empty()) << preview << ": " << (r->warnings.empty() ? "" : r->warnings[0]);
+    EXPECT_GT(r->adjust.density_after, 1.4 * r->adjust.density_before) << preview;
+    for (int f = 0; f < p->mesh.n_faces(); ++f)
+      if (labels[f] == Region::Fixed) {
+        for (int k = 0; k < 3; ++k) ASSERT_TRUE(r->uv.uv.row(p->uv.F_uv(f, k)) == p->uv.uv.row(p->uv.F_uv(f, k)));
+      }
+  }
+  // A stroke that drops R_f re-analyses the preview's system: the same map as the spring without R_f.
+  const auto free_preview = project.preview({s.adjust, {}});
+  EXPECT_GT(free_preview->adjust.density_after, 2.0);
 }
 
 }  // namespace

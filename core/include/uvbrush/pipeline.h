@@ -79,9 +79,8 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {}, 
 /// Throws InvalidInput when the chart is not one square disk or has flipped triangles.
 ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning = nullptr);
 
-/// The warning of a spring re-solve given R_f faces (it treats them as unselected).
-inline constexpr const char* kSpringIgnoresFixed =
-    "the spring solver cannot keep R_f fixed; the fixed faces are treated as unselected";
+/// The wedges of a disk's R_f faces (`labels` per face): what both solvers keep fixed.
+std::vector<int> fixed_wedges(const TriMesh& disk, const std::vector<Region>& labels);
 
 /// Which re-parameterization of the seed thesis to run.
 enum class AssistSolver { Descent, Spring };
@@ -108,7 +107,8 @@ struct AssistResult {
 
 /// Re-parameterizes `initial` so that R_a gets more samples (seed thesis 3.4-3.6). `labels` has
 /// one entry per face of initial.mesh; `n_input_vertices` is |V| of the input mesh for eq. 3.4.
-/// The spring solver ignores R_f (with a warning); an empty R_a returns the initial map.
+/// Both solvers keep every R_f wedge bit-identical (the spring constrains them; if that folds a
+/// triangle the descent is used, with a warning); an empty R_a returns the initial map.
 AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
                     const AssistOptions& options = {});
 

@@ -228,31 +228,51 @@ struct SpringReparameterizer::Impl {
   Eigen::VectorXd D0, D;
   Eigen::MatrixX2d U0, boundary;
   SpringOptions options;
-  int iterations = 0;
-  Impl(const TriMesh& d, const Connectivity& c, const std::vector<int>& loop, LuBackend b)
-      : disk(&d), conn(&c), solver(d, c, loop, b) {}
+  std::vector<int> dirichlet;  // boundary loop, then the fixed wedges (rows of `boundary`)
+  int iterations = 0, shortened_steps = 0;
+  Impl(const TriMesh& d, const Connectivity& c, std::vector<int> fixed_set, LuBackend b)
+      : disk(&d), conn(&c), solver(d, c, fixed_set, b), dirichlet(std::move(fixed_set)) {}
 };
+
+namespace {
+
+// The boundary loop, then every fixed wedge not on it: the solver's constrained vertices.
+std::vector<int> constrained_wedges(const std::vector<int>& loop, const std::vector<int>& fixed, int n_wedges) {
+  std::vector<char> on(static_cast<size_t>(n_wedges), 0);
+  std::vector<int> out = loop;
+  for (int w : loop) on[static_cast<size_t>(w)] = 1;
+  for (int w : fixed) {
+    require(w >= 0 && w < n_wedges, "SpringReparameterizer", "fixed wedge out of range");
+    if (!on[static_cast<size_t>(w)]) on[static_cast<size_t>(w)] = 1, out.push_back(w);
+  }
+  return out;
+}
+
+}  // namespace
 
 SpringReparameterizer::SpringReparameterizer(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
                                              const Eigen::VectorXd& weights, const Eigen::MatrixX2d& uv,
-                                             const SpringOptions& options)
-    : impl_(std::make_unique<Impl>(disk, conn, loop, options.backend)) {
+                                             const SpringOptions& options, const std::vector<int>& fixed)
+    : impl_(std::make_unique<Impl>(disk, conn, constrained_wedges(loop, fixed, disk.n_vertices()), options.backend)) {
   require(weights.size() == conn.n_halfedges(), "SpringReparameterizer", "need one weight per half-edge");
   require(uv.rows() == disk.n_vertices(), "SpringReparameterizer", "need one UV per disk vertex");
   impl_->D0 = weights;
   impl_->U0 = uv;
   impl_->options = options;
-  impl_->boundary.resize(static_cast<Eigen::Index>(loop.size()), 2);
-  for (size_t i = 0; i < loop.size(); ++i) impl_->boundary.row(static_cast<Eigen::Index>(i)) = uv.row(loop[i]);
+  const std::vector<int>& dirichlet = impl_->dirichlet;
+  impl_->boundary.resize(static_cast<Eigen::Index>(dirichlet.size()), 2);
+  for (size_t i = 0; i < dirichlet.size(); ++i) impl_->boundary.row(static_cast<Eigen::Index>(i)) = uv.row(dirichlet[i]);
 }
 SpringReparameterizer::~SpringReparameterizer() = default;
 SpringReparameterizer::SpringReparameterizer(SpringReparameterizer&&) noexcept = default;
 SpringReparameterizer& SpringReparameterizer::operator=(SpringReparameterizer&&) noexcept = default;
 int SpringReparameterizer::last_iterations() const { return impl_->iterations; }
+int SpringReparameterizer::last_shortened_steps() const { return impl_->shortened_steps; }
 
 Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
   Impl& m = *impl_;
   m.iterations = 0;
+  m.shortened_steps = 0;
   if ((w.array() == 1.0).all()) return m.U0;  // empty R_a: continuing Yoshizawa would undo its stop
   Eigen::MatrixX2d U = m.U0;
   const int K = m.options.max_iterations;
@@ -271,8 +291,22 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
       }
     });
     Eigen::MatrixX2d U2 = m.solver.solve(trial, m.boundary);
-    if (count_invalid_faces(*m.disk, U2) > 0)
-      throw SolverFailure("spring re-solve: a flipped triangle after a solve with positive weights");
+    const int shortened_before = m.shortened_steps;
+    if (const int bad = count_invalid_faces(*m.disk, U2); bad > 0) {
+      // Constrained R_f wedges (not a convex boundary) can fold a triangle next to R_f: take the
+      // longest step towards the solve that keeps every triangle (the current map is valid, and
+      // both keep R_f and the boundary exactly), halving down to 1/1024 of it.
+      bool found = false;
+      for (double t = 0.5; t >= 1.0 / 1024 && !found; t *= 0.5) {
+        Eigen::MatrixX2d Ub = U + t * (U2 - U);
+        for (Eigen::Index i = 0; i < m.boundary.rows(); ++i) Ub.row(m.dirichlet[static_cast<size_t>(i)]) = U.row(m.dirichlet[static_cast<size_t>(i)]);
+        if (count_invalid_faces(*m.disk, Ub) == 0) U2 = std::move(Ub), found = true;
+      }
+      if (!found)
+        throw SolverFailure("spring re-solve: " + std::to_string(bad) +
+                            " flipped triangle(s): the fixed region's constraints fold the map");
+      ++m.shortened_steps;
+    }
     if (K == 1) {  // one step (the live preview) is always taken: no need to measure it
       U = std::move(U2);
       m.iterations = k;
@@ -280,7 +314,8 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
     }
     WeightedStretch next = weighted_stretch(*m.disk, U2, w);
     if (k > 1 && !(next.mesh < current.mesh)) break;  // a rise: keep the previous map
-    const bool small_gain = !(next.mesh < current.mesh * (1 - m.options.relative_tolerance));
+    // A shortened step is no sign of convergence: the next solve starts from a better map.
+    const bool small_gain = !(next.mesh < current.mesh * (1 - m.options.relative_tolerance)) && shortened_before == m.shortened_steps;
     U = std::move(U2), current = std::move(next), m.D = trial;
     m.iterations = k;
     if (small_gain) break;  // the next round would not pay (measured), so it is not solved

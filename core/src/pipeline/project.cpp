@@ -128,6 +128,7 @@ struct Project::Impl {
   std::shared_ptr<PreparedConvexMap> cut_solver;  // the cut's analysed system, until a map used it
   std::unique_ptr<Connectivity> preview_conn;
   std::unique_ptr<SpringReparameterizer> preview_spring;
+  std::vector<int> preview_fixed;  // the R_f wedges preview_spring constrains
   bool weights_recovered = true;
 
   mutable std::mutex mutex;  // guards the published results below
@@ -142,6 +143,15 @@ struct Project::Impl {
     assisted.clear();
     remeshes.clear();
     warnings = std::move(w);
+  }
+  // One re-solve per stroke: the first step of eq. 3.6 gives most of the density (fandisk creases:
+  // 2.35 of the converged 2.68) at a third of the cost; the spring solver of assist() iterates.
+  void make_preview_spring(const ParamResult& init, std::vector<int> fixed) {
+    SpringOptions so;
+    so.max_iterations = 1;
+    preview_spring = std::make_unique<SpringReparameterizer>(init.disk.mesh, *preview_conn, init.disk.loop, init.weights,
+                                                             init.disk_uv, so, fixed);
+    preview_fixed = std::move(fixed);
   }
   std::shared_ptr<const ParamResult> require_initial() const {
     std::lock_guard lock(mutex);
@@ -303,13 +313,8 @@ void Project::prepare_preview() {
   const auto init = impl_->initial_with_weights();
   if (impl_->preview_spring) return;
   require(init->metrics.flipped == 0, "preview", "the initial map has flipped triangles");
-  // One re-solve per stroke: the first step of eq. 3.6 gives most of the density (fandisk creases:
-  // 2.35 of the converged 2.68) at a third of the cost; the spring solver of assist() iterates.
-  SpringOptions so;
-  so.max_iterations = 1;
   impl_->preview_conn = std::make_unique<Connectivity>(init->disk.mesh.F, init->disk.mesh.n_vertices());
-  impl_->preview_spring = std::make_unique<SpringReparameterizer>(init->disk.mesh, *impl_->preview_conn, init->disk.loop,
-                                                                  init->weights, init->disk_uv, so);
+  impl_->make_preview_spring(*init, {});
 }
 
 std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, double strength) {
@@ -320,14 +325,25 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
   const std::vector<Region> labels = map_labels(sets);
   const TriMesh& m = init->mesh;
   const Connectivity conn(m.F, m.n_vertices());
+  // R_f is constrained: a stroke that changes R_f re-analyses the system, an R_a stroke does not.
+  std::vector<int> fixed = fixed_wedges(init->disk.mesh, labels);
+  if (fixed != impl_->preview_fixed) impl_->make_preview_spring(*init, std::move(fixed));
   auto r = std::make_shared<AssistResult>();
-  r->uv.uv = impl_->preview_spring->run(face_weights(m, conn, labels, strength, mesh().n_vertices()));
+  const Eigen::VectorXd w = face_weights(m, conn, labels, strength, mesh().n_vertices());
+  try {
+    r->uv.uv = impl_->preview_spring->run(w);
+    r->iterations = impl_->preview_spring->last_iterations();
+  } catch (const SolverFailure& e) {
+    if (impl_->preview_fixed.empty()) throw;
+    r->warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");
+    const DescentResult d = descent_reparameterize(init->disk.mesh, *impl_->preview_conn, init->disk_uv, w, labels);
+    r->uv.uv = d.uv;
+    r->iterations = d.sweeps;
+  }
   r->uv.F_uv = init->uv.F_uv;
-  r->iterations = impl_->preview_spring->last_iterations();
   r->metrics = uv_metrics(m, r->uv);
   r->adjust = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Adjust);
   r->fixed = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Fixed);
-  if (r->fixed.faces > 0) r->warnings.push_back(kSpringIgnoresFixed);
   r->time_ms = ms_since(t0);
   std::lock_guard lock(impl_->mutex);
   impl_->assisted[MapSlot::Preview] = r;

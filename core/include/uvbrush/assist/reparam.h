@@ -74,16 +74,22 @@ struct SpringOptions {
 class SpringReparameterizer {
  public:
   /// `weights` are the initial map's final per-half-edge spring constants (ParamResult::weights)
-  /// and `uv` that map; the boundary is taken from `uv` and never changes.
+  /// and `uv` that map; the boundary is taken from `uv` and never changes, and neither do the
+  /// wedges in `fixed` (R_f: constrained like the boundary, so they stay bit-identical).
   SpringReparameterizer(const TriMesh& disk, const Connectivity& disk_conn, const std::vector<int>& loop,
-                        const Eigen::VectorXd& weights, const Eigen::MatrixX2d& uv, const SpringOptions& options = {});
+                        const Eigen::VectorXd& weights, const Eigen::MatrixX2d& uv, const SpringOptions& options = {},
+                        const std::vector<int>& fixed = {});
   ~SpringReparameterizer();
   SpringReparameterizer(SpringReparameterizer&&) noexcept;
   SpringReparameterizer& operator=(SpringReparameterizer&&) noexcept;
 
-  /// The re-solved map for these face weights (all 1: returns the initial map unchanged).
+  /// The re-solved map for these face weights (all 1: returns the initial map unchanged). A solve
+  /// that folds a triangle (the fixed wedges are no convex boundary) is shortened to the longest
+  /// flip-free step from the current map; SolverFailure if even 1/1024 of it folds.
   Eigen::MatrixX2d run(const Eigen::VectorXd& face_weight);
   int last_iterations() const;
+  /// Steps of the last run() shortened to keep every triangle (the R_f constraints can fold one).
+  int last_shortened_steps() const;
 
  private:
   struct Impl;

@@ -52,27 +52,6 @@ const char* to_string(Method m) {
 
 namespace {
 
-// Splits edge (a, b) at its midpoint: the new vertex is appended; each face on the edge keeps
-// its index for the half at `a` and appends the half at `b` (orientation kept).
-void split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b) {
-  const int v = m.n_vertices();
-  m.V.conservativeResize(v + 1, 3);
-  m.V.row(v) = 0.5 * (m.V.row(a) + m.V.row(b));
-  const int nf = m.n_faces();
-  std::vector<Eigen::Vector3i> added;
-  for (int f = 0; f < nf; ++f)
-    for (int k = 0; k < 3; ++k) {
-      const int x = m.F(f, k), y = m.F(f, (k + 1) % 3), z = m.F(f, (k + 2) % 3);
-      if (!((x == a && y == b) || (x == b && y == a))) continue;
-      m.F.row(f) << x, v, z;
-      added.emplace_back(v, y, z);
-      face_parent.push_back(face_parent[f]);
-      break;
-    }
-  m.F.conservativeResize(nf + static_cast<int>(added.size()), 3);
-  for (size_t i = 0; i < added.size(); ++i) m.F.row(nf + static_cast<int>(i)) = added[i];
-}
-
 // Boundary + interior on a given disk; fills everything but the cut figures.
 void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const BoundaryUv* fixed = nullptr,
               PreparedConvexMap* prepared = nullptr) {
@@ -150,6 +129,27 @@ ParamResult map_existing_disk(const TriMesh& mesh, const Connectivity& conn, con
 
 }  // namespace
 
+// Splits edge (a, b) at its midpoint: the new vertex is appended; each face on the edge keeps
+// its index for the half at `a` and appends the half at `b` (orientation kept).
+void detail::split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b) {
+  const int v = m.n_vertices();
+  m.V.conservativeResize(v + 1, 3);
+  m.V.row(v) = 0.5 * (m.V.row(a) + m.V.row(b));
+  const int nf = m.n_faces();
+  std::vector<Eigen::Vector3i> added;
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int x = m.F(f, k), y = m.F(f, (k + 1) % 3), z = m.F(f, (k + 2) % 3);
+      if (!((x == a && y == b) || (x == b && y == a))) continue;
+      m.F.row(f) << x, v, z;
+      added.emplace_back(v, y, z);
+      face_parent.push_back(face_parent[f]);
+      break;
+    }
+  m.F.conservativeResize(nf + static_cast<int>(added.size()), 3);
+  for (size_t i = 0; i < added.size(); ++i) m.F.row(nf + static_cast<int>(i)) = added[i];
+}
+
 ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   return map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
@@ -223,7 +223,7 @@ ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, con
                              (o.allow_insertion ? " after 4 rounds of vertex insertion" : " and vertex insertion is off"),
                          o.allow_insertion ? Hint::CircleDomain : Hint::AllowInsertion);
     for (auto [a, b] : gi.bad_chords) {
-      split_edge(r.mesh, r.face_parent, a, b);
+      detail::split_edge(r.mesh, r.face_parent, a, b);
       ++r.inserted_vertices;
     }
   }

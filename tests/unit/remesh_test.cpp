@@ -1,6 +1,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <cctype>
 #include <random>
 #include <nlohmann/json.hpp>
 
@@ -12,6 +13,7 @@
 #include "uvbrush/metrics/stretch_metrics.h"
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
+#include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/mesh/validate.h"
@@ -261,6 +263,47 @@ TEST(RunCli, DemoWritesTheReport) {
   EXPECT_TRUE(std::filesystem::exists(dir + "/d/checker_descent.png"));
   EXPECT_GT(j["maps"]["descent"]["adjust"]["density_after"].get<double>(), 2 * j["maps"]["descent"]["adjust"]["density_before"].get<double>());
 }
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 20: `param`'s output read back is always accepted as the init map of the same input,
+// vertex insertion included, with the same face parents (so painted labels land on the same faces).
+class SharedInitMap : public ::testing::TestWithParam<const char*> {};
+
+TEST_P(SharedInitMap, ParamOutputIsAcceptedBackWithItsFaceParents) {
+  UVBRUSH_LOAD_SHARED(in, GetParam());
+  Project a(in.mesh);
+  const auto p = a.map();
+  const io::LoadedMesh back = io::parse_obj(io::obj_text(p->mesh, &p->uv), "param output");
+  ASSERT_TRUE(back.uv.has_value());
+  Project b(in.mesh);
+  const auto q = b.adopt_map(back.mesh, *back.uv);
+  int wrong = 0;
+  for (size_t f = 0; f < p->face_parent.size(); ++f)
+    if (q->face_parent[f] != p->face_parent[f] && wrong++ < 3)
+      ADD_FAILURE() << GetParam() << ": face " << f << " (" << p->mesh.F.row(static_cast<Eigen::Index>(f)) << ") parent "
+                    << q->face_parent[f] << " (" << in.mesh.F.row(q->face_parent[f]) << "), expected " << p->face_parent[f]
+                    << " (" << in.mesh.F.row(p->face_parent[f]) << "); " << p->mesh.n_faces() << " faces, "
+                    << in.mesh.n_vertices() << " input vertices";
+  EXPECT_EQ(wrong, 0) << p->inserted_vertices << " inserted vertices";
+  EXPECT_EQ(q->inserted_vertices, p->inserted_vertices);
+  EXPECT_TRUE(q->uv.uv == p->uv.uv);
+}
+
+INSTANTIATE_TEST_SUITE_P(Meshes, SharedInitMap,
+                         ::testing::Values("bunny.off", "3holes.off", "beetle.off", "cow.off", "fertility.off", "halftunnel.off",
+                                           "rocker-arm.obj", "cheburashka.off", "fandisk.obj", "camelhead.off", "face.obj",
+                                           "decimated-knight.off", "bumpy-cube.obj", "lilium.obj", "sphere.obj", "cube.obj"),
+                         [](const auto& info) {
+                           std::string s = info.param;
+                           s = s.substr(0, s.find_first_of('.'));
+                           for (char& c : s) c = std::isalnum(static_cast<unsigned char>(c)) ? c : '_';
+                           return s;
+                         });
 
 }  // namespace
 }  // namespace uvbrush

@@ -25,6 +25,11 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options, const
 /// The CutOptions parameterize() runs the cut with: options.cut plus the map's stretch settings.
 CutOptions effective_cut_options(const ParamOptions& options);
 
+/// Splits edge (a, b) of `m` at its midpoint (ALGORITHMS.md 3.3 rule R4): the new vertex is
+/// appended; each face on the edge keeps its index for the half at its own first end of the edge
+/// and appends the other half; `face_parent` grows with the appended faces' parents.
+void split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b);
+
 /// chart_from_uv() without recovering the spring constants (weights stay empty).
 ParamResult chart_of_uv(const TriMesh& mesh, const UvMap& uv);
 /// Recovers ParamResult::weights of a chart by Yoshizawa inside its boundary; returns a warning

@@ -5,7 +5,6 @@
 #include <mutex>
 #include <numeric>
 #include <sstream>
-#include <unordered_map>
 
 #include "cut/cut_internal.h"
 #include "uvbrush/errors.h"
@@ -26,29 +25,32 @@ bool same_cut_options(const CutOptions& a, const CutOptions& b) {
          a.stretch.relative_tolerance == b.stretch.relative_tolerance && a.stretch.backend == b.stretch.backend;
 }
 
-// Parents of faces appended by vertex insertion in a map read back from a file: the split face
-// shares an edge with its appended half, so take the parent of an earlier face across an edge.
-std::vector<int> recover_face_parents(const TriMesh& m, int n_known) {
-  std::vector<int> parent(m.n_faces(), -1);
-  std::iota(parent.begin(), parent.begin() + n_known, 0);
-  std::unordered_map<std::uint64_t, std::vector<int>> faces_of_edge;
-  auto key = [](int a, int b) { return std::uint64_t(std::min(a, b)) << 32 | std::uint64_t(std::max(a, b)); };
-  for (int f = 0; f < m.n_faces(); ++f)
-    for (int k = 0; k < 3; ++k) faces_of_edge[key(m.F(f, k), m.F(f, (k + 1) % 3))].push_back(f);
-  for (bool changed = true; changed;) {
-    changed = false;
-    for (int f = n_known; f < m.n_faces(); ++f) {
-      if (parent[f] >= 0) continue;
-      for (int k = 0; k < 3 && parent[f] < 0; ++k)
-        for (int g : faces_of_edge[key(m.F(f, k), m.F(f, (k + 1) % 3))])
-          if (g < f && parent[g] >= 0) {
-            parent[f] = parent[g];
-            changed = true;
-            break;
-          }
-    }
+// Replays the vertex insertion that made `map_mesh` from `input`: each inserted vertex (in order)
+// is the exact midpoint of an edge between two earlier vertices, split as the pipeline splits it.
+// Returns the face parents, or an empty vector when the replay does not give `map_mesh` exactly.
+std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh) {
+  TriMesh cur = input;
+  std::vector<int> parent(input.n_faces());
+  std::iota(parent.begin(), parent.end(), 0);
+  const int nv = input.n_vertices();
+  std::vector<std::vector<int>> ring(map_mesh.n_vertices());
+  for (int f = 0; f < map_mesh.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k)
+      for (int j = 1; j < 3; ++j) ring[map_mesh.F(f, k)].push_back(map_mesh.F(f, (k + j) % 3));
+  for (int v = nv; v < map_mesh.n_vertices(); ++v) {
+    std::vector<int>& r = ring[v];
+    std::sort(r.begin(), r.end());
+    r.erase(std::unique(r.begin(), r.end()), r.end());
+    int a = -1, b = -1;
+    for (size_t i = 0; i < r.size() && a < 0; ++i)
+      for (size_t j = i + 1; j < r.size() && a < 0; ++j)
+        if (r[i] < v && r[j] < v &&
+            Eigen::RowVector3d(0.5 * (map_mesh.V.row(r[i]) + map_mesh.V.row(r[j]))) == map_mesh.V.row(v))
+          a = r[i], b = r[j];
+    if (a < 0) return {};
+    detail::split_edge(cur, parent, a, b);
   }
-  for (int& p : parent) p = std::max(p, 0);
+  if (!(cur.F == map_mesh.F) || !(cur.V == map_mesh.V)) return {};
   return parent;
 }
 
@@ -279,14 +281,21 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
 
 std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, const UvMap& uv) {
   const TriMesh& m = mesh();
-  if (map_mesh.n_vertices() < m.n_vertices() || map_mesh.n_faces() < m.n_faces() ||
-      !(map_mesh.V.topRows(m.n_vertices()) == m.V) || !(map_mesh.F.topRows(m.n_faces()) == m.F))
-    throw InvalidInput("init map: its mesh is not this mesh (the first " + std::to_string(m.n_vertices()) + " vertices and " +
-                       std::to_string(m.n_faces()) + " faces must be equal; it has " + std::to_string(map_mesh.n_vertices()) +
-                       " and " + std::to_string(map_mesh.n_faces()) + ")");
+  const int nv = m.n_vertices(), nf = m.n_faces();
+  auto refuse = [&](const std::string& why) {
+    throw InvalidInput("init map: its mesh is not this mesh or a refinement of it by vertex insertion (" + why + ")");
+  };
+  if (map_mesh.n_vertices() < nv || map_mesh.n_faces() < nf)
+    refuse("it has " + std::to_string(map_mesh.n_vertices()) + " vertices and " + std::to_string(map_mesh.n_faces()) +
+           " faces, this mesh " + std::to_string(nv) + " and " + std::to_string(nf));
+  if (!(map_mesh.V.topRows(nv) == m.V)) refuse("the first " + std::to_string(nv) + " vertices differ");
+  // Vertex insertion (R4 chord splits) appends midpoints of edges: replaying it must give the map's
+  // mesh exactly, and gives the face parents.
+  const std::vector<int> parent = replay_insertion(m, map_mesh);
+  if (parent.empty()) refuse("its faces are not this mesh's split at the midpoints of its appended vertices");
   auto r = std::make_shared<ParamResult>(detail::chart_of_uv(map_mesh, uv));
-  r->face_parent = recover_face_parents(map_mesh, m.n_faces());
-  r->inserted_vertices = map_mesh.n_vertices() - m.n_vertices();
+  r->face_parent = parent;
+  r->inserted_vertices = map_mesh.n_vertices() - nv;
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = false;

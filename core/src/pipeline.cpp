@@ -327,6 +327,9 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring, fixed);
       uv = spring.run(w);
       r.iterations = spring.last_iterations();
+      if (spring.last_shortened_steps() > 0)
+        r.warnings.push_back("R_f's constraints shortened " + std::to_string(spring.last_shortened_steps()) +
+                             " spring step(s) to keep every triangle (less density than without R_f)");
     } catch (const SolverFailure& e) {
       if (fixed.empty()) throw;
       r.warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");

@@ -752,12 +752,13 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   // A symlinked output writes its target (atomically, beside the target); anything that exists and
   // is not a regular file (a device, a FIFO, a socket) is refused rather than replaced.
   fs::path target(path);
-  if (fs::is_symlink(fs::symlink_status(target, ec))) {
-    const fs::path resolved = fs::weakly_canonical(target, ec);
-    if (ec) throw IoError(path + ": cannot resolve the symbolic link");
-    target = resolved;
-    require_output_folder(target.string());
+  for (int hops = 0; fs::is_symlink(fs::symlink_status(target, ec)); ++hops) {
+    if (hops >= 40) throw IoError(path + ": too many levels of symbolic links");
+    const fs::path to = fs::read_symlink(target, ec);
+    if (ec) throw IoError(path + ": cannot read the symbolic link");
+    target = to.is_absolute() ? to : target.parent_path() / to;  // a dangling link: its target is made
   }
+  if (target != fs::path(path)) require_output_folder(target.string());
   const fs::file_status st = fs::status(target, ec);
   if (fs::exists(st) && !fs::is_regular_file(st)) throw IoError(path + ": not a regular file (refusing to replace it)");
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
@@ -770,7 +771,7 @@ void write_file_atomic(const std::string& path, const std::string& content) {
     char hex[17];
     for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", r[i]);
     tmp = dir / ("." + target.filename().string() + ".tmp." + hex);
-    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0644);
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);  // umask applies
     if (fd < 0 && errno != EEXIST) throw IoError(path + ": cannot create " + tmp.string() + " (" + std::strerror(errno) + ")");
   }
   if (fd < 0) throw IoError(path + ": cannot create a temporary file beside it");

@@ -35,10 +35,12 @@ std::shared_ptr<Api::Session> Api::Impl::create_session() {
   std::lock_guard lock(mutex);
   const auto now = Clock::now();
   for (auto it = sessions.begin(); it != sessions.end();) {
-    std::unique_lock sl(it->second->mutex, std::try_to_lock);
-    const bool idle =
-        sl.owns_lock() && it->second->job.state != "running" &&
-        std::chrono::duration<double>(now - it->second->last_used).count() > options.session_idle_s;
+    bool idle = false;
+    {
+      std::unique_lock sl(it->second->mutex, std::try_to_lock);
+      idle = sl.owns_lock() && it->second->job.state != "running" &&
+             std::chrono::duration<double>(now - it->second->last_used).count() > options.session_idle_s;
+    }  // unlocked before the erase may free the session and its mutex
     it = idle ? sessions.erase(it) : std::next(it);
   }
   if (static_cast<int>(sessions.size()) >= options.max_sessions) {

@@ -3,6 +3,7 @@
 #include <httplib.h>
 #include <sys/socket.h>
 
+#include <cctype>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -71,12 +72,19 @@ class Server : public httplib::Server {
 // "simple" cross-origin POSTs that skip the CORS preflight (JSON as text/plain). Empty = allowed.
 std::string refuse_foreign(const httplib::Request& req, const std::string& bound_host, int port) {
   const std::string p = std::to_string(port);
-  const std::string host = req.get_header_value("Host");
-  const bool host_ok = host == "127.0.0.1:" + p || host == "localhost:" + p || host == "[::1]:" + p ||
-                       host == bound_host + ":" + p || host == "[" + bound_host + "]:" + p;
-  if (!host_ok) return "Host '" + host + "' is not this server (only 127.0.0.1:" + p + " or localhost:" + p + ")";
+  std::string host = req.get_header_value("Host");
+  for (char& c : host) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  // A loopback server answers only to loopback names (DNS rebinding); one bound for remote use
+  // (--allow-remote) is reached by whatever name the network gives it, so only Origin is checked.
+  if (is_loopback(bound_host)) {
+    bool host_ok = false;
+    for (const std::string& name : {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), bound_host})
+      host_ok = host_ok || host == name + ":" + p || (port == 80 && host == name);
+    if (!host_ok) return "Host '" + host + "' is not this server (only 127.0.0.1:" + p + " or localhost:" + p + ")";
+  }
   if (req.method == "GET" || req.method == "HEAD") return "";
-  if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + host)
+  if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + host &&
+      req.get_header_value("Origin") != "http://" + req.get_header_value("Host"))
     return "cross-origin request from '" + req.get_header_value("Origin") + "' refused";
   if (req.has_header("Sec-Fetch-Site")) {
     const std::string site = req.get_header_value("Sec-Fetch-Site");

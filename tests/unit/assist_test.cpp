@@ -202,7 +202,7 @@ TEST(Assist, SpringKeepsTheFixedRegionBitIdentical) {
     const auto r = preview ? project.preview(s) : project.assist(s, {.solver = AssistSolver::Spring});
     EXPECT_EQ(r->fixed.max_uv_change, 0.0) << preview;
     EXPECT_EQ(r->metrics.flipped, 0) << preview;
-    EXPECT_TRUE(r->warnings.empty()) << preview << ": " << (r->warnings.empty() ? "" : r->warnings[0]);
+    for (const std::string& w : r->warnings) EXPECT_THAT(w, testing::HasSubstr("shortened")) << preview;  // said, not silent
     EXPECT_GT(r->adjust.density_after, 1.4 * r->adjust.density_before) << preview;
     for (int f = 0; f < p->mesh.n_faces(); ++f)
       if (labels[f] == Region::Fixed) {

@@ -324,6 +324,12 @@ TEST(Io, AtomicWritesRefuseDevicesAndFollowOnlyTheOutputsOwnLink) {
   std::ifstream in(target);
   std::string got((std::istreambuf_iterator<char>(in)), {});
   EXPECT_EQ(got, "new");
+  // A dangling link: its target is created, the link stays.
+  const std::string dangling = dir + "/dangling.txt";
+  fs::create_symlink("made.txt", dangling);
+  io::write_file_atomic(dangling, "made");
+  EXPECT_TRUE(fs::is_symlink(dangling));
+  EXPECT_TRUE(fs::is_regular_file(dir + "/made.txt"));
   // A link planted where the old scheme put its temporary file (.NAME.tmp.PID) is never followed.
   const std::string victim = dir + "/victim.txt";
   std::ofstream(victim) << "precious";

@@ -41,11 +41,19 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
     std::vector<int>& r = ring[v];
     std::sort(r.begin(), r.end());
     r.erase(std::unique(r.begin(), r.end()), r.end());
+    // The split edge: two earlier vertices with exactly v's position as their midpoint that are
+    // an edge of the mesh so far (a parallelogram's two diagonals share their midpoint).
+    auto is_edge = [&](int x, int y) {
+      for (int f = 0; f < cur.n_faces(); ++f)
+        for (int k = 0; k < 3; ++k)
+          if ((cur.F(f, k) == x && cur.F(f, (k + 1) % 3) == y) || (cur.F(f, k) == y && cur.F(f, (k + 1) % 3) == x)) return true;
+      return false;
+    };
     int a = -1, b = -1;
     for (size_t i = 0; i < r.size() && a < 0; ++i)
       for (size_t j = i + 1; j < r.size() && a < 0; ++j)
         if (r[i] < v && r[j] < v &&
-            Eigen::RowVector3d(0.5 * (map_mesh.V.row(r[i]) + map_mesh.V.row(r[j]))) == map_mesh.V.row(v))
+            Eigen::RowVector3d(0.5 * (map_mesh.V.row(r[i]) + map_mesh.V.row(r[j]))) == map_mesh.V.row(v) && is_edge(r[i], r[j]))
           a = r[i], b = r[j];
     if (a < 0) return {};
     detail::split_edge(cur, parent, a, b);
@@ -342,6 +350,8 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
   try {
     r->uv.uv = impl_->preview_spring->run(w);
     r->iterations = impl_->preview_spring->last_iterations();
+    if (impl_->preview_spring->last_shortened_steps() > 0)
+      r->warnings.push_back("R_f's constraints shortened the spring step to keep every triangle (less density than without R_f)");
   } catch (const SolverFailure& e) {
     if (impl_->preview_fixed.empty()) throw;
     r->warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");

@@ -22,6 +22,7 @@
 #include <fstream>
 #include <functional>
 #include <sstream>
+#include <string_view>
 #include <unordered_map>
 #include <signal.h>
 #include <unistd.h>
@@ -179,9 +180,51 @@ std::string format_double(double x) {
   return std::string(buf, p);
 }
 
-LoadedMesh parse_obj(const std::string& text, const std::string& name) {
+namespace {
+
+// OBJ statements that carry nothing uvbrush reads (normals, groups, materials, smoothing, free-form
+// geometry, display attributes): skipped. Any other statement is an error naming file:line, so a
+// damaged line (say "f" followed by a NUL) cannot silently leave a hole.
+bool is_known_obj_statement(std::string_view k) {
+  static const char* known[] = {"v",     "vt",      "vn",     "vp",        "f",        "l",         "p",    "o",     "g",
+                                "s",     "mg",      "usemtl", "mtllib",    "usemap",   "maplib",    "lod",  "bevel", "c_interp",
+                                "d_interp", "shadow_obj", "trace_obj", "cstype", "deg", "bmat",  "step", "curv",  "curv2",
+                                "surf",  "parm",    "trim",   "hole",      "scrv",     "sp",        "end",  "con",   "call",
+                                "csh",   "res"};
+  for (const char* x : known)
+    if (k == x) return true;
+  return false;
+}
+
+// Joins "\"-continued lines (legal OBJ) into one, keeping the line count: the backslash and
+// newline become spaces and the newline reappears after the joined line.
+std::string join_continuations(const std::string& text) {
+  if (text.find("\\\n") == std::string::npos && text.find("\\\r\n") == std::string::npos) return text;
+  std::string out;
+  out.reserve(text.size());
+  int pending = 0;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (c == '\\' && i + 1 < text.size() && (text[i + 1] == '\n' || (text[i + 1] == '\r' && i + 2 < text.size() && text[i + 2] == '\n'))) {
+      out += ' ';
+      i += text[i + 1] == '\r' ? 2 : 1;
+      ++pending;
+      continue;
+    }
+    out += c;
+    if (c == '\n')
+      for (; pending > 0; --pending) out += '\n';
+  }
+  return out;
+}
+
+}  // namespace
+
+LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
   LoadedMesh out;
   out.format = "obj";
+  // A UTF-8 byte-order mark is no part of the first statement (it used to swallow the first "v").
+  const std::string text = join_continuations(text_in.compare(0, 3, "\xEF\xBB\xBF") == 0 ? text_in.substr(3) : text_in);
   std::vector<double> pos, tex;
   std::vector<int> tri, tri_uv;
   bool all_uv = true;
@@ -217,7 +260,7 @@ LoadedMesh parse_obj(const std::string& text, const std::string& name) {
       const long nv = static_cast<long>(pos.size() / 3), nt = static_cast<long>(tex.size() / 2);
       while (true) {
         while (q < eol && (*q == ' ' || *q == '\t' || *q == '\r')) ++q;
-        if (q >= eol) break;
+        if (q >= eol || *q == '#') break;  // a trailing comment ends the face
         long idx[3] = {0, 0, 0};
         bool has[3] = {false, false, false};
         for (int slot = 0; slot < 3; ++slot) {
@@ -232,7 +275,7 @@ LoadedMesh parse_obj(const std::string& text, const std::string& name) {
           }
         }
         if (!has[0]) throw err("bad face corner (expected v, v/vt, v//vn or v/vt/vn)");
-        if (q < eol && !(*q == ' ' || *q == '\t' || *q == '\r')) throw err("bad character in face");
+        if (q < eol && !(*q == ' ' || *q == '\t' || *q == '\r' || *q == '#')) throw err("bad character in face");
         auto resolve = [&](long i, long n, const char* what) -> int {
           const long r = i > 0 ? i - 1 : n + i;
           if (i == 0 || r < 0 || r >= n)
@@ -249,6 +292,15 @@ LoadedMesh parse_obj(const std::string& text, const std::string& name) {
       for (size_t k = 1; k + 1 < fv.size(); ++k) {
         tri.insert(tri.end(), {fv[0], fv[k], fv[k + 1]});
         if (uv_here) tri_uv.insert(tri_uv.end(), {ft[0], ft[k], ft[k + 1]});
+      }
+    } else if (q < eol && *q != '#' && *q != '\r') {
+      const char* k = q;
+      while (k < eol && !(*k == ' ' || *k == '\t' || *k == '\r')) ++k;
+      const std::string_view keyword(q, static_cast<size_t>(k - q));
+      if (!is_known_obj_statement(keyword)) {
+        std::string shown;
+        for (char c : keyword.substr(0, 24)) shown += std::isprint(static_cast<unsigned char>(c)) ? c : '?';
+        throw err("unknown statement '" + shown + "' (not OBJ)");
       }
     }
     p = eol + 1;

@@ -347,3 +347,29 @@ TEST(Io, AtomicWritesRefuseDevicesAndFollowOnlyTheOutputsOwnLink) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 19, item 9: no silent corruption in OBJ; legal OBJ accepted.
+TEST(Io, ObjBomCommentsContinuationsAndUnknownStatements) {
+  const std::string tri = "v 0 0 0\nv 1 0 0\nv 0 1 0\n";
+  // A byte-order mark used to swallow the first "v" (every index shifted by one).
+  const io::LoadedMesh bom = io::parse_obj("\xEF\xBB\xBF" + tri + "f 1 2 3\n", "bom.obj");
+  EXPECT_EQ(bom.mesh.n_vertices(), 3);
+  EXPECT_EQ(bom.mesh.V(0, 0), 0.0);
+  EXPECT_EQ(bom.mesh.V(1, 0), 1.0);
+  // A trailing comment on a face line and a '\' continuation are legal OBJ.
+  EXPECT_EQ(io::parse_obj(tri + "f 1 2 3 # the only face\n", "c.obj").mesh.n_faces(), 1);
+  const io::LoadedMesh cont = io::parse_obj("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 \\\n 4 3\ng x\n", "cont.obj");
+  EXPECT_EQ(cont.mesh.n_faces(), 2);
+  // Harmless statements are skipped; anything else is an error naming file:line.
+  EXPECT_EQ(io::parse_obj("mtllib a.mtl\no obj\n" + tri + "vn 0 0 1\ns off\nusemtl m\nf 1//1 2//1 3//1\n", "ok.obj").mesh.n_faces(), 1);
+  EXPECT_THAT([&] { io::parse_obj(tri + "f 1 2 3\nfoo 1 2\n", "bad.obj"); },
+              testing::ThrowsMessage<IoError>(testing::HasSubstr("bad.obj:5: unknown statement 'foo'")));
+  EXPECT_THAT([&] { io::parse_obj(tri + std::string("f\0 1 2 3\n", 9), "nul.obj"); },
+              testing::ThrowsMessage<IoError>(testing::HasSubstr("nul.obj:4: unknown statement")));
+}
+
+}  // namespace
+}  // namespace uvbrush

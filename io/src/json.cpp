@@ -322,6 +322,21 @@ PipelineOptions pipeline_options_from_json(const json& j, PipelineOptions o) {
   return o;
 }
 
+json parse_json_limited(const std::string& text, const std::string& name) {
+  struct TooDeep {};
+  const json::parser_callback_t guard = [](int depth, json::parse_event_t, json&) {
+    if (depth > kMaxJsonDepth) throw TooDeep{};
+    return true;
+  };
+  try {
+    json j = json::parse(text, guard, false);
+    if (j.is_discarded()) throw IoError(name + ": malformed JSON");
+    return j;
+  } catch (const TooDeep&) {
+    throw IoError(name + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+  }
+}
+
 const char* error_type(const std::exception& e) {
   if (dynamic_cast<const InvalidOption*>(&e)) return "usage";
   if (dynamic_cast<const InvalidInput*>(&e)) return "invalid_input";

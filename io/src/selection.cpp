@@ -8,6 +8,7 @@
 #include <sstream>
 
 #include "uvbrush/errors.h"
+#include "uvbrush/io/json.h"
 
 namespace uvbrush::io {
 namespace {
@@ -42,7 +43,10 @@ std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std:
 RegionSets parse_selection_json(const std::string& text, const std::string& name) {
   nlohmann::json j;
   try {
-    j = nlohmann::json::parse(text);
+    j = nlohmann::json::parse(text, [](int depth, nlohmann::json::parse_event_t, nlohmann::json&) {
+      if (depth > kMaxJsonDepth) throw IoError("selection: JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+      return true;
+    });
   } catch (const nlohmann::json::exception& e) {  // parse_error, and out_of_range for 6e6666
     throw IoError(name + ": malformed JSON (" + std::string(e.what()).substr(0, 160) + ")");
   }

@@ -53,8 +53,12 @@ json parse_body(const ApiRequest& req, std::size_t limit) {
     throw HttpError(413, "request body too large (" + std::to_string(req.body.size()) +
                              " bytes, limit " + std::to_string(limit) + ")");
   if (req.body.empty()) return json::object();
-  json j = json::parse(req.body, nullptr, false);
-  if (j.is_discarded()) throw HttpError(400, "malformed JSON body");
+  json j;
+  try {
+    j = io::parse_json_limited(req.body, "request body");
+  } catch (const IoError& e) {
+    throw HttpError(400, std::string(e.what()).find("deeper") != std::string::npos ? e.what() : "malformed JSON body");
+  }
   if (!j.is_object()) throw HttpError(400, "JSON body must be an object");
   return j;
 }

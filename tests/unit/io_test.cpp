@@ -367,6 +367,10 @@ TEST(Io, ObjBomCommentsContinuationsAndUnknownStatements) {
   EXPECT_EQ(io::parse_obj("mtllib a.mtl\no obj\n" + tri + "vn 0 0 1\ns off\nusemtl m\nf 1//1 2//1 3//1\n", "ok.obj").mesh.n_faces(), 1);
   EXPECT_THAT([&] { io::parse_obj(tri + "f 1 2 3\nfoo 1 2\n", "bad.obj"); },
               testing::ThrowsMessage<IoError>(testing::HasSubstr("bad.obj:5: unknown statement 'foo'")));
+  // A selection nested 100,000 levels deep is refused while parsing, before anything recurses on it.
+  const std::string deep = "{\"adjust\": " + std::string(100000, '[') + std::string(100000, ']') + "}";
+  EXPECT_THAT([&] { io::parse_selection_json(deep, "deep.json"); },
+              testing::ThrowsMessage<IoError>(testing::HasSubstr("deeper than 64")));
   EXPECT_THAT([&] { io::parse_obj(tri + std::string("f\0 1 2 3\n", 9), "nul.obj"); },
               testing::ThrowsMessage<IoError>(testing::HasSubstr("nul.obj:4: unknown statement")));
 }

@@ -210,7 +210,7 @@ TEST(Server, RejectsMalformedRequestsWithJsonErrors) {
     std::string deep = std::string(100000, '[') + std::string(100000, ']');
     const auto g = c.Post(("/api/generate" + q).c_str(), R"({"n": 2})", kJson);
     ASSERT_EQ(g->status, 200) << g->body;
-    expect_error(c.Post(("/api/selection" + q).c_str(), "{\"adjust\": " + deep + "}", kJson), 400, "not an integer");
+    expect_error(c.Post(("/api/selection" + q).c_str(), "{\"adjust\": " + deep + "}", kJson), 400, "deeper than 64");
   }
   expect_error(c.Post(("/api/generate" + q).c_str(), "[1,2]", kJson), 400, "must be an object");
   expect_error(c.Post(("/api/generate" + q).c_str(), R"({"shape":"cube","n":"7"})", kJson), 400, "n: must be a number");

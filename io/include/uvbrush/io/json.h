@@ -57,6 +57,12 @@ AssistOptions assist_options_from_json(const nlohmann::json& j, AssistOptions de
 RemeshOptions remesh_options_from_json(const nlohmann::json& j, RemeshOptions defaults = {});
 PipelineOptions pipeline_options_from_json(const nlohmann::json& j, PipelineOptions defaults = {});
 
+/// JSON nesting accepted from users (request bodies, selection files, configs).
+inline constexpr int kMaxJsonDepth = 64;
+/// Parses `text`, refusing nesting deeper than kMaxJsonDepth before it is built (IoError naming
+/// `name`); malformed text is an IoError too.
+nlohmann::json parse_json_limited(const std::string& text, const std::string& name);
+
 /// The error type of an exception as the front ends report it: "usage" (InvalidOption),
 /// "invalid_input", "io_error", "solver_failure", "out_of_memory" or "internal".
 const char* error_type(const std::exception& e);

@@ -70,6 +70,10 @@ Input load_input(const std::string& path);
 /// The same for a mesh already in memory (generated shapes).
 Input prepare_input(io::LoadedMesh loaded);
 
+/// Throws IoError when `output` is one of `inputs` (the same file, through links too) and `force`
+/// is off: `cut X -o X` must not silently overwrite the input.
+void require_not_an_input(const std::string& output, const std::vector<std::string>& inputs, bool force);
+
 /// The CLI's wording of a core error hint: the flag that helps (empty for Hint::None).
 std::string hint_text(Hint h);
 

@@ -2,6 +2,7 @@
 // the documented exit codes. All decisions live in the libraries; this only translates.
 #include <unistd.h>
 
+#include <filesystem>
 #include <iostream>
 
 #include "common.h"
@@ -29,6 +30,14 @@ Input prepare_input(io::LoadedMesh loaded) {
 }
 
 Input load_input(const std::string& path) { return prepare_input(io::load_mesh(path)); }
+
+void require_not_an_input(const std::string& output, const std::vector<std::string>& inputs, bool force) {
+  if (force || output.empty()) return;
+  std::error_code ec;
+  for (const std::string& in : inputs)
+    if (!in.empty() && std::filesystem::equivalent(output, in, ec) && !ec)
+      throw IoError(output + ": is the input " + in + "; refusing to overwrite it (--force overwrites)");
+}
 
 std::string hint_text(Hint h) {
   switch (h) {

@@ -45,7 +45,7 @@ void add_assist(CLI::App& app, Action& action) {
     std::string path, out, init;
     RegionArgs regions;
     AssistFlags flags;
-    bool json = false;
+    bool json = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
@@ -54,11 +54,13 @@ void add_assist(CLI::App& app, Action& action) {
   cmd->add_option("--init", a->init, "start from this map (an OBJ of uvbrush param on the same mesh)");
   add_assist_flags(cmd, a->flags);
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->add_flag("--force", a->force, "overwrite an output that is one of the inputs");
   cmd->callback([&action, a] {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       AssistOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
+      require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels}, a->force);
       const Input input = load_input(a->path);
       Project& project = *input.project;
       const RegionSets sets = a->regions.resolve(project);

@@ -13,7 +13,7 @@ void add_cut(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("cut", "Cut a mesh into one topological disk and write the sliced disk");
   struct Args {
     std::string path, out;
-    bool json = false, augment = false, no_augment = false;
+    bool json = false, augment = false, no_augment = false, force = false;
     CutOptions options;
   };
   auto a = std::make_shared<Args>();
@@ -24,10 +24,12 @@ void add_cut(CLI::App& app, Action& action) {
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->add_flag("--force", a->force, "overwrite an output that is one of the inputs");
   cmd->callback([&action, a] {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       io::require_output_folder(a->out);
+      require_not_an_input(a->out, {a->path}, a->force);
       CutOptions o = a->options;
       if (a->augment) o.augment = 1;
       if (a->no_augment) o.augment = 0;

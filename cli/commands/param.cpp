@@ -73,18 +73,20 @@ void add_param(CLI::App& app, Action& action) {
   struct Args {
     std::string path, out;
     ParamFlags flags;
-    bool json = false;
+    bool json = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
   cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
   add_param_flags(cmd, a->flags);
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->add_flag("--force", a->force, "overwrite an output that is one of the inputs");
   cmd->callback([&action, a] {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       ParamOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
+      require_not_an_input(a->out, {a->path}, a->force);
       Input input = load_input(a->path);
       if (!a->json) o.on_progress = progress_line;
       o.stretch.on_round = [](int round, double l2, bool accepted) {

@@ -14,7 +14,7 @@ void add_remesh(CLI::App& app, Action& action) {
   struct Args {
     std::string path, out, image, raw;
     RemeshOptions options;
-    bool json = false, no_hausdorff = false;
+    bool json = false, no_hausdorff = false, force = false;
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("PARAM", a->path, "OBJ with one square chart (uvbrush param / assist output)")->required();
@@ -25,12 +25,14 @@ void add_remesh(CLI::App& app, Action& action) {
   cmd->add_option("--raw", a->raw, "also write the raw n x n grid mesh (before stitching)");
   cmd->add_flag("--no-hausdorff", a->no_hausdorff, "skip the Metro distance between the map's mesh and the remesh");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
+  cmd->add_flag("--force", a->force, "overwrite an output that is one of the inputs");
   cmd->callback([&action, a] {
     action = [a] {
       RemeshOptions o = a->options;
       if (a->no_hausdorff) o.evaluate = false;
       check_options(o);
       io::require_output_folder(a->out);
+      for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
       const io::LoadedMesh in = io::load_mesh(a->path);
       if (!in.uv) throw InvalidInput(a->path + ": has no UV coordinates on every face");
       Project project(in.mesh);

@@ -101,6 +101,16 @@ TEST(Cli, ParamDefaultsThenRemeshAtAnyGrid) {
   EXPECT_THAT(err, HasSubstr("--domain circle"));
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --eta 7 2>/dev/null"), 2);
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --domain disc 2>/dev/null"), 2);
+  // An output that is the input (also through a link) is refused unless --force (issue 19 item 7).
+  {
+    const std::string before = [&] { std::ifstream f(dir + "/t.obj"); return std::string((std::istreambuf_iterator<char>(f)), {}); }();
+    EXPECT_EQ(test::run(cli() + " cut " + dir + "/t.obj -o " + dir + "/t.obj 2>&1", &err), 4);
+    EXPECT_THAT(err, HasSubstr("refusing to overwrite"));
+    std::filesystem::create_symlink(dir + "/t.obj", dir + "/link.obj");
+    EXPECT_EQ(test::run(cli() + " param " + dir + "/link.obj -o " + dir + "/t.obj 2>/dev/null"), 4);
+    const std::string after = [&] { std::ifstream f(dir + "/t.obj"); return std::string((std::istreambuf_iterator<char>(f)), {}); }();
+    EXPECT_EQ(before, after);
+  }
   // --solver on param is the deprecated spelling of --lu: it still works, with a warning.
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --solver klu 2>&1", &err), 0);
   EXPECT_THAT(err, HasSubstr("deprecated"));

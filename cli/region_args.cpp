@@ -61,16 +61,21 @@ RegionSets RegionArgs::resolve(const Project& project) const {
     add_prepared(s.adjust, sets.adjust);
     add_prepared(s.fixed, sets.fixed);
   }
-  if (adjust_sharp >= 0) add_prepared(faces_at_sharp_edges(mesh, Connectivity(mesh.F, mesh.n_vertices()), adjust_sharp), sets.adjust);
+  if (adjust_sharp >= 0) {
+    const std::vector<int> ids = project.sharp_faces(adjust_sharp);
+    sets.adjust.insert(sets.adjust.end(), ids.begin(), ids.end());
+  }
   for (const std::string& s : adjust_spheres) {
     const Eigen::Vector4d b = parse_sphere(s, "--adjust-sphere");
-    add_prepared(faces_in_sphere(mesh, b.head<3>(), b(3)), sets.adjust);
+    const std::vector<int> ids = project.sphere_faces(b.head<3>(), b(3));
+    sets.adjust.insert(sets.adjust.end(), ids.begin(), ids.end());
   }
   for (const std::string& s : fixed_spheres) {
     const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
-    add_prepared(faces_in_sphere(mesh, b.head<3>(), b(3)), sets.fixed);
+    const std::vector<int> ids = project.sphere_faces(b.head<3>(), b(3));
+    sets.fixed.insert(sets.fixed.end(), ids.begin(), ids.end());
   }
-  if (grow > 0) sets.adjust = project.input_faces_of(grow_faces(mesh, project.prepared_faces_of(sets.adjust), grow));
+  if (grow > 0) sets.adjust = project.grown_faces(sets.adjust, grow);
   return sets;
 }
 

@@ -20,3 +20,9 @@ if(NODE AND TARGET uvbrush_web)
             --meshes ${UVBRUSH_MESH_DIR} --out ${CMAKE_BINARY_DIR}/web-e2e)
   set_tests_properties(web_e2e PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
 endif()
+
+# `cmake --install` into a fresh prefix, then an external CMake project, a pkg-config build and the
+# installed Python module on it (tests/install/external_project.sh).
+add_test(NAME install_external_project
+  COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/external_project.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
+set_tests_properties(install_external_project PROPERTIES TIMEOUT 600)

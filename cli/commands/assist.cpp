@@ -88,10 +88,7 @@ void add_assist(CLI::App& app, Action& action) {
       const auto initial = project.initial();
       io::write_obj(a->out, initial->mesh, &r->uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
-      nlohmann::json j = io::to_json(*r, *initial);
-      j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
-      j["strength"] = o.strength;
-      j["options"] = io::to_json(o);
+      nlohmann::json j = io::to_json(*r, *initial, o);
       j["time_ms"] = total;
       if (a->json) {
         print_json(j);

@@ -7,7 +7,7 @@ namespace uvbrush::cli {
 void add_generate(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("generate", "Write a built-in test shape");
   auto shape = std::make_shared<std::string>();
-  auto n = std::make_shared<int>(30);
+  auto n = std::make_shared<int>(kDefaultShapeResolution);
   auto out = std::make_shared<std::string>();
   cmd->add_option("SHAPE", *shape, "cube, torus, sphere or grid")
       ->required()
@@ -17,10 +17,7 @@ void add_generate(CLI::App& app, Action& action) {
   cmd->add_option("-o,--output", *out, "output OBJ")->required();
   cmd->callback([&action, shape, n, out] {
     action = [shape, n, out] {
-      const TriMesh m = *shape == "cube"    ? generate_cube(*n)
-                        : *shape == "torus" ? generate_torus(*n)
-                        : *shape == "grid"  ? generate_grid(*n)
-                                            : generate_sphere(*n);
+      const TriMesh m = generate_shape(*shape, *n);
       io::write_obj(*out, m);
       std::cerr << "wrote " << *out << ": " << m.n_vertices() << " vertices, " << m.n_faces() << " faces\n";
       return kOk;

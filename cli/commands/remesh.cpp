@@ -39,7 +39,7 @@ void add_remesh(CLI::App& app, Action& action) {
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";
-      io::write_obj(a->out, r->remesh.stitched);
+      io::write_obj(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
       if (!a->raw.empty()) io::write_obj(a->raw, r->remesh.raw);
       if (!a->image.empty()) io::write_geometry_image(a->image, r->remesh.image);
       const nlohmann::json j = io::to_json(*r);

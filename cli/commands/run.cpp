@@ -101,7 +101,7 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
     for (const std::string& w : rm->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
     remeshes.push_back(io::to_json(*rm));
     const std::string label = to_string(rm->slot), tag = label + "_" + std::to_string(rm->n);
-    io::write_obj(a.out + "/remesh_" + tag + ".obj", rm->remesh.stitched);
+    io::write_obj(a.out + "/remesh_" + tag + ".obj", rm->remesh.stitched, &rm->remesh.stitched_uv);
     if (rm->n == n_pics && a.pictures) {
       if (rm->slot == MapSlot::Initial) io::write_geometry_image(a.out + "/geometry_image_initial.png", rm->remesh.image);
       io::write_png(a.out + "/remesh_" + tag + ".png", io::render_mesh(rm->remesh.stitched, {.wireframe = true}, 600, 600));

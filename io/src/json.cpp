@@ -43,6 +43,15 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   return j;
 }
 
+nlohmann::json to_json(const AssistResult& r, const ParamResult& initial, const AssistOptions& o) {
+  nlohmann::json j = to_json(r, initial);
+  j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
+  j["strength"] = o.strength;
+  j["options"] = to_json(o);
+  j["warnings"] = r.warnings;
+  return j;
+}
+
 nlohmann::json to_json(const HausdorffResult& r) {
   return {{"max", r.max},
           {"mean", r.mean},

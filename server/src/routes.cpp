@@ -265,9 +265,7 @@ const std::vector<Route>& route_table() {
          const json body = parse_body(req, api.options.max_json_bytes);
          allow_keys(body, {"angle"});
          const double angle = get_number(body, "angle", 30, 0, 180);
-         const TriMesh& m = s->project->mesh();
-         return json_response({{"adjust", s->project->input_faces_of(faces_at_sharp_edges(
-                                              m, Connectivity(m.F, m.n_vertices()), angle))}});
+         return json_response({{"adjust", s->project->sharp_faces(angle)}});
        }},
       {"GET", "/api/selection", kSession | kModel,
        [](I&, const S& s, const ApiRequest&) {

@@ -127,4 +127,12 @@ TriMesh generate_grid(int n) {
   return to_mesh(V, F);
 }
 
+TriMesh generate_shape(const std::string& shape, int n) {
+  if (shape == "cube") return generate_cube(n);
+  if (shape == "torus") return generate_torus(n);
+  if (shape == "sphere") return generate_sphere(n);
+  if (shape == "grid") return generate_grid(n);
+  throw InvalidInput("generate: unknown shape '" + shape + "' (expected cube, torus, sphere or grid)");
+}
+
 }  // namespace uvbrush

@@ -228,6 +228,18 @@ std::vector<int> Project::input_faces_of(const std::vector<int>& prepared_faces)
   return out;
 }
 
+std::vector<int> Project::sharp_faces(double angle_deg) const {
+  return input_faces_of(faces_at_sharp_edges(mesh(), Connectivity(mesh().F, mesh().n_vertices()), angle_deg));
+}
+
+std::vector<int> Project::sphere_faces(const Eigen::Vector3d& center, double radius) const {
+  return input_faces_of(faces_in_sphere(mesh(), center, radius));
+}
+
+std::vector<int> Project::grown_faces(const std::vector<int>& input_faces, int rings) const {
+  return input_faces_of(grow_faces(mesh(), prepared_faces_of(input_faces), rings));
+}
+
 std::vector<int> Project::prepared_faces_of(const std::vector<int>& input_faces) const {
   check_regions({input_faces, {}});
   std::vector<int> out;

@@ -205,12 +205,14 @@ RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) 
   std::vector<int> rep(static_cast<size_t>(n) * n);
   for (int g = 0; g < n * n; ++g) rep[g] = find(parent, g);
   std::vector<int> new_index(static_cast<size_t>(n) * n, -1);
-  std::vector<Eigen::Vector3i> faces;
+  std::vector<Eigen::Vector3i> faces, grid_corners;  // welded samples; the samples the corners came from
   faces.reserve(out.raw.F.rows());
+  grid_corners.reserve(out.raw.F.rows());
   for (Eigen::Index f = 0; f < out.raw.F.rows(); ++f) {
     const int a = rep[out.raw.F(f, 0)], b = rep[out.raw.F(f, 1)], c = rep[out.raw.F(f, 2)];
     if (a == b || b == c || a == c) { ++out.dropped_faces; continue; }
     faces.emplace_back(a, b, c);
+    grid_corners.emplace_back(out.raw.F.row(f).transpose());
   }
   int nv = 0;
   for (const auto& t : faces)
@@ -222,6 +224,18 @@ RemeshResult remesh_geometry_image(const TriMesh& mesh, const UvMap& uv, int n) 
   out.stitched.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
   for (size_t f = 0; f < faces.size(); ++f)
     out.stitched.F.row(static_cast<Eigen::Index>(f)) << new_index[faces[f](0)], new_index[faces[f](1)], new_index[faces[f](2)];
+  // Grid UVs per corner: a welded seam sample keeps one UV per side of the cut.
+  std::vector<int> uv_index(static_cast<size_t>(n) * n, -1);
+  int nuv = 0;
+  for (const auto& t : grid_corners)
+    for (int k = 0; k < 3; ++k)
+      if (uv_index[t(k)] < 0) uv_index[t(k)] = nuv++;
+  out.stitched_uv.uv.resize(nuv, 2);
+  for (int g = 0; g < n * n; ++g)
+    if (uv_index[g] >= 0) out.stitched_uv.uv.row(uv_index[g]) << double(g % n) / (n - 1), double(g / n) / (n - 1);
+  out.stitched_uv.F_uv.resize(static_cast<Eigen::Index>(grid_corners.size()), 3);
+  for (size_t f = 0; f < grid_corners.size(); ++f)
+    for (int k = 0; k < 3; ++k) out.stitched_uv.F_uv(static_cast<Eigen::Index>(f), k) = uv_index[grid_corners[f](k)];
   (void)is_perimeter;
   return out;
 }

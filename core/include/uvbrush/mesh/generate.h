@@ -2,6 +2,8 @@
 
 #include "uvbrush/mesh/tri_mesh.h"
 
+#include <string>
+
 namespace uvbrush {
 
 /// Axis-aligned cube [-1, 1]^3, each face an n x n grid of quads split into two triangles,
@@ -18,5 +20,10 @@ TriMesh generate_sphere(int n);
 
 /// Planar unit-square grid [0,1]^2 at z = 0 with n x n quads (an open disk).
 TriMesh generate_grid(int n);
+
+/// The built-in shapes by name: "cube", "torus", "sphere" or "grid" (the CLI's `generate`, the
+/// bindings). Throws InvalidInput on another name or a bad n.
+inline constexpr int kDefaultShapeResolution = 30;  ///< the thesis's Cube at n = 30
+TriMesh generate_shape(const std::string& shape, int n = kDefaultShapeResolution);
 
 }  // namespace uvbrush

@@ -96,6 +96,11 @@ class Project {
   /// Input face ids of faces of the repaired mesh, and back (faces dropped by repairs vanish).
   std::vector<int> input_faces_of(const std::vector<int>& prepared_faces) const;
   std::vector<int> prepared_faces_of(const std::vector<int>& input_faces) const;
+  /// Selectors, as input face ids: faces at edges whose normals turn by more than angle_deg;
+  /// faces whose centroid lies in a ball; `input_faces` grown by `rings` rings of neighbours.
+  std::vector<int> sharp_faces(double angle_deg) const;
+  std::vector<int> sphere_faces(const Eigen::Vector3d& center, double radius) const;
+  std::vector<int> grown_faces(const std::vector<int>& input_faces, int rings) const;
   /// Faces of the repaired mesh in each region (a face in both is fixed); *n_both counts those.
   RegionSets prepared_regions(const RegionSets& input_faces, int* n_both = nullptr) const;
   /// One label per face of the initial map's mesh (inserted faces inherit their parent's).

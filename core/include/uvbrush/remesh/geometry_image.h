@@ -21,6 +21,7 @@ struct RemeshResult {
   GeometryImage image;
   TriMesh raw;        ///< n^2 vertices, 2 (n-1)^2 faces (the thesis's counts, Table 4.4)
   TriMesh stitched;   ///< perimeter samples welded with their mates; degenerate faces dropped
+  UvMap stitched_uv;  ///< per-corner grid UVs of `stitched` (i/(n-1), j/(n-1)); seams keep one per side
   int dropped_faces = 0;
   int tips = 0;       ///< degree-1 cut tips handled by the fixed diagonal rules
 };

@@ -26,6 +26,8 @@ nlohmann::json to_json(const RegionReport& r);
 /// JSON of an assisted map (the `uvbrush assist --json` and API contract): the metrics keys plus
 /// iterations, initial, weighted_L2_before/after, adjust, fixed, max_fixed_uv_change, assist_ms.
 nlohmann::json to_json(const AssistResult& r, const ParamResult& initial);
+/// The same plus the solver, strength, options and warnings: the report of `uvbrush assist --json`.
+nlohmann::json to_json(const AssistResult& r, const ParamResult& initial, const AssistOptions& options);
 
 /// JSON of Metro distances: max, mean, rms, a_to_b_*, b_to_a_*, diag, *_pct_diag, samples_*.
 nlohmann::json to_json(const HausdorffResult& r);

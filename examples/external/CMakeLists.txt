@@ -1,0 +1,5 @@
+cmake_minimum_required(VERSION 3.25)
+project(uvbrush_external LANGUAGES CXX)
+find_package(uvbrush 0.1 CONFIG REQUIRED)
+add_executable(assist_ball main.cpp)
+target_link_libraries(assist_ball PRIVATE uvbrush::io)

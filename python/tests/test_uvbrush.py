@@ -1,0 +1,187 @@
+"""The Python module on real meshes: figures equal to the CLI's, xatlas-style outputs, invariants
+(flip-free maps in the unit square, R_f bit-identical, watertight remesh), errors, the GIL."""
+import os
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import uvbrush
+from conftest import run_cli, shared_mesh, signed_areas
+
+
+def test_module_is_the_built_one():
+    assert uvbrush.__version__
+    assert issubclass(uvbrush.InvalidOption, uvbrush.InvalidInput)
+    assert issubclass(uvbrush.InvalidInput, ValueError) and issubclass(uvbrush.InvalidInput, uvbrush.Error)
+    assert issubclass(uvbrush.FileError, OSError) and issubclass(uvbrush.SolverError, RuntimeError)
+
+
+def test_generated_cube_maps_flip_free_into_the_square():
+    V, F = uvbrush.generate("cube", 30)
+    assert V.shape == (5402, 3) and V.dtype == np.float64
+    assert F.shape == (10800, 3) and F.dtype == np.int32 and F.flags["C_CONTIGUOUS"]
+    r = uvbrush.parameterize(V, F)
+    assert r.metrics["flipped"] == 0 and r.metrics["L2_stretch"] < 1.3
+    assert r.cut["was_cut"] and r.cut["cut_edges"] > 0
+    assert r.uv.min() >= 0 and r.uv.max() <= 1
+    assert (signed_areas(r.uv, r.faces) > 0).all()
+    # xatlas-style: output vertex i is input vertex vmapping[i]
+    vm = r.vmapping
+    assert vm.shape == (r.uv.shape[0],) and vm.min() >= 0 and vm.max() < V.shape[0]
+    np.testing.assert_array_equal(r.vertices, V[vm])
+    np.testing.assert_array_equal(vm[r.faces], F[r.face_parent])
+    # the cut duplicates seam vertices: more output vertices than input ones, every input vertex used
+    assert r.uv.shape[0] > V.shape[0] and len(np.unique(vm)) == V.shape[0]
+
+
+def test_save_and_load_round_trip(tmp_path):
+    V, F = uvbrush.generate("torus", 16)
+    r = uvbrush.parameterize(V, F)
+    path = str(tmp_path / "t.obj")
+    uvbrush.save(path, r.vertices, r.faces, uv=r.uv)
+    V2, F2 = uvbrush.load(path)
+    assert F2.shape == r.faces.shape
+    # positions are written with round-trip precision and seam copies are welded back on load
+    assert V2.shape[0] == V.shape[0]
+    np.testing.assert_array_equal(np.unique(V2, axis=0), np.unique(V, axis=0))
+    np.testing.assert_array_equal(V2[F2], r.vertices[r.faces])
+    with pytest.raises(uvbrush.FileError, match="OBJ"):
+        uvbrush.save(str(tmp_path / "t.ply"), V, F)
+    with pytest.raises(uvbrush.InvalidInput, match="uv"):
+        uvbrush.save(path, V, F, uv=np.zeros((3, 2)))
+
+
+def test_fandisk_equals_the_cli(fandisk, tmp_path):
+    path, V, F = fandisk
+    r = uvbrush.parameterize(V, F)
+    cli_param = run_cli("param", path, "-o", str(tmp_path / "p.obj"), "--json")
+    assert abs(r.metrics["L2_stretch"] - cli_param["L2_stretch"]) <= 1e-12
+    assert r.metrics["Linf_stretch"] == pytest.approx(cli_param["Linf_stretch"], abs=1e-12)
+    assert r.cut["cut_edges"] == cli_param["cut_edges"]
+
+    creases = r.project.sharp_faces(30)
+    assert len(creases) == 1426
+    a = uvbrush.assist(V, F, adjust=creases, init=r)
+    cli_assist = run_cli("assist", path, "--adjust-sharp", "30", "-o", str(tmp_path / "a.obj"), "--json")
+    assert abs(a.metrics["L2_stretch"] - cli_assist["L2_stretch"]) <= 1e-12
+    assert abs(a.adjust["density_after"] - cli_assist["adjust"]["density_after"]) <= 1e-12
+    assert a.adjust["density_after"] > 1.5 * a.adjust["density_before"]
+    assert a.metrics["flipped"] == 0 and (signed_areas(a.uv, a.faces) > 0).all()
+    # the assisted map lives on the same output vertices as the initial one
+    np.testing.assert_array_equal(a.faces, r.faces)
+    np.testing.assert_array_equal(a.vmapping, r.vmapping)
+
+
+def test_fixed_region_is_bit_identical_for_both_solvers(fandisk):
+    _, V, F = fandisk
+    p = uvbrush.Project(V, F)
+    r = p.map()
+    adjust = p.sharp_faces(30)
+    fixed = p.sphere_faces([2.6, 15, -0.9], 1.5)
+    assert len(fixed) > 50
+    corners = r.faces[np.isin(r.face_parent, fixed)].ravel()
+    for solver in ("descent", "spring"):
+        a = p.assist(adjust, fixed, solver=solver)
+        assert a.slot == solver and a.fixed["faces"] > 0
+        np.testing.assert_array_equal(a.uv[corners], r.uv[corners])  # bit-identical
+        assert a.metrics["flipped"] == 0
+        assert a.adjust["density_after"] > a.adjust["density_before"]
+
+
+def test_remesh_is_watertight_and_requantized(fandisk):
+    _, V, F = fandisk
+    r = uvbrush.parameterize(V, F)
+    for n in (45, 257):
+        g = uvbrush.remesh(r, n)
+        V2, F2, uv2 = g
+        assert uv2.shape == F2.shape + (2,) and uv2.min() >= 0 and uv2.max() <= 1
+        rep = g.report
+        assert rep["manifold"] and rep["genus"] == 0 and rep["boundary_loops"] == 0 and rep["topology_kept"]
+        assert rep["requantized"] == (n != 257)
+        # closed: every edge in exactly two faces
+        e = np.sort(np.concatenate([F2[:, [0, 1]], F2[:, [1, 2]], F2[:, [2, 0]]]), axis=1)
+        _, counts = np.unique(e, axis=0, return_counts=True)
+        assert (counts == 2).all()
+        assert g.image.shape == (n, n, 3)
+        assert rep["hausdorff"]["max_pct_diag"] < 5
+    np.testing.assert_array_equal(g.V, V2)
+
+
+def test_hausdorff_of_a_mesh_with_itself_is_zero():
+    V, F = uvbrush.generate("sphere", 8)
+    h = uvbrush.hausdorff(V, F, V, F, samples=2000)
+    assert h["max"] < 1e-12 and h["samples_a"] >= 2000
+    V2 = V * 1.01
+    assert uvbrush.hausdorff(V, F, V2, F, samples=2000)["max"] == pytest.approx(0.01, rel=0.05)
+
+
+def test_project_preview_grids_and_stale_maps():
+    V, F = uvbrush.generate("cube", 12)
+    p = uvbrush.Project(V, F)
+    assert p.initial is None
+    with pytest.raises(uvbrush.InvalidInput, match="initial map"):
+        p.assist([0, 1])
+    r = p.map()
+    g = p.grid_support()
+    assert g["quantum"] >= 1 and 23 in g["suggested"]
+    ball = p.sphere_faces([1, 1, 1], 0.6)
+    pv = p.preview(ball)
+    assert pv.slot == "preview" and pv.adjust["density_after"] > pv.adjust["density_before"]
+    rm = p.remesh("preview", grid=33, evaluate=False)
+    assert rm.report["map"] == "preview" and "hausdorff" not in rm.report
+    p.map(grid=65)  # maps again: the old map cannot be remeshed as if it were current
+    with pytest.raises(uvbrush.InvalidInput, match="no longer"):
+        uvbrush.remesh(r, 33)
+
+
+def test_errors_are_the_clis_categories(tmp_path):
+    V, F = uvbrush.generate("cube", 4)
+    with pytest.raises(uvbrush.InvalidOption, match="domain"):
+        uvbrush.parameterize(V, F, domain="hexagon")
+    with pytest.raises(uvbrush.InvalidOption, match="unknown"):
+        uvbrush.parameterize(V, F, gird=64)
+    with pytest.raises(uvbrush.InvalidOption, match="grid"):
+        uvbrush.parameterize(V, F, grid=1)
+    with pytest.raises(uvbrush.InvalidInput, match="n x 3"):
+        uvbrush.parameterize(V[:, :2], F)
+    with pytest.raises(uvbrush.InvalidInput, match="integers"):
+        uvbrush.parameterize(V, F.astype(float))
+    bad = V.copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(uvbrush.InvalidInput, match="(?i)nan|finite"):
+        uvbrush.parameterize(bad, F)
+    with pytest.raises(uvbrush.InvalidInput, match="out of range"):
+        uvbrush.assist(V, F, adjust=[len(F) + 5])
+    with pytest.raises(uvbrush.InvalidInput, match="empty"):
+        uvbrush.assist(V, F)
+    other_V, other_F = uvbrush.generate("cube", 5)
+    with pytest.raises(uvbrush.InvalidInput, match="another mesh"):
+        uvbrush.assist(other_V, other_F, adjust=[0], init=uvbrush.parameterize(V, F))
+    with pytest.raises(uvbrush.FileError, match="not found"):
+        uvbrush.load(str(tmp_path / "missing.obj"))
+    junk = tmp_path / "junk.off"
+    junk.write_text("OFF\n3 1 0\n0 0 0\n1 0\n")
+    with pytest.raises(uvbrush.FileError):
+        uvbrush.load(str(junk))
+    with pytest.raises(uvbrush.InvalidInput):
+        uvbrush.generate("dodecahedron")
+
+
+def test_long_calls_release_the_gil():
+    V, F = uvbrush.generate("cube", 40)
+    ticks = 0
+    done = threading.Event()
+
+    def work():
+        uvbrush.parameterize(V, F)
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    while not done.is_set():
+        ticks += 1
+        time.sleep(0.001)
+    t.join()
+    assert ticks > 20  # the main thread ran while the map was being computed

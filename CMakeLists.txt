@@ -54,6 +54,7 @@ else()
   add_subdirectory(cli)
   if(UVBRUSH_PYTHON)
     add_subdirectory(python)
+    add_subdirectory(blender)
   endif()
 endif()
 include(packaging)  # cmake --install: headers, libraries, uvbrushConfig.cmake, uvbrush.pc

@@ -23,6 +23,8 @@ endif()
 
 # `cmake --install` into a fresh prefix, then an external CMake project, a pkg-config build and the
 # installed Python module on it (tests/install/external_project.sh).
+if(NOT CMAKE_BUILD_TYPE STREQUAL "Asan")  # the external build does not link the sanitizer runtimes
 add_test(NAME install_external_project
   COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/install/external_project.sh ${CMAKE_BINARY_DIR} ${CMAKE_SOURCE_DIR})
 set_tests_properties(install_external_project PROPERTIES TIMEOUT 600)
+endif()

@@ -13,11 +13,13 @@ build=${UVBRUSH_BUILD_DIR:-$root/build}
 packages=(build-essential cmake ninja-build pkg-config
   libeigen3-dev libsuitesparse-dev libopenblas-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libassimp-dev nlohmann-json3-dev libcli11-dev libcpp-httplib-dev libtbb-dev libstb-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libpng-dev)
+  libgtest-dev libgmock-dev libbenchmark-dev libpng-dev
+  pybind11-dev python3-dev python3-numpy)
 # The web front end is built with Node.js + npm (the machine's own when present, else Debian's);
 # the browser tests drive Debian's Chromium.
 command -v node > /dev/null && command -v npm > /dev/null || packages+=(nodejs npm)
-if [ "$mode" = test ]; then packages+=(chromium chromium-driver); fi
+# The tests also run the Python module under pytest and the Blender add-on in Debian's Blender.
+if [ "$mode" = test ]; then packages+=(chromium chromium-driver python3-pytest blender); fi
 missing=()
 for p in "${packages[@]}"; do
   dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")

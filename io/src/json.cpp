@@ -162,6 +162,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
     j["cut_paths"] = r.cut.cut_paths;
     j["augment_iterations"] = r.cut.augment_iterations;
     j["augment_l2"] = r.cut.augment_l2;
+    j["no_seam_cut"] = r.cut.no_seam_cut;
   }
   j["options"] = to_json(o);
   return j;
@@ -226,14 +227,27 @@ json to_json(const ParamOptions& o) {
           {"insert", o.allow_insertion},
           {"augment", augment_name(o.cut.augment)},
           {"max_augment", o.cut.max_augment},
-          {"augment_rounds", o.cut.circle_rounds}};
+          {"augment_rounds", o.cut.circle_rounds},
+          {"no_seam", o.cut.no_seam}};
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "no_seam"},
             "map options");
   std::string s;
+  if (j.contains("no_seam")) {
+    const json& list = j["no_seam"];
+    const auto bad = [] { return InvalidOption("no_seam: must be a list of [vertex, vertex] pairs"); };
+    if (!list.is_array()) throw bad();
+    o.cut.no_seam.clear();
+    for (const json& p : list) {
+      if (!p.is_array() || p.size() != 2 || !p[0].is_number_integer() || !p[1].is_number_integer()) throw bad();
+      const auto a = p[0].get<long long>(), b = p[1].get<long long>();
+      if (a < 0 || b < 0 || a > std::numeric_limits<int>::max() || b > std::numeric_limits<int>::max()) throw bad();
+      o.cut.no_seam.push_back({static_cast<int>(a), static_cast<int>(b)});
+    }
+  }
   if (j.contains("domain")) take(j, "domain", s), o.domain = parse_as_option(parse_domain, s);
   if (j.contains("method")) take(j, "method", s), o.method = parse_as_option(parse_method, s);
   if (j.contains("start")) take(j, "start", s), o.stretch.start = parse_as_option(parse_weight_kind, s);

@@ -1,6 +1,7 @@
 // The Python module `uvbrush`: numpy in, numpy out, over the core Project. Every rule, default
 // and range is the core's (options go through io::*_options_from_json, the keys of the CLI's
 // flags); this file only converts arrays, releases the GIL and words errors.
+#include <pybind11/eval.h>
 #include <pybind11/numpy.h>
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
@@ -110,18 +111,23 @@ py::object to_python(const nlohmann::json& j) {
   return loads(j.dump());
 }
 
+/// json.dumps with numpy arrays and scalars as lists and numbers.
+std::string dumps(const py::handle& obj) {
+  static py::handle json_dumps = py::object(py::module_::import("json").attr("dumps")).release();
+  static py::handle to_builtin = py::object(py::eval("lambda o: o.tolist() if hasattr(o, 'tolist') else str(o)")).release();
+  return py::cast<std::string>(json_dumps(obj, py::arg("default") = to_builtin));
+}
+
 /// Keyword arguments as the JSON options object the core parses (unknown keys are refused there).
 nlohmann::json options_json(const py::kwargs& kw) {
   if (!kw || kw.size() == 0) return nlohmann::json::object();
-  static py::handle dumps = py::object(py::module_::import("json").attr("dumps")).release();
-  return nlohmann::json::parse(py::cast<std::string>(dumps(kw)));
+  return nlohmann::json::parse(dumps(kw));
 }
 
 nlohmann::json options_json(const py::object& d) {
   if (d.is_none()) return nlohmann::json::object();
   if (!py::isinstance<py::dict>(d)) throw InvalidOption("param_options: expected a dict");
-  static py::handle dumps = py::object(py::module_::import("json").attr("dumps")).release();
-  return nlohmann::json::parse(py::cast<std::string>(dumps(d)));
+  return nlohmann::json::parse(dumps(d));
 }
 
 // ---------------------------------------------------------------- errors
@@ -280,6 +286,14 @@ PYBIND11_MODULE(uvbrush, m) {
     }
   });
 
+  m.def("defaults", [] {
+    return to_python({{"param", io::to_json(ParamOptions{})},
+                      {"assist", io::to_json(AssistOptions{})},
+                      {"remesh", io::to_json(RemeshOptions{})},
+                      {"grid_min", kMinGrid},
+                      {"grid_max", kMaxGrid}});
+  }, "The core's default options (the keys the functions take) and the grid-size range.");
+
   // ---- files
   m.def(
       "load",
@@ -344,7 +358,8 @@ PYBIND11_MODULE(uvbrush, m) {
       .def_property_readonly("cut", [](const PyMap& r) {
         const nlohmann::json j = io::to_json(*r.initial, r.param_options);
         nlohmann::json c{{"was_cut", r.initial->was_cut}};
-        for (const char* k : {"cut_edges", "cut_percent", "cut_nodes", "cut_paths", "augment_iterations", "augment_l2", "inserted_vertices"})
+        for (const char* k : {"cut_edges", "cut_percent", "cut_nodes", "cut_paths", "augment_iterations", "augment_l2",
+                              "no_seam_cut", "inserted_vertices"})
           if (j.contains(k)) c[k] = j[k];
         return to_python(c);
       }, "the cut report (was_cut, cut_edges, cut_percent, cut_nodes, cut_paths, ...)")

@@ -3,11 +3,13 @@
 #include "cut/cut_internal.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <numeric>
 #include <queue>
 #include <string>
+#include <tuple>
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/geometry.h"
@@ -34,26 +36,48 @@ std::vector<std::vector<int>> vertex_edges(const Connectivity& c) {
   return ve;
 }
 
+// Per-edge flags of CutOptions::no_seam (vertex pairs). Throws InvalidInput on a pair that is not
+// an edge of the mesh.
+std::vector<char> no_seam_flags(const Connectivity& c, const std::vector<std::array<int, 2>>& pairs) {
+  std::vector<char> avoid(c.n_edges(), 0);
+  auto find = [&](int a, int b) {
+    if (c.out_halfedge(a) < 0) return -1;
+    for (int h : c.outgoing(a))
+      if (c.to(h) == b) return c.edge(h);
+    return -1;
+  };
+  for (const auto& [a, b] : pairs) {
+    const bool ok = a >= 0 && b >= 0 && a < c.n_vertices() && b < c.n_vertices();
+    const int e = ok ? std::max(find(a, b), find(b, a)) : -1;
+    if (e < 0) throw InvalidInput("no_seam: vertices " + std::to_string(a) + " and " + std::to_string(b) + " are not joined by an edge");
+    avoid[e] = 1;
+  }
+  return avoid;
+}
+
 // Face peeling by dual geodesic distance from the seed face, then pruning of dangling edges.
-std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int seed) {
+// Edges marked `avoid` are crossed first (at no distance), so they stay off the cut unless the
+// topology needs them: a polygon's triangles join before anything else.
+std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int seed, const std::vector<char>& avoid) {
   const int nf = m.n_faces();
   Eigen::MatrixX3d centroid(nf, 3);
   for (int f = 0; f < nf; ++f)
     centroid.row(f) = (m.V.row(m.F(f, 0)) + m.V.row(m.F(f, 1)) + m.V.row(m.F(f, 2))) / 3;
   std::vector<char> in_disk(nf, 0), cut(c.n_edges(), 1);
-  using Item = std::pair<double, int>;  // (key, half-edge leaving the disk)
+  using Item = std::tuple<double, int, int>;  // (key, 0 for an avoided edge else 1, half-edge leaving the disk)
   std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
   auto push_face = [&](int f, double d) {
     for (int k = 0; k < 3; ++k) {
       const int h = 3 * f + k, o = c.opposite(h);
-      if (o >= 0 && !in_disk[Connectivity::face(o)])
-        pq.push({d + (centroid.row(f) - centroid.row(Connectivity::face(o))).norm(), h});
+      if (o < 0 || in_disk[Connectivity::face(o)]) continue;
+      if (avoid[c.edge(h)]) pq.push({d, 0, h});
+      else pq.push({d + (centroid.row(f) - centroid.row(Connectivity::face(o))).norm(), 1, h});
     }
   };
   in_disk[seed] = 1;
   push_face(seed, 0);
   while (!pq.empty()) {
-    const auto [d, h] = pq.top();
+    const auto [d, tier, h] = pq.top();
     pq.pop();
     const int g = Connectivity::face(c.opposite(h));
     if (in_disk[g]) continue;
@@ -88,32 +112,40 @@ std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int se
 
 // Closed genus 0: two edges at the vertex of largest angle defect, spanning the widest angle
 // between non-adjacent neighbours (ALGORITHMS.md decision 11).
-void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut) {
+// Vertices are tried by decreasing defect until one has two such edges that are not `avoid`ed.
+void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid) {
   const Eigen::VectorXd K = angle_defect(m, c);
-  int best = -1;
+  std::vector<int> order;
   for (int v = 0; v < c.n_vertices(); ++v)
-    if (c.out_halfedge(v) >= 0 && c.valence(v) >= 4 && (best < 0 || K(v) > K(best))) best = v;
-  if (best < 0) throw InvalidInput("cut_to_disk: no vertex of valence >= 4 for the genus-0 seed cut");
-  const std::vector<int> out = c.outgoing(best);
-  const int d = static_cast<int>(out.size());
-  double widest = -1;
-  int ea = -1, eb = -1;
-  for (int i = 0; i < d; ++i)
-    for (int j = i + 2; j < d; ++j) {
-      if (i == 0 && j == d - 1) continue;  // adjacent around the fan
-      const Eigen::Vector3d p = m.V.row(best);
-      const double ang = std::acos(std::clamp(
-          (Eigen::Vector3d(m.V.row(c.to(out[i]))) - p).normalized().dot((Eigen::Vector3d(m.V.row(c.to(out[j]))) - p).normalized()),
-          -1.0, 1.0));
-      if (ang > widest + 1e-12) widest = ang, ea = c.edge(out[i]), eb = c.edge(out[j]);
+    if (c.out_halfedge(v) >= 0 && c.valence(v) >= 4) order.push_back(v);
+  std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return K(a) > K(b); });
+  for (int best : order) {
+    const std::vector<int> out = c.outgoing(best);
+    const int d = static_cast<int>(out.size());
+    double widest = -1;
+    int ea = -1, eb = -1;
+    for (int i = 0; i < d; ++i)
+      for (int j = i + 2; j < d; ++j) {
+        if (i == 0 && j == d - 1) continue;  // adjacent around the fan
+        if (avoid[c.edge(out[i])] || avoid[c.edge(out[j])]) continue;
+        const Eigen::Vector3d p = m.V.row(best);
+        const double ang = std::acos(std::clamp(
+            (Eigen::Vector3d(m.V.row(c.to(out[i]))) - p).normalized().dot((Eigen::Vector3d(m.V.row(c.to(out[j]))) - p).normalized()),
+            -1.0, 1.0));
+        if (ang > widest + 1e-12) widest = ang, ea = c.edge(out[i]), eb = c.edge(out[j]);
+      }
+    if (ea >= 0) {
+      cut[ea] = cut[eb] = 1;
+      return;
     }
-  cut[ea] = cut[eb] = 1;
+  }
+  throw InvalidInput("cut_to_disk: no vertex of valence >= 4 with two cuttable edges for the genus-0 seed cut");
 }
 
 // Clearance rule R1 (ALGORITHMS.md 3.3): a degree-2 cut vertex c whose two cut edges (c,x),
 // (c,y) span a face (c,x,y) is bypassed by the edge (x,y). Such faces would have all three
 // corners on the disk boundary and force a chord on a side of the square. Repeats to a fixed point.
-void shortcut_cut(const Connectivity& c, std::vector<char>& cut) {
+void shortcut_cut(const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid) {
   const auto ve = vertex_edges(c);
   std::vector<int> deg(c.n_vertices(), 0);
   for (int e = 0; e < c.n_edges(); ++e)
@@ -127,7 +159,7 @@ void shortcut_cut(const Connectivity& c, std::vector<char>& cut) {
         // corner vertex v = to(h_in) = from(h_out); the third edge h_opp joins the other two
         const int v = c.to(h_in);
         const int e1 = c.edge(h_in), e2 = c.edge(h_out), e3 = c.edge(h_opp);
-        if (deg[v] != 2 || !cut[e1] || !cut[e2] || cut[e3] || c.is_boundary_vertex(v)) continue;
+        if (deg[v] != 2 || !cut[e1] || !cut[e2] || cut[e3] || avoid[e3] || c.is_boundary_vertex(v)) continue;
         if (c.is_boundary_edge(e1) || c.is_boundary_edge(e2)) continue;
         cut[e1] = cut[e2] = 0;
         cut[e3] = 1;
@@ -141,7 +173,7 @@ void shortcut_cut(const Connectivity& c, std::vector<char>& cut) {
 // first, is replaced by the shortest path between its end nodes inside a two-ring band around it
 // that touches no other cut vertex, when that is shorter and the mesh still slices into one disk.
 // Input-boundary edges are never moved. Returns the number of paths replaced.
-int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut) {
+int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid) {
   const auto ve = vertex_edges(c);
   auto other = [&](int e, int v) {
     const int h = c.edge_halfedge(e);
@@ -227,6 +259,7 @@ int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& c
       for (int e : ve[v]) {
         const int w = other(e, v);
         if (!in_band[w] || blocked[w] || (cut[e] && std::find(path.begin(), path.end(), e) == path.end())) continue;
+        if (avoid[e] && !cut[e]) continue;
         const double nd = d + edge_length(m, c, e);
         if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
       }
@@ -297,16 +330,17 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
           "mesh has " + std::to_string(conn.n_components()) + " connected components (expected 1)");
   require(o.seed_face >= 0 && o.seed_face < mesh.n_faces(), "cut_to_disk", "seed face out of range");
   CutResult r;
-  r.is_cut = peel_and_prune(mesh, conn, o.seed_face);
+  const std::vector<char> avoid = no_seam_flags(conn, o.no_seam);
+  r.is_cut = peel_and_prune(mesh, conn, o.seed_face, avoid);
   const int b = conn.n_boundary_loops(), g = conn.genus();
   const int n_cut = static_cast<int>(std::count(r.is_cut.begin(), r.is_cut.end(), 1));
   if (b == 0 && n_cut == 0) {
-    two_edge_cut(mesh, conn, r.is_cut);
+    two_edge_cut(mesh, conn, r.is_cut, avoid);
   } else {
-    shortcut_cut(conn, r.is_cut);
+    shortcut_cut(conn, r.is_cut, avoid);
     if (g > 0 || b > 1) {
-      r.straightened_paths = straighten_cut(mesh, conn, r.is_cut);
-      shortcut_cut(conn, r.is_cut);
+      r.straightened_paths = straighten_cut(mesh, conn, r.is_cut, avoid);
+      shortcut_cut(conn, r.is_cut, avoid);
     }
   }
   r.disk = slice_along(mesh, conn, r.is_cut);
@@ -366,6 +400,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         if (dv > dist[v]) continue;
         if (on_cut[v]) { hit = v; break; }
         for (int e : ve[v]) {
+          if (avoid[e]) continue;
           const int h = conn.edge_halfedge(e);
           const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
           const double nd = dv + edge_length(mesh, conn, e);
@@ -412,6 +447,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     ++deg[conn.from(conn.edge_halfedge(e))], ++deg[conn.to(conn.edge_halfedge(e))];
     if (conn.is_boundary_edge(e)) continue;
     ++r.cut_edges;
+    r.no_seam_cut += avoid[e];
     cut_len += edge_length(mesh, conn, e);
   }
   r.cut_percent = total > 0 ? 100 * cut_len / total : 0;

@@ -5,6 +5,7 @@
 #include <mutex>
 #include <numeric>
 #include <sstream>
+#include <utility>
 
 #include "cut/cut_internal.h"
 #include "uvbrush/errors.h"
@@ -18,7 +19,7 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
 }
 
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
-  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment &&
+  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment && a.no_seam == b.no_seam &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
@@ -131,6 +132,7 @@ struct Project::Impl {
   RepairResult prepared;
   std::vector<int> prepared_of_input;  // -1: dropped by a repair
   std::optional<int> genus;
+  double prepare_ms = 0;  // validation + repairs in the constructor; reported by the first map()
 
   // Caches (private; STYLE.md 9).
   std::shared_ptr<const CutResult> cut;
@@ -183,8 +185,10 @@ struct Project::Impl {
 };
 
 Project::Project(TriMesh input) : impl_(std::make_unique<Impl>()) {
+  const auto t0 = std::chrono::steady_clock::now();
   impl_->input = std::move(input);
   impl_->prepared = prepare_mesh(impl_->input);
+  impl_->prepare_ms = ms_since(t0);
   impl_->prepared_of_input.assign(impl_->input.n_faces(), -1);
   for (size_t i = 0; i < impl_->prepared.kept_faces.size(); ++i)
     impl_->prepared_of_input[impl_->prepared.kept_faces[i]] = static_cast<int>(i);
@@ -292,6 +296,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
       detail::parameterize(m, o, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
   impl_->cut_solver.reset();  // its factorisation served this map's first solve
   if (needs_cut) r->time_ms["cut"] = cut_ms;
+  if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = true;

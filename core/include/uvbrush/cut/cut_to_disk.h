@@ -8,6 +8,7 @@
 
 #include <functional>
 #include <memory>
+#include <array>
 #include <vector>
 
 namespace uvbrush {
@@ -34,6 +35,11 @@ struct CutOptions {
   /// Infinity turns the screen off.
   double screen_margin = 0.01;
   int candidates = 16;         ///< worst-stretch vertices tried per step
+  /// Edges (vertex pairs) the cut keeps off where the topology allows: the peeling crosses them
+  /// first, and the genus-0 seed cut, shortcuts, straightening and augmentation paths never take
+  /// them. For polygons fan-triangulated by a front end (their diagonals) and painted regions.
+  /// Throws InvalidInput on a pair that is not an edge.
+  std::vector<std::array<int, 2>> no_seam = {};
   /// Called after each accepted augmentation step (step, circle L2). Optional.
   std::function<void(int, double)> on_augment = {};
 };
@@ -50,6 +56,7 @@ struct CutResult {
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
+  int no_seam_cut = 0;             ///< CutOptions::no_seam edges the topology still needed on the cut
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

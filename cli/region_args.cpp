@@ -32,6 +32,10 @@ void RegionArgs::add_to(CLI::App* cmd) {
   cmd->add_option("--adjust-sphere", adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
   cmd->add_option("--fixed-sphere", fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
   cmd->add_option("--grow", grow, "grow R_a by K rings of faces")->check(CLI::Range(0, 1000));
+  cmd->add_option("--seams", seams,
+                  "seam JSON {\"seams\": [[v0, v1], ...], \"no_seam\": [face ids]}: edges (or shortest edge paths) the cut "
+                  "must contain, faces it keeps off");
+  cmd->add_flag("--seams-avoid-adjust", seams_avoid_adjust, "keep the cut off the R_a faces where the topology allows");
 }
 
 bool RegionArgs::given() const {
@@ -76,6 +80,13 @@ RegionSets RegionArgs::resolve(const Project& project) const {
     sets.fixed.insert(sets.fixed.end(), ids.begin(), ids.end());
   }
   if (grow > 0) sets.adjust = project.grown_faces(sets.adjust, grow);
+  if (!seams.empty()) {
+    const RegionSets s = io::read_selection(seams);
+    sets.seams.insert(sets.seams.end(), s.seams.begin(), s.seams.end());
+    sets.no_seam.insert(sets.no_seam.end(), s.no_seam.begin(), s.no_seam.end());
+    project.check_regions({s.no_seam, {}});
+  }
+  if (seams_avoid_adjust) sets.seams_avoid_adjust = true;
   return sets;
 }
 

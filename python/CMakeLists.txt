@@ -27,8 +27,11 @@ target_link_libraries(uvbrush_python PRIVATE uvbrush_io)
 target_compile_definitions(uvbrush_python PRIVATE UVBRUSH_VERSION="${PROJECT_VERSION}")
 uvbrush_warnings(uvbrush_python)
 
-execute_process(COMMAND ${Python_EXECUTABLE} -c "import sysconfig; print(sysconfig.get_path('platlib', 'posix_prefix', vars={'platbase': '', 'base': ''}).lstrip('/'))"
-                OUTPUT_VARIABLE _uvbrush_site OUTPUT_STRIP_TRAILING_WHITESPACE)
+# Debian's interpreters look in PREFIX/lib/python3.X/dist-packages (for /usr/local) rather than
+# site-packages: take the folder name the interpreter itself uses.
+execute_process(COMMAND ${Python_EXECUTABLE} -c
+  "import sys; d = 'dist-packages' if any(p.endswith('dist-packages') for p in sys.path) else 'site-packages'; print(f'lib/python{sys.version_info[0]}.{sys.version_info[1]}/{d}')"
+  OUTPUT_VARIABLE _uvbrush_site OUTPUT_STRIP_TRAILING_WHITESPACE)
 if(NOT _uvbrush_site)
   set(_uvbrush_site lib/python${Python_VERSION_MAJOR}.${Python_VERSION_MINOR}/site-packages)
 endif()

@@ -186,6 +186,49 @@ def test_quad_cube_and_ngons(addon):
     check(run_unwrap() == {"FINISHED"}, "cube + cylinder selected: both mapped")
 
 
+def test_edit_mode_transforms_and_normals():
+    print("== edit mode, a scaled object, inconsistent normals, a linked duplicate")
+    clear_scene()
+    bpy.ops.mesh.primitive_cube_add(size=2)
+    cube = bpy.context.active_object
+    bm = bmesh.new()
+    bm.from_mesh(cube.data)
+    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=5, use_grid_fill=True)
+    bm.to_mesh(cube.data)
+    bm.free()
+    cube.scale = (3.0, 1.0, 1.0)  # stretch is measured in world space
+    select_only(cube)
+    bpy.ops.object.mode_set(mode="EDIT")
+    check(run_unwrap() == {"FINISHED"}, "edit mode: unwrap finished")
+    check(bpy.context.mode == "EDIT_MESH", "edit mode: back in edit mode")
+    bpy.ops.object.mode_set(mode="OBJECT")
+    check("uvbrush" in cube.data.uv_layers, "edit mode: the layer survives leaving edit mode")
+    r = __import__("json").loads(cube["uvbrush_report"])
+    check(r["flipped"] == 0 and r["L2"] < 1.5, f"scaled cube: {addon_summary(r)}")
+    # one face reversed: the core reorients it; its UVs are mirrored in Blender, and the add-on says so
+    bm = bmesh.new()
+    bm.from_mesh(cube.data)
+    bm.faces.ensure_lookup_table()
+    bmesh.ops.reverse_faces(bm, faces=[bm.faces[0]])
+    bm.to_mesh(cube.data)
+    bm.free()
+    check(run_unwrap() == {"FINISHED"}, "reversed face: unwrap finished")
+    r = __import__("json").loads(cube["uvbrush_report"])
+    check(0 < r["mirrored_triangles"] <= 2 and any("inconsistent" in w for w in r["warnings"]),
+          f"reversed face: {r['mirrored_triangles']} mirrored triangles, said in the warnings")
+    # a linked duplicate shares the mesh: mapped once
+    dup = cube.copy()
+    bpy.context.collection.objects.link(dup)
+    cube.select_set(True)
+    dup.select_set(True)
+    check(run_unwrap() == {"FINISHED"}, "linked duplicate: unwrap finished")
+
+
+def addon_summary(r):
+    import uvbrush_blender
+    return uvbrush_blender.summary(r)
+
+
 def test_errors_are_reports():
     print("== bad input comes back as a report")
     clear_scene()
@@ -284,6 +327,7 @@ def main():
     addon.register()
     check(addon.ub is not None, f"the add-on imported the uvbrush module ({addon.IMPORT_ERROR or addon.ub.__file__})")
     test_quad_cube_and_ngons(addon)
+    test_edit_mode_transforms_and_normals()
     test_errors_are_reports()
     ratio = test_fandisk(addon, args.meshes, args.out)
     addon.unregister()

@@ -162,10 +162,10 @@ def unwrap_object(obj, options):
     me = obj.data
     V, T, loops, poly, diagonals = mesh_arrays(obj)
     if len(T) == 0:
-        raise ub.InvalidInput(f"{obj.name}: the mesh has no faces")
+        raise ub.InvalidInput("the mesh has no faces")
     adjust = region_triangles(obj, ADJUST_GROUP, poly)
     fixed = region_triangles(obj, FIXED_GROUP, poly)
-    param = {"domain": options["domain"], "grid": options["grid"], "no_seam": diagonals}
+    param = {"domain": options["domain"], "grid": options["grid"], "avoid_edges": diagonals}
     initial = ub.parameterize(V, T, **param)
     result = initial
     if len(adjust) or len(fixed):
@@ -173,27 +173,40 @@ def unwrap_object(obj, options):
                            solver=options["solver"], strength=options["strength"])
     uv, torn = loop_uvs(result, T, loops, len(me.loops))
     if np.isnan(uv).any():
-        raise ub.SolverError(f"{obj.name}: {int(np.isnan(uv).any(axis=1).sum())} corners got no UV")
-    layer = me.uv_layers.get(LAYER)
-    if layer is None:
-        if len(me.uv_layers) >= 8:
-            raise ub.InvalidInput(f"{obj.name}: the mesh already has 8 UV layers (Blender's limit); remove one for '{LAYER}'")
-        layer = me.uv_layers.new(name=LAYER, do_init=False)
-    layer.data.foreach_set("uv", uv.astype(np.float32).ravel())
-    me.uv_layers.active = layer
-    me.update()
+        raise ub.SolverError(f"{int(np.isnan(uv).any(axis=1).sum())} corners got no UV")
 
     # Blender keeps one UV per polygon corner: where vertex insertion had to add a vertex inside a
     # polygon (a fan diagonal with both ends on one side of the square), Blender's triangles of that
     # polygon lose it and lie flat in UV. Counted and said, never hidden.
     a, b, c = uv[loops[:, 0]], uv[loops[:, 1]], uv[loops[:, 2]]
     uv_area = 0.5 * ((b[:, 0] - a[:, 0]) * (c[:, 1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (c[:, 0] - a[:, 0]))
-    flat = uv_area <= 1e-14
+    if (uv_area < 0).sum() > len(uv_area) / 2:
+        # the repair kept the orientation of Blender's first polygon, the minority: mirror the map
+        # (u -> 1 - u) so that only the polygons facing against the rest are mirrored
+        uv[:, 0] = 1.0 - uv[:, 0]
+        uv_area = -uv_area
+    flat = np.abs(uv_area) <= 1e-14
+    mirrored = uv_area < -1e-14
     warnings = list(result.warnings)
+    for group, tris in ((ADJUST_GROUP, adjust), (FIXED_GROUP, fixed)):
+        if obj.vertex_groups.get(group) is not None and len(tris) == 0:
+            warnings.append(f"vertex group {group} has no polygon whose vertices all weigh >= {IN_REGION}")
+    if mirrored.any():
+        warnings.append(f"{int(mirrored.sum())} triangles face against their neighbours, so their UVs are mirrored: the "
+                        "normals are inconsistent (Mesh > Normals > Recalculate Outside)")
     if flat.any():
         warnings.append(f"{int(flat.sum())} triangles of {len(np.unique(poly[flat]))} polygons have no UV area: the square "
                         "needed a vertex inside them, which Blender cannot store (triangulate them, Ctrl+T, or use the "
                         "circle domain)")
+    layer = me.uv_layers.get(LAYER)
+    if layer is None:
+        if len(me.uv_layers) >= 8:
+            raise ub.InvalidInput(f"the mesh already has 8 UV layers (Blender's limit); remove one for '{LAYER}'")
+        layer = me.uv_layers.new(name=LAYER, do_init=False)
+    layer.data.foreach_set("uv", uv.astype(np.float32).ravel())
+    me.uv_layers.active = layer
+    me.update()
+
     m = result.metrics
     report = {
         "object": obj.name,
@@ -205,10 +218,11 @@ def unwrap_object(obj, options):
         "adjust": result.adjust,
         "fixed": result.fixed,
         "cut_edges": initial.cut.get("cut_edges", 0),
-        "seam_diagonals": initial.cut.get("no_seam_cut", 0),
+        "seam_diagonals": initial.cut.get("avoided_cut", 0),
         "torn_polygons": int(len(np.unique(polygon_of_loop(me)[torn]))),
         "inserted_vertices": initial.cut.get("inserted_vertices", 0),
         "flat_triangles": int(flat.sum()),
+        "mirrored_triangles": int(mirrored.sum()),
         "warnings": warnings,
     }
     obj[REPORT_KEY] = json.dumps(report)
@@ -220,7 +234,7 @@ def summary(r):
     if r["solver"]:
         s += f" -> {r['L2']:.3f} ({r['solver']})"
     s += f", {r['flipped']} flipped"
-    if r["adjust"] and r["adjust"]["faces"]:
+    if r["adjust"] and r["adjust"]["faces"] and r["adjust"]["density_before"] > 0:
         a = r["adjust"]
         s += f", R_a texel density x{a['density_after'] / a['density_before']:.2f}"
     if r["fixed"] and r["fixed"]["faces"]:
@@ -239,12 +253,12 @@ class UVBRUSH_Settings(bpy.types.PropertyGroup):
         name="Solver", default=_D["assist"]["solver"],
         items=[("descent", "Descent", "Nonlinear descent on the weighted stretch (best quality)"),
                ("spring", "Spring", "Spring-model re-solve (fast)")])
-    strength: bpy.props.FloatProperty(name="Strength", default=_D["assist"]["strength"], min=0.0, soft_max=4.0,
+    strength: bpy.props.FloatProperty(name="Strength", default=_D["assist"]["strength"], soft_min=0.1, soft_max=4.0,
                                       description="Multiplies the R_a weight: more texels in uvbrush_adjust")
     domain: bpy.props.EnumProperty(
         name="Domain", default=_D["param"]["domain"],
         items=[("square", "Square", "The unit square (geometry-image boundary)"), ("circle", "Circle", "The unit circle")])
-    grid: bpy.props.IntProperty(name="Grid", default=_D["param"]["grid"], min=_D["grid_min"], max=_D["grid_max"],
+    grid: bpy.props.IntProperty(name="Grid", default=_D["param"]["grid"], soft_min=2, soft_max=4097,
                                 description="Geometry-image size the square boundary is quantised for")
 
 
@@ -271,12 +285,18 @@ class UVBRUSH_OT_unwrap(bpy.types.Operator):
         objects = [o for o in context.selected_objects if o.type == "MESH"]
         if context.active_object not in objects:
             objects.insert(0, context.active_object)
+        seen, unique = set(), []
+        for o in objects:  # linked duplicates share one mesh: map it once
+            if o.data.as_pointer() not in seen:
+                seen.add(o.data.as_pointer())
+                unique.append(o)
+        objects = unique
         edit = context.mode == "EDIT_MESH"
-        if edit:
-            bpy.ops.object.mode_set(mode="OBJECT")  # the mesh data, not the edit copy, gets the UVs
         options = {"solver": self.solver, "strength": self.strength, "domain": self.domain, "grid": self.grid}
         done, failed = [], []
         try:
+            if edit:
+                bpy.ops.object.mode_set(mode="OBJECT")  # the mesh data, not the edit copy, gets the UVs
             for obj in objects:
                 try:
                     done.append(unwrap_object(obj, options))
@@ -288,14 +308,17 @@ class UVBRUSH_OT_unwrap(bpy.types.Operator):
             if edit:
                 bpy.ops.object.mode_set(mode="EDIT")
         for r in done:
-            self.report({"INFO"}, "uvbrush: " + summary(r))
+            try:
+                self.report({"INFO"}, "uvbrush: " + summary(r))
+            except Exception as e:  # a report must never become a traceback
+                self.report({"INFO"}, f"uvbrush: {r.get('object')}: mapped ({type(e).__name__} in the summary)")
             for w in r["warnings"]:
                 self.report({"WARNING"}, f"uvbrush: {r['object']}: {w}")
             if r["torn_polygons"]:
                 self.report({"WARNING"}, f"uvbrush: {r['object']}: {r['torn_polygons']} polygons lie across a seam "
                                          "the topology needed; their UVs come from one side")
         if len(objects) > 1:
-            self.report({"INFO"}, f"uvbrush: {len(objects)} objects mapped, each onto its own unit square")
+            self.report({"INFO"}, f"uvbrush: {len(done)} of {len(objects)} meshes mapped, each onto its own unit square")
         for f in failed:
             self.report({"ERROR"}, "uvbrush: " + f)
         return {"FINISHED"} if done else {"CANCELLED"}
@@ -335,8 +358,13 @@ def draw_panel(layout, context):
     obj = context.active_object
     if obj is None or REPORT_KEY not in obj:
         return
-    r = json.loads(obj[REPORT_KEY])
-    box = layout.box()
+    try:
+        draw_report(layout.box(), json.loads(obj[REPORT_KEY]))
+    except Exception:  # a report of another version: say so, never fail the redraw
+        layout.label(text="last report unreadable: unwrap again", icon="ERROR")
+
+
+def draw_report(box, r):
     box.label(text=f"L2 stretch {r['L2_initial']:.3f}" + (f" -> {r['L2']:.3f}" if r["solver"] else ""))
     box.label(text=f"Linf {r['Linf']:.2f}, flipped {r['flipped']}")
     if r["adjust"] and r["adjust"]["faces"]:

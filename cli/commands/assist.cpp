@@ -60,15 +60,12 @@ void add_assist(CLI::App& app, Action& action) {
       const auto t0 = std::chrono::steady_clock::now();
       AssistOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
-      require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels}, a->force);
+      require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels, a->regions.seams}, a->force);
       const Input input = load_input(a->path);
       Project& project = *input.project;
       const RegionSets sets = a->regions.resolve(project);
       if (sets.adjust.empty() && sets.fixed.empty())
         throw InvalidInput("selection is empty: give --selection, --labels or a selector (--adjust-sharp, --adjust-sphere, --fixed-sphere)");
-      int n_both = 0;
-      project.prepared_regions(sets, &n_both);
-      if (n_both > 0) std::cerr << "uvbrush: " << n_both << " face(s) are in both regions; they are fixed\n";
 
       // The initial map: the given one, or exactly what `uvbrush param` computes.
       if (!a->init.empty()) {
@@ -76,7 +73,7 @@ void add_assist(CLI::App& app, Action& action) {
         if (!init.uv) throw InvalidInput(a->init + ": has no UV coordinates on every face");
         project.adopt_map(init.mesh, *init.uv);
       } else {
-        project.map();
+        project.map(project.seam_options({}, sets));  // what `uvbrush param` (with --seams) computes
       }
       static const bool tty = ::isatty(2);
       if (!a->json && tty)

@@ -8,6 +8,7 @@
 #include "uvbrush/errors.h"
 #include "uvbrush/io/json.h"
 #include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
 #include "uvbrush/pipeline/project.h"
 
 namespace uvbrush::cli {
@@ -71,7 +72,7 @@ ParamOptions ParamFlags::resolve_unchecked() const {
 void add_param(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("param", "Parameterize a mesh onto the unit square or circle");
   struct Args {
-    std::string path, out;
+    std::string path, out, seams;
     ParamFlags flags;
     bool json = false, force = false;
   };
@@ -79,6 +80,9 @@ void add_param(CLI::App& app, Action& action) {
   cmd->add_option("MESH", a->path, "input mesh")->required();
   cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
   add_param_flags(cmd, a->flags);
+  cmd->add_option("--seams", a->seams,
+                  "seam JSON {\"seams\": [[v0, v1], ...], \"no_seam\": [face ids]}: edges (or shortest edge paths) the cut "
+                  "must contain, faces it keeps off");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
   cmd->add_flag("--force", a->force, "overwrite an output that is one of the inputs");
   cmd->callback([&action, a] {
@@ -86,8 +90,13 @@ void add_param(CLI::App& app, Action& action) {
       const auto t0 = std::chrono::steady_clock::now();
       ParamOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
-      require_not_an_input(a->out, {a->path}, a->force);
+      require_not_an_input(a->out, {a->path, a->seams}, a->force);
       Input input = load_input(a->path);
+      if (!a->seams.empty()) {
+        RegionSets seams = io::read_selection(a->seams);
+        seams.adjust.clear(), seams.fixed.clear();  // param paints nothing
+        o = input.project->seam_options(o, seams);
+      }
       if (!a->json) o.on_progress = progress_line;
       o.stretch.on_round = [](int round, double l2, bool accepted) {
         static const bool tty = ::isatty(2);

@@ -152,7 +152,13 @@ void detail::split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b)
 
 ParamResult parameterize_disk(const TriMesh& mesh, const ParamOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
-  return map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
+  ParamResult r = map_existing_disk(mesh, Connectivity(mesh.F, mesh.n_vertices()), o, t0);
+  r.options = without_callbacks(o);
+  return r;
+}
+
+bool detail::needs_cut(const Connectivity& conn, const ParamOptions& o) {
+  return !conn.is_disk() || o.cut.augment > 0 || !o.cut.seams.empty();
 }
 
 CutOptions detail::effective_cut_options(const ParamOptions& o) {
@@ -163,14 +169,29 @@ CutOptions detail::effective_cut_options(const ParamOptions& o) {
 }
 
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed) {
-  return detail::parameterize(mesh, o, precomputed, nullptr);
+  ParamResult r = detail::parameterize(mesh, o, precomputed, nullptr);
+  r.options = without_callbacks(o);
+  return r;
+}
+
+ParamOptions without_callbacks(ParamOptions o) {
+  o.on_progress = {};
+  o.stretch.on_round = {};
+  o.cut.on_augment = {};
+  o.cut.stretch.on_round = {};
+  return o;
+}
+
+AssistOptions without_callbacks(AssistOptions o) {
+  o.descent.on_sweep = {};
+  return o;
 }
 
 ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
                                  PreparedConvexMap* prepared) {
   const auto t0 = std::chrono::steady_clock::now();
   const Connectivity conn(mesh.F, mesh.n_vertices());
-  if (conn.is_disk() && o.cut.augment <= 0) return map_existing_disk(mesh, conn, o, t0);
+  if (!detail::needs_cut(conn, o)) return map_existing_disk(mesh, conn, o, t0);
   ParamResult r;
   std::shared_ptr<PreparedConvexMap> own_prepared;
   if (!precomputed) {
@@ -345,6 +366,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   r.adjust = region_report(mesh, r.uv.F_uv, initial.uv.uv, uv, labels, Region::Adjust);
   r.fixed = region_report(mesh, r.uv.F_uv, initial.uv.uv, uv, labels, Region::Fixed);
   r.time_ms = ms_since(t0);
+  r.options = without_callbacks(o);
   return r;
 }
 

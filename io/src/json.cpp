@@ -162,7 +162,9 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
     j["cut_paths"] = r.cut.cut_paths;
     j["augment_iterations"] = r.cut.augment_iterations;
     j["augment_l2"] = r.cut.augment_l2;
-    j["no_seam_cut"] = r.cut.no_seam_cut;
+    j["avoided_cut"] = r.cut.avoided_cut;
+    j["seams_honoured"] = r.cut.seams_honoured;
+    j["seams_refused"] = r.cut.seams_refused;
   }
   j["options"] = to_json(o);
   return j;
@@ -212,6 +214,20 @@ json to_json(const GridSupport& g) {
   return {{"quantum", g.quantum}, {"min_grid", g.min_grid}, {"max_grid", g.max_grid}, {"suggested", g.suggested()}};
 }
 
+std::vector<std::array<int, 2>> vertex_pairs(const json& list, const std::string& key) {
+  const auto bad = [&] { return InvalidOption(key + ": must be a list of [vertex, vertex] pairs"); };
+  if (!list.is_array()) throw bad();
+  std::vector<std::array<int, 2>> out;
+  out.reserve(list.size());
+  for (const json& p : list) {
+    if (!p.is_array() || p.size() != 2 || !p[0].is_number_integer() || !p[1].is_number_integer()) throw bad();
+    const auto a = p[0].get<long long>(), b = p[1].get<long long>();
+    if (a < 0 || b < 0 || a > std::numeric_limits<int>::max() || b > std::numeric_limits<int>::max()) throw bad();
+    out.push_back({static_cast<int>(a), static_cast<int>(b)});
+  }
+  return out;
+}
+
 json to_json(const ParamOptions& o) {
   return {{"domain", to_string(o.domain)},
           {"method", to_string(o.method)},
@@ -228,26 +244,17 @@ json to_json(const ParamOptions& o) {
           {"augment", augment_name(o.cut.augment)},
           {"max_augment", o.cut.max_augment},
           {"augment_rounds", o.cut.circle_rounds},
-          {"no_seam", o.cut.no_seam}};
+          {"avoid_edges", o.cut.avoid_edges},
+          {"seams", o.cut.seams}};
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "no_seam"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "avoid_edges", "seams"},
             "map options");
   std::string s;
-  if (j.contains("no_seam")) {
-    const json& list = j["no_seam"];
-    const auto bad = [] { return InvalidOption("no_seam: must be a list of [vertex, vertex] pairs"); };
-    if (!list.is_array()) throw bad();
-    o.cut.no_seam.clear();
-    for (const json& p : list) {
-      if (!p.is_array() || p.size() != 2 || !p[0].is_number_integer() || !p[1].is_number_integer()) throw bad();
-      const auto a = p[0].get<long long>(), b = p[1].get<long long>();
-      if (a < 0 || b < 0 || a > std::numeric_limits<int>::max() || b > std::numeric_limits<int>::max()) throw bad();
-      o.cut.no_seam.push_back({static_cast<int>(a), static_cast<int>(b)});
-    }
-  }
+  if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
+  if (j.contains("seams")) o.cut.seams = vertex_pairs(j["seams"], "seams");
   if (j.contains("domain")) take(j, "domain", s), o.domain = parse_as_option(parse_domain, s);
   if (j.contains("method")) take(j, "method", s), o.method = parse_as_option(parse_method, s);
   if (j.contains("start")) take(j, "start", s), o.stretch.start = parse_as_option(parse_weight_kind, s);

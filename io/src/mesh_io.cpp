@@ -758,6 +758,9 @@ LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name) {
 
 LoadedMesh load_mesh(const std::string& path) {
   const std::string ext = lower_ext(path);
+  std::error_code ec;
+  if (!std::filesystem::exists(path, ec)) throw IoError(path + ": file not found");
+  if (std::filesystem::is_directory(path, ec)) throw IoError(path + ": is a directory, not a mesh file");
   static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
   if (std::find(std::begin(known), std::end(known), ext) == std::end(known))
     throw IoError(path + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl, .gltf or .glb)");
@@ -861,6 +864,13 @@ void write_file_atomic(const std::string& path, const std::string& content) {
 }
 
 std::string obj_text(const TriMesh& mesh, const UvMap* uv) {
+  // Never write a file that cannot be read back.
+  if (!mesh.V.allFinite()) throw InvalidInput("obj: a vertex has a NaN or Inf coordinate");
+  if (mesh.F.size() > 0 && (mesh.F.minCoeff() < 0 || mesh.F.maxCoeff() >= mesh.n_vertices()))
+    throw InvalidInput("obj: a face names a vertex outside [0, " + std::to_string(mesh.n_vertices()) + ")");
+  if (uv && (uv->F_uv.rows() != mesh.F.rows() || !uv->uv.allFinite() ||
+             (uv->F_uv.size() > 0 && (uv->F_uv.minCoeff() < 0 || uv->F_uv.maxCoeff() >= uv->uv.rows()))))
+    throw InvalidInput("obj: the UV faces do not match the faces, name a UV row out of range, or a UV is not finite");
   std::string s;
   s.reserve(static_cast<size_t>(mesh.n_vertices()) * 60 + static_cast<size_t>(mesh.n_faces()) * 40);
   s += "# uvbrush\n";

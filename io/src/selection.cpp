@@ -59,7 +59,19 @@ RegionSets selection_from_json(const nlohmann::json& j, const std::string& name)
   for (auto it = j.begin(); it != j.end(); ++it) {
     if (it.key() == "adjust") s.adjust = ids(it.value(), "adjust", name);
     else if (it.key() == "fixed") s.fixed = ids(it.value(), "fixed", name);
-    else throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust and fixed)");
+    else if (it.key() == "no_seam") s.no_seam = ids(it.value(), "no_seam", name);
+    else if (it.key() == "seams") {
+      try {
+        s.seams = vertex_pairs(it.value(), "seams");
+      } catch (const InvalidInput& e) {
+        throw IoError(name + ": " + e.what());
+      }
+    } else if (it.key() == "seams_avoid_adjust") {
+      if (!it.value().is_boolean()) throw IoError(name + ": \"seams_avoid_adjust\" must be true or false");
+      s.seams_avoid_adjust = it.value().get<bool>();
+    } else {
+      throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust, fixed, seams, no_seam, seams_avoid_adjust)");
+    }
   }
   return s;
 }
@@ -68,6 +80,9 @@ RegionSets read_selection(const std::string& path) { return parse_selection_json
 
 std::string selection_json(const RegionSets& sets) {
   nlohmann::json j{{"adjust", sets.adjust}, {"fixed", sets.fixed}};
+  if (!sets.seams.empty()) j["seams"] = sets.seams;
+  if (!sets.no_seam.empty()) j["no_seam"] = sets.no_seam;
+  if (sets.seams_avoid_adjust) j["seams_avoid_adjust"] = true;
   return j.dump() + "\n";
 }
 

@@ -33,7 +33,8 @@ Eigen::MatrixX3d positions_from(const py::handle& obj, const char* name) {
     throw InvalidInput(std::string(name) + ": expected an n x 3 array of positions");
   if (a.dtype().kind() != 'f' && a.dtype().kind() != 'i' && a.dtype().kind() != 'u')
     throw InvalidInput(std::string(name) + ": positions must be numbers, not dtype " + std::string(py::str(a.dtype())));
-  const auto d = DoubleArray::ensure(a);
+  const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+  if (!d) throw InvalidInput(std::string(name) + ": positions cannot be converted to float64");
   Eigen::MatrixX3d V(d.shape(0), 3);
   const auto r = d.unchecked<2>();
   for (py::ssize_t i = 0; i < d.shape(0); ++i)
@@ -102,20 +103,36 @@ py::array corner_uvs(const UvMap& uv) {
   return out;
 }
 
+/// str, bytes or any os.PathLike.
+std::string path_of(const py::object& p) {
+  try {
+    const py::object s = py::module_::import("os").attr("fsdecode")(p);
+    return py::cast<std::string>(s);
+  } catch (const py::error_already_set&) {
+    throw InvalidInput("path: expected a str or os.PathLike");
+  }
+}
+
 TriMesh mesh_from(const py::handle& V, const py::handle& F) { return TriMesh{positions_from(V, "V"), faces_from(F, "F")}; }
 
 // ---------------------------------------------------------------- JSON <-> Python
 
+// Module-lifetime Python objects, set at import (with the GIL) and never released: destroying them
+// at exit would need the GIL, which is gone by then.
+py::handle g_json_dumps, g_json_loads, g_to_builtin;
+
 py::object to_python(const nlohmann::json& j) {
-  static py::handle loads = py::object(py::module_::import("json").attr("loads")).release();  // leaked: outlives finalization
-  return loads(j.dump());
+  return g_json_loads(j.dump());
 }
 
-/// json.dumps with numpy arrays and scalars as lists and numbers.
+
+/// json.dumps with numpy arrays and scalars as lists and numbers; NaN / Inf are refused.
 std::string dumps(const py::handle& obj) {
-  static py::handle json_dumps = py::object(py::module_::import("json").attr("dumps")).release();
-  static py::handle to_builtin = py::object(py::eval("lambda o: o.tolist() if hasattr(o, 'tolist') else str(o)")).release();
-  return py::cast<std::string>(json_dumps(obj, py::arg("default") = to_builtin));
+  try {
+    return py::cast<std::string>(g_json_dumps(obj, py::arg("default") = g_to_builtin, py::arg("allow_nan") = false));
+  } catch (const py::error_already_set& e) {
+    throw InvalidOption(std::string("options: ") + (e.matches(PyExc_ValueError) ? "NaN or Inf is not a valid value" : e.what()));
+  }
 }
 
 /// Keyword arguments as the JSON options object the core parses (unknown keys are refused there).
@@ -170,9 +187,7 @@ struct PyMap {
   MapSlot slot = MapSlot::Initial;
   std::shared_ptr<const ParamResult> initial;
   std::shared_ptr<const AssistResult> assisted;  // null for the initial map
-  ParamOptions param_options;
-  AssistOptions assist_options;
-  RegionSets regions;
+  std::vector<std::string> warnings;             // of the project when an initial map was taken
 
   const UvMap& uv() const { return assisted ? assisted->uv : initial->uv; }
   /// Output vertex (UV row) -> input vertex; -1 for vertices that vertex insertion added.
@@ -195,7 +210,7 @@ struct PyMap {
     return out;
   }
   nlohmann::json report() const {
-    return assisted ? io::to_json(*assisted, *initial, assist_options) : io::to_json(*initial, param_options);
+    return assisted ? io::to_json(*assisted, *initial, assisted->options) : io::to_json(*initial, initial->options);
   }
   /// Throws when the project has mapped again since (its remesh would be of another map).
   void require_current() const {
@@ -220,20 +235,25 @@ std::shared_ptr<Shared> new_shared(TriMesh mesh) {
 }
 
 PyMap map_of(const std::shared_ptr<Shared>& sh, const ParamOptions& o) {
-  PyMap r{sh, MapSlot::Initial, nullptr, nullptr, o, {}, {}};
+  PyMap r{sh, MapSlot::Initial, nullptr, nullptr, {}};
   py::gil_scoped_release nogil;
   std::lock_guard<std::mutex> lock(sh->mu);
   r.initial = sh->project.map(o);
+  r.warnings = sh->project.warnings();
   return r;
 }
 
-PyMap assist_of(const std::shared_ptr<Shared>& sh, const RegionSets& sets, const AssistOptions& o) {
-  PyMap r{sh, slot_of(o.solver), nullptr, nullptr, {}, o, sets};
+/// `expected_initial`, when given, must still be the project's initial map (checked under the lock).
+PyMap assist_of(const std::shared_ptr<Shared>& sh, const RegionSets& sets, const AssistOptions& o,
+                const std::shared_ptr<const ParamResult>& expected_initial = nullptr) {
+  PyMap r{sh, slot_of(o.solver), nullptr, nullptr, {}};
   py::gil_scoped_release nogil;
   std::lock_guard<std::mutex> lock(sh->mu);
   sh->project.check_regions(sets);
   r.initial = sh->project.initial();
   if (!r.initial) throw InvalidInput("the project has no initial map yet: call map() first");
+  if (expected_initial && r.initial != expected_initial)
+    throw InvalidInput("init: its project has mapped again since; pass its current initial map");
   r.assisted = sh->project.assist(sets, o);
   return r;
 }
@@ -244,7 +264,7 @@ PyRemesh remesh_of(const PyMap& m, const py::kwargs& kw) {
   py::gil_scoped_release nogil;
   std::lock_guard<std::mutex> lock(m.shared->mu);
   m.require_current();
-  return PyRemesh{m.shared->project.remesh(m.slot, o, m.regions)};
+  return PyRemesh{m.shared->project.remesh(m.slot, o, m.assisted ? m.assisted->regions : RegionSets{})};
 }
 
 struct PyProject {
@@ -259,7 +279,12 @@ PYBIND11_MODULE(uvbrush, m) {
       "(or circle), re-parameterizes painted regions (R_a more resolution, R_f unchanged) and\n"
       "remeshes it as a geometry image. Options are the CLI's flags with '_' for '-'.";
   m.attr("__version__") = UVBRUSH_VERSION;
-  tune_allocator_for_factorizations();
+  g_json_dumps = py::object(py::module_::import("json").attr("dumps")).release();
+  g_json_loads = py::object(py::module_::import("json").attr("loads")).release();
+  g_to_builtin = py::object(py::eval("lambda o: o.tolist() if hasattr(o, 'tolist') else str(o)")).release();
+  m.def("tune_process", [] { tune_allocator_for_factorizations(); },
+        "Opt-in process tuning of the CLI (glibc malloc keeps large freed blocks; OpenBLAS one thread). Changes the\n"
+        "whole interpreter: call it in scripts that run many maps, not in a host application.");
 
   g_error = make_exception(m, "Error", py::make_tuple(py::handle(PyExc_Exception)), "Any uvbrush error.");
   g_invalid_input = make_exception(m, "InvalidInput", py::make_tuple(g_error, py::handle(PyExc_ValueError)),
@@ -270,7 +295,7 @@ PYBIND11_MODULE(uvbrush, m) {
                                 "A file cannot be read, parsed or written (CLI exit 4).");
   g_solver_error = make_exception(m, "SolverError", py::make_tuple(g_error, py::handle(PyExc_RuntimeError)),
                                   "A solve failed (CLI exit 5).");
-  py::register_exception_translator([](std::exception_ptr p) {
+  py::register_local_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
     } catch (const InvalidOption& e) {
@@ -297,7 +322,8 @@ PYBIND11_MODULE(uvbrush, m) {
   // ---- files
   m.def(
       "load",
-      [](const std::string& path) {
+      [](const py::object& p) {
+        const std::string path = path_of(p);
         io::LoadedMesh l;
         {
           py::gil_scoped_release nogil;
@@ -317,13 +343,15 @@ PYBIND11_MODULE(uvbrush, m) {
       "A built-in shape -> (V, F): cube (n = 30: the thesis's 5402-vertex Cube), torus, sphere or grid.");
   m.def(
       "save",
-      [](const std::string& path, const py::object& V, const py::object& F, const py::object& uv, const py::object& uv_faces) {
+      [](const py::object& p, const py::object& V, const py::object& F, const py::object& uv, const py::object& uv_faces) {
+        const std::string path = path_of(p);
         const TriMesh mesh = mesh_from(V, F);
         std::optional<UvMap> map;
         if (!uv.is_none()) {
           py::array a = py::array::ensure(uv);
           if (!a || a.ndim() != 2 || a.shape(1) != 2) throw InvalidInput("uv: expected a k x 2 array");
-          const auto d = DoubleArray::ensure(a);
+          const auto d = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(a);
+          if (!d) throw InvalidInput("uv: cannot be converted to float64");
           map = UvMap{Eigen::MatrixX2d(d.shape(0), 2), uv_faces.is_none() ? mesh.F : faces_from(uv_faces, "uv_faces")};
           for (py::ssize_t i = 0; i < d.shape(0); ++i) map->uv.row(i) << d.at(i, 0), d.at(i, 1);
           if (map->F_uv.rows() != mesh.F.rows()) throw InvalidInput("uv_faces: must have one row per face of F");
@@ -356,10 +384,10 @@ PYBIND11_MODULE(uvbrush, m) {
       .def_property_readonly("metrics", [](const PyMap& r) { return to_python(r.report()); },
                              "the report, with the keys of the CLI's --json")
       .def_property_readonly("cut", [](const PyMap& r) {
-        const nlohmann::json j = io::to_json(*r.initial, r.param_options);
+        const nlohmann::json j = io::to_json(*r.initial, r.initial->options);
         nlohmann::json c{{"was_cut", r.initial->was_cut}};
         for (const char* k : {"cut_edges", "cut_percent", "cut_nodes", "cut_paths", "augment_iterations", "augment_l2",
-                              "no_seam_cut", "inserted_vertices"})
+                              "avoided_cut", "seams_honoured", "seams_refused", "inserted_vertices"})
           if (j.contains(k)) c[k] = j[k];
         return to_python(c);
       }, "the cut report (was_cut, cut_edges, cut_percent, cut_nodes, cut_paths, ...)")
@@ -367,7 +395,7 @@ PYBIND11_MODULE(uvbrush, m) {
                              "the R_a region report of an assisted map (faces, density_before, density_after, ...)")
       .def_property_readonly("fixed", [](const PyMap& r) { return r.assisted ? to_python(io::to_json(r.assisted->fixed)) : py::object(py::none()); },
                              "the R_f region report of an assisted map")
-      .def_property_readonly("warnings", [](const PyMap& r) { return r.assisted ? r.assisted->warnings : r.shared->project.warnings(); })
+      .def_property_readonly("warnings", [](const PyMap& r) { return r.assisted ? r.assisted->warnings : r.warnings; })
       .def_property_readonly("project", [](const PyMap& r) { return PyProject{r.shared}; })
       .def("__repr__", [](const PyMap& r) {
         const UvMetrics& mt = r.assisted ? r.assisted->metrics : r.initial->metrics;
@@ -416,20 +444,18 @@ PYBIND11_MODULE(uvbrush, m) {
       .def("preview", [](const PyProject& p, const py::object& adjust, const py::object& fixed, const py::object& strength) {
         const RegionSets sets{ids_from(adjust, "adjust"), ids_from(fixed, "fixed")};
         const std::optional<double> s = strength.is_none() ? std::nullopt : std::optional<double>(py::cast<double>(strength));
-        PyMap r{p.shared, MapSlot::Preview, nullptr, nullptr, {}, {}, sets};
-        r.assist_options.solver = AssistSolver::Spring;
+        PyMap r{p.shared, MapSlot::Preview, nullptr, nullptr, {}};
         py::gil_scoped_release nogil;
         std::lock_guard<std::mutex> lock(p.shared->mu);
         r.initial = p.shared->project.initial();
         if (!r.initial) throw InvalidInput("the project has no initial map yet: call map() first");
         r.assisted = s ? p.shared->project.preview(sets, *s) : p.shared->project.preview(sets);
-        if (s) r.assist_options.strength = *s;
         return r;
       }, py::arg("adjust") = py::none(), py::arg("fixed") = py::none(), py::arg("strength") = py::none(),
          "One spring re-solve (the live preview of a brush stroke); its solver is kept between calls.")
       .def("remesh", [](const PyProject& p, const std::string& slot, const py::kwargs& kw) {
         const MapSlot s = parse_map_slot(slot);
-        PyMap r{p.shared, s, p.shared->project.initial(), nullptr, {}, {}, {}};
+        PyMap r{p.shared, s, p.shared->project.initial(), nullptr, {}};
         if (!r.initial) throw InvalidInput("the project has no initial map yet: call map() first");
         if (s != MapSlot::Initial) {
           r.assisted = p.shared->project.assisted(s);
@@ -450,7 +476,7 @@ PYBIND11_MODULE(uvbrush, m) {
       .def_property_readonly("initial", [](const PyProject& p) -> py::object {
         auto init = p.shared->project.initial();
         if (!init) return py::none();
-        return py::cast(PyMap{p.shared, MapSlot::Initial, init, nullptr, {}, {}, {}});
+        return py::cast(PyMap{p.shared, MapSlot::Initial, init, nullptr, p.shared->project.warnings()});
       });
 
   // ---- one-call functions (each makes a Project)
@@ -475,18 +501,13 @@ PYBIND11_MODULE(uvbrush, m) {
       return assist_of(first.shared, sets, o);
     }
     if (!param_options.is_none()) throw InvalidOption("param_options: give either init or param_options");
+    if (!py::isinstance<PyMap>(init)) throw InvalidInput("init: expected a uvbrush.Map (a result of parameterize or assist)");
     const PyMap& r = py::cast<const PyMap&>(init);
     const TriMesh given = mesh_from(V, F);
     const TriMesh& mine = r.shared->project.input();
     if (given.V.rows() != mine.V.rows() || given.F.rows() != mine.F.rows() || given.V != mine.V || given.F != mine.F)
       throw InvalidInput("init: is a map of another mesh (vertices or faces differ from V, F)");
-    {
-      py::gil_scoped_release nogil;
-      std::lock_guard<std::mutex> lock(r.shared->mu);
-      if (r.shared->project.initial() != r.initial)
-        throw InvalidInput("init: its project has mapped again since; pass its current initial map");
-    }
-    return assist_of(r.shared, sets, o);
+    return assist_of(r.shared, sets, o, r.initial);
   }, py::arg("V"), py::arg("F"), py::arg("adjust") = py::none(), py::arg("fixed") = py::none(), py::arg("init") = py::none(),
      py::arg("param_options") = py::none(),
      "Re-parameterizes so R_a (adjust face ids) gets more resolution and R_f (fixed) keeps its UVs -> Map.\n"
@@ -495,7 +516,10 @@ PYBIND11_MODULE(uvbrush, m) {
      "spring_iterations.");
   m.def("remesh", [](const PyMap& r, const py::object& n, const py::kwargs& kw) {
     py::kwargs all = kw;
-    if (!n.is_none()) all["grid"] = n;
+    if (!n.is_none()) {
+      if (all.contains("grid")) throw InvalidOption("remesh: give the size as n or as grid, not both");
+      all["grid"] = n;
+    }
     return remesh_of(r, all);
   }, py::arg("map"), py::arg("n") = py::none(),
      "Geometry-image remesh of a Map at n x n (re-quantised when its boundary was built for another n)\n"
@@ -504,8 +528,13 @@ PYBIND11_MODULE(uvbrush, m) {
                         const py::object& samples, const py::object& seed, const py::object& faces_a) {
     const TriMesh A = mesh_from(VA, FA), B = mesh_from(VB, FB);
     HausdorffOptions o;
-    if (!samples.is_none()) o.samples = py::cast<long>(samples);
-    if (!seed.is_none()) o.seed = py::cast<std::uint64_t>(seed);
+    try {
+      if (!samples.is_none()) o.samples = py::cast<long>(samples);
+      if (!seed.is_none()) o.seed = py::cast<std::uint64_t>(seed);
+    } catch (const py::cast_error&) {
+      throw InvalidOption("hausdorff: samples and seed must be non-negative integers");
+    }
+    check_options(o);
     o.faces_a = ids_from(faces_a, "faces_a");
     HausdorffResult h;
     {

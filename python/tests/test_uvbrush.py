@@ -13,6 +13,9 @@ from conftest import run_cli, shared_mesh, signed_areas
 
 def test_module_is_the_built_one():
     assert uvbrush.__version__
+    want = os.environ.get("PYTHONPATH", "").split(os.pathsep)[0]
+    if want:
+        assert os.path.dirname(os.path.abspath(uvbrush.__file__)) == os.path.abspath(want)
     assert issubclass(uvbrush.InvalidOption, uvbrush.InvalidInput)
     assert issubclass(uvbrush.InvalidInput, ValueError) and issubclass(uvbrush.InvalidInput, uvbrush.Error)
     assert issubclass(uvbrush.FileError, OSError) and issubclass(uvbrush.SolverError, RuntimeError)
@@ -185,3 +188,95 @@ def test_long_calls_release_the_gil():
         time.sleep(0.001)
     t.join()
     assert ticks > 20  # the main thread ran while the map was being computed
+
+
+def fan_cylinder(sides=16, rings=2):
+    """A closed cylinder whose caps are triangle fans without a centre vertex (what a front end
+    makes of an n-gon): the square needs vertices inserted inside the fans."""
+    t = np.linspace(0, 2 * np.pi, sides, endpoint=False)
+    V = np.array([[np.cos(a), np.sin(a), z] for z in np.linspace(-1, 1, rings) for a in t])
+    F = []
+    for r in range(rings - 1):
+        for i in range(sides):
+            a, b = r * sides + i, r * sides + (i + 1) % sides
+            F += [[a, b, b + sides], [a, b + sides, a + sides]]
+    top = (rings - 1) * sides
+    F += [[0, i + 1, i] for i in range(1, sides - 1)]          # bottom fan, facing down
+    F += [[top, top + i, top + i + 1] for i in range(1, sides - 1)]  # top fan, facing up
+    return V, np.array(F, np.int32)
+
+
+def test_inserted_vertices_have_no_input_vertex():
+    V, F = fan_cylinder()
+    r = uvbrush.parameterize(V, F)
+    assert r.cut["inserted_vertices"] > 0
+    vm = r.vmapping
+    inserted = vm < 0
+    assert inserted.any() and (vm[~inserted] < len(V)).all()
+    np.testing.assert_array_equal(r.vertices[~inserted], V[vm[~inserted]])
+    mv, mf = r.mesh  # the map's mesh: the input plus the inserted midpoints
+    assert len(mv) == len(V) + r.cut["inserted_vertices"] and len(mf) > len(F)
+    assert (signed_areas(r.uv, r.faces) > 0).all()
+    assert set(np.unique(r.face_parent)) == set(range(len(F)))
+
+
+def test_cut_controls_avoid_edges_and_seams():
+    V, F = uvbrush.generate("cube", 10)
+    diagonals = np.array([sorted(set(F[i]) & set(F[i + 1])) for i in range(0, len(F), 2)])
+    r = uvbrush.parameterize(V, F, avoid_edges=diagonals)
+    assert r.cut["avoided_cut"] == 0 and r.metrics["flipped"] == 0
+    with pytest.raises(uvbrush.InvalidInput, match="not joined by an edge"):
+        uvbrush.parameterize(V, F, avoid_edges=[[0, 5000]])
+    # a user seam between two far vertices is put on the cut
+    a, b = int(np.argmin(V.sum(1))), int(np.argmax(V.sum(1)))
+    s = uvbrush.parameterize(V, F, seams=[[a, b]])
+    assert s.cut["seams_honoured"] == 1 and s.cut["seams_refused"] == []
+    seam_uvs = {tuple(s.uv[i]) for i in np.flatnonzero(s.vmapping == a)}
+    assert len(seam_uvs) >= 1 and s.metrics["flipped"] == 0
+
+
+def test_reports_echo_what_ran():
+    V, F = uvbrush.generate("cube", 8)
+    p = uvbrush.Project(V, F)
+    p.map(grid=65)
+    assert p.initial.metrics["options"]["grid"] == 65
+    pv = p.preview(p.sphere_faces([1, 1, 1], 0.5), strength=2.0)
+    assert pv.metrics["options"]["spring_iterations"] == 1 and pv.metrics["strength"] == 2.0
+    a = p.assist(p.sphere_faces([1, 1, 1], 0.5), fixed=p.sphere_faces([1, 1, 1], 0.3))
+    assert any("both regions" in w for w in a.warnings)
+    rm = p.remesh("descent", grid=33)
+    assert rm.report["adjust_faces"] > 0 and "hausdorff_adjust" in rm.report
+    # every remesh corner's UV is a grid point whose geometry-image sample is that corner's vertex
+    ij = np.rint(rm.uv * 32).astype(int)
+    np.testing.assert_array_equal(rm.image[ij[..., 1], ij[..., 0]], rm.V[rm.F])
+
+
+def test_bad_arguments_are_typed_errors(tmp_path):
+    V, F = uvbrush.generate("cube", 4)
+    r = uvbrush.parameterize(V.astype(np.longdouble), F)  # converted, not a crash
+    assert r.metrics["flipped"] == 0
+    bad = F.copy()
+    bad[0, 0] = -1
+    with pytest.raises(uvbrush.InvalidInput, match="outside"):
+        uvbrush.hausdorff(V, F, V, bad)
+    with pytest.raises(uvbrush.InvalidInput, match="outside"):
+        uvbrush.hausdorff(V, F + 1, V, F)
+    nanV = V.copy()
+    nanV[0, 0] = np.inf
+    with pytest.raises(uvbrush.InvalidInput, match="NaN or Inf"):
+        uvbrush.hausdorff(nanV, F, V, F)
+    with pytest.raises(uvbrush.InvalidOption, match="samples"):
+        uvbrush.hausdorff(V, F, V, F, samples="abc")
+    with pytest.raises(uvbrush.InvalidOption, match="NaN"):
+        uvbrush.parameterize(V, F, eta=float("nan"))
+    with pytest.raises(uvbrush.InvalidInput, match="outside"):
+        uvbrush.save(str(tmp_path / "x.obj"), V, [[0, 1, len(V)]])
+    assert not (tmp_path / "x.obj").exists()
+    with pytest.raises(uvbrush.InvalidInput, match="uvbrush.Map"):
+        uvbrush.assist(V, F, adjust=[0], init="x")
+    with pytest.raises(uvbrush.InvalidOption, match="not both"):
+        uvbrush.remesh(r, 33, grid=65)
+    with pytest.raises(uvbrush.FileError, match="not found"):
+        uvbrush.load(tmp_path / "missing")
+    uvbrush.save(tmp_path / "ok.obj", V, F)  # os.PathLike paths
+    assert uvbrush.load(tmp_path / "ok.obj")[1].shape == F.shape

@@ -9,10 +9,11 @@ trap 'rm -rf "$work"' EXIT
 prefix=$work/prefix
 
 cmake --install "$build" --prefix "$prefix" > "$work/install.log"
-for f in include/uvbrush/pipeline/project.h include/uvbrush/io/mesh_io.h lib/libuvbrush_core.a lib/libuvbrush_io.a \
-         lib/cmake/uvbrush/uvbrushConfig.cmake lib/cmake/uvbrush/uvbrushConfigVersion.cmake lib/pkgconfig/uvbrush.pc bin/uvbrush; do
-  [ -e "$prefix/$f" ] || { echo "FAIL: $f was not installed"; exit 1; }
+for f in include/uvbrush/pipeline/project.h include/uvbrush/io/mesh_io.h libuvbrush_core.a libuvbrush_io.a \
+         uvbrushConfig.cmake uvbrushConfigVersion.cmake uvbrush.pc bin/uvbrush; do
+  [ -n "$(find "$prefix" -path "*$f" -print -quit)" ] || { echo "FAIL: $f was not installed"; exit 1; }
 done
+pcdir=$(dirname "$(find "$prefix" -name uvbrush.pc -print -quit)")
 "$prefix/bin/uvbrush" generate cube --n 12 -o "$work/cube.obj" 2> /dev/null
 
 echo "== CMake: find_package(uvbrush) in examples/external"
@@ -24,14 +25,17 @@ grep -q "flipped 0" <<< "$out" || { echo "FAIL: the external program's map has f
 grep -q "^vt " "$work/ball.obj" || { echo "FAIL: no UVs written"; exit 1; }
 
 echo "== pkg-config: one compiler command"
-export PKG_CONFIG_PATH=$prefix/lib/pkgconfig
+export PKG_CONFIG_PATH=$pcdir
 c++ -O1 "$src/examples/external/main.cpp" $(pkg-config --cflags --libs uvbrush) -o "$work/assist_ball_pc"
 "$work/assist_ball_pc" "$work/cube.obj" "$work/ball_pc.obj"
 cmp -s "$work/ball.obj" "$work/ball_pc.obj" || { echo "FAIL: the two builds disagree"; exit 1; }
 
 echo "== Python: the installed module"
 site=$(find "$prefix" -name 'uvbrush*.so' -path '*-packages*' -printf '%h\n' | head -1)
-[ -n "$site" ] || { echo "FAIL: the Python module was not installed into a site-packages"; exit 1; }
+if [ -z "$site" ]; then
+  if [ ! -e "$build/python/CMakeFiles" ] && [ "${CI:-}" != true ]; then echo "the Python module was not built: skipped"; echo OK; exit 0; fi
+  echo "FAIL: the Python module was not installed into a site-packages / dist-packages"; exit 1
+fi
 PYTHONPATH=$site "$python" -c "import uvbrush, sys; V, F = uvbrush.load(sys.argv[1]); r = uvbrush.parameterize(V, F); \
 assert r.metrics['flipped'] == 0; print(uvbrush.__file__, r)" "$work/cube.obj"
 echo "OK"

@@ -202,7 +202,10 @@ TEST(Assist, SpringKeepsTheFixedRegionBitIdentical) {
     const auto r = preview ? project.preview(s) : project.assist(s, {.solver = AssistSolver::Spring});
     EXPECT_EQ(r->fixed.max_uv_change, 0.0) << preview;
     EXPECT_EQ(r->metrics.flipped, 0) << preview;
-    for (const std::string& w : r->warnings) EXPECT_THAT(w, testing::HasSubstr("shortened")) << preview;  // said, not silent
+    // said, not silent: the overlap of the two regions and any shortened spring step
+    for (const std::string& w : r->warnings)
+      EXPECT_THAT(w, testing::AnyOf(testing::HasSubstr("shortened"), testing::HasSubstr("in both regions; they are fixed"))) << preview;
+    EXPECT_THAT(r->warnings, testing::Contains(testing::HasSubstr("in both regions"))) << preview;
     EXPECT_GT(r->adjust.density_after, 1.4 * r->adjust.density_before) << preview;
     for (int f = 0; f < p->mesh.n_faces(); ++f)
       if (labels[f] == Region::Fixed) {

@@ -60,7 +60,11 @@ struct ParamResult {
   int inserted_vertices = 0;
   std::vector<int> face_parent;    ///< input face of every face of `mesh`
   std::map<std::string, double> time_ms;  ///< stage timings
+  ParamOptions options;            ///< what it ran with (callbacks dropped)
 };
+
+/// `o` without its callbacks (what results keep of their options).
+ParamOptions without_callbacks(ParamOptions o);
 
 /// Maps a disk-topology mesh (one boundary loop, chi = 1) onto the unit square or circle.
 /// Throws InvalidInput for other topologies, naming genus and loop count.
@@ -103,7 +107,11 @@ struct AssistResult {
   int iterations = 0;             ///< descent sweeps or spring re-solves
   std::vector<std::string> warnings;
   double time_ms = 0;
+  AssistOptions options;          ///< what it ran with (callbacks dropped; a preview: spring, one iteration)
+  RegionSets regions;             ///< the regions as given (input face ids), when run through a Project
 };
+
+AssistOptions without_callbacks(AssistOptions o);
 
 /// Re-parameterizes `initial` so that R_a gets more samples (seed thesis 3.4-3.6). `labels` has
 /// one entry per face of initial.mesh; `n_input_vertices` is |V| of the input mesh for eq. 3.4.

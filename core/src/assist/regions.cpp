@@ -60,8 +60,10 @@ std::vector<int> grow_faces(const TriMesh& mesh, const std::vector<int>& faces, 
     std::fill(vmark.begin(), vmark.end(), 0);
     for (int f = 0; f < mesh.n_faces(); ++f)
       if (in[f]) vmark[mesh.F(f, 0)] = vmark[mesh.F(f, 1)] = vmark[mesh.F(f, 2)] = 1;
+    bool grew = false;
     for (int f = 0; f < mesh.n_faces(); ++f)
-      if (vmark[mesh.F(f, 0)] || vmark[mesh.F(f, 1)] || vmark[mesh.F(f, 2)]) in[f] = 1;
+      if (!in[f] && (vmark[mesh.F(f, 0)] || vmark[mesh.F(f, 1)] || vmark[mesh.F(f, 2)])) in[f] = 1, grew = true;
+    if (!grew) break;  // the component is covered
   }
   std::vector<int> out;
   for (int f = 0; f < mesh.n_faces(); ++f)

@@ -22,6 +22,13 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options, const CutResult* cut,
                          PreparedConvexMap* prepared);
 
+/// Per-edge flags of CutOptions::avoid_edges; throws InvalidInput on a pair that is not an edge.
+std::vector<char> avoid_flags(const Connectivity& conn, const std::vector<std::array<int, 2>>& pairs);
+
+/// The one disk decision: a mesh is cut unless it already is a disk and neither augmentation nor
+/// user seams are asked for.
+bool needs_cut(const Connectivity& conn, const ParamOptions& options);
+
 /// The CutOptions parameterize() runs the cut with: options.cut plus the map's stretch settings.
 CutOptions effective_cut_options(const ParamOptions& options);
 

@@ -36,9 +36,11 @@ std::vector<std::vector<int>> vertex_edges(const Connectivity& c) {
   return ve;
 }
 
-// Per-edge flags of CutOptions::no_seam (vertex pairs). Throws InvalidInput on a pair that is not
+}  // namespace
+
+// Per-edge flags of CutOptions::avoid_edges (vertex pairs). Throws InvalidInput on a pair that is not
 // an edge of the mesh.
-std::vector<char> no_seam_flags(const Connectivity& c, const std::vector<std::array<int, 2>>& pairs) {
+std::vector<char> detail::avoid_flags(const Connectivity& c, const std::vector<std::array<int, 2>>& pairs) {
   std::vector<char> avoid(c.n_edges(), 0);
   auto find = [&](int a, int b) {
     if (c.out_halfedge(a) < 0) return -1;
@@ -49,11 +51,13 @@ std::vector<char> no_seam_flags(const Connectivity& c, const std::vector<std::ar
   for (const auto& [a, b] : pairs) {
     const bool ok = a >= 0 && b >= 0 && a < c.n_vertices() && b < c.n_vertices();
     const int e = ok ? std::max(find(a, b), find(b, a)) : -1;
-    if (e < 0) throw InvalidInput("no_seam: vertices " + std::to_string(a) + " and " + std::to_string(b) + " are not joined by an edge");
+    if (e < 0) throw InvalidInput("avoid_edges: vertices " + std::to_string(a) + " and " + std::to_string(b) + " are not joined by an edge");
     avoid[e] = 1;
   }
   return avoid;
 }
+
+namespace {
 
 // Face peeling by dual geodesic distance from the seed face, then pruning of dangling edges.
 // Edges marked `avoid` are crossed first (at no distance), so they stay off the cut unless the
@@ -119,6 +123,7 @@ void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cu
   for (int v = 0; v < c.n_vertices(); ++v)
     if (c.out_halfedge(v) >= 0 && c.valence(v) >= 4) order.push_back(v);
   std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return K(a) > K(b); });
+  for (const bool honour_avoid : {true, false})  // the unconstrained choice when every vertex needs an avoided edge
   for (int best : order) {
     const std::vector<int> out = c.outgoing(best);
     const int d = static_cast<int>(out.size());
@@ -127,7 +132,7 @@ void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cu
     for (int i = 0; i < d; ++i)
       for (int j = i + 2; j < d; ++j) {
         if (i == 0 && j == d - 1) continue;  // adjacent around the fan
-        if (avoid[c.edge(out[i])] || avoid[c.edge(out[j])]) continue;
+        if (honour_avoid && (avoid[c.edge(out[i])] || avoid[c.edge(out[j])])) continue;
         const Eigen::Vector3d p = m.V.row(best);
         const double ang = std::acos(std::clamp(
             (Eigen::Vector3d(m.V.row(c.to(out[i]))) - p).normalized().dot((Eigen::Vector3d(m.V.row(c.to(out[j]))) - p).normalized()),
@@ -139,7 +144,7 @@ void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cu
       return;
     }
   }
-  throw InvalidInput("cut_to_disk: no vertex of valence >= 4 with two cuttable edges for the genus-0 seed cut");
+  throw InvalidInput("cut_to_disk: no vertex of valence >= 4 for the genus-0 seed cut");
 }
 
 // Clearance rule R1 (ALGORITHMS.md 3.3): a degree-2 cut vertex c whose two cut edges (c,x),
@@ -282,6 +287,123 @@ int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& c
   return replaced;
 }
 
+// The edges of a requested seam: the edge (a, b), or else the shortest edge path from a to b.
+// Empty when a and b are not connected.
+std::vector<int> seam_path(const TriMesh& m, const Connectivity& c, const std::vector<std::vector<int>>& ve, int a, int b) {
+  for (int e : ve[a]) {
+    const int h = c.edge_halfedge(e);
+    if ((c.from(h) == a ? c.to(h) : c.from(h)) == b) return {e};
+  }
+  std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
+  std::vector<int> via(c.n_vertices(), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+  dist[a] = 0;
+  pq.push({0, a});
+  while (!pq.empty()) {
+    const auto [d, v] = pq.top();
+    pq.pop();
+    if (d > dist[v]) continue;
+    if (v == b) break;
+    for (int e : ve[v]) {
+      const int h = c.edge_halfedge(e);
+      const int w = c.from(h) == v ? c.to(h) : c.from(h);
+      const double nd = d + edge_length(m, c, e);
+      if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+    }
+  }
+  std::vector<int> path;
+  if (via[b] < 0) return path;
+  for (int v = b; v != a;) {
+    const int e = via[v];
+    path.push_back(e);
+    const int h = c.edge_halfedge(e);
+    v = c.from(h) == v ? c.to(h) : c.from(h);
+  }
+  return path;
+}
+
+// User seams (CutOptions::seams): each seam's edges go onto the cut in path order, except an edge
+// whose ends the cut already joins (it would close a loop and cut a piece off the disk); a seam
+// apart from the cut is joined to it by the shortest path (avoided edges cost a whole mesh's edge
+// length). A seam is honoured when all its edges end on the cut. Returns the refused seams.
+std::vector<int> add_seams(const TriMesh& m, const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid,
+                           const std::vector<std::array<int, 2>>& seams) {
+  const auto ve = vertex_edges(c);
+  const double avoid_cost = total_edge_length(m, c);
+  std::vector<int> parent(c.n_vertices());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int v) {
+    while (parent[v] != v) v = parent[v] = parent[parent[v]];
+    return v;
+  };
+  auto ends = [&](int e) { return std::array<int, 2>{c.from(c.edge_halfedge(e)), c.to(c.edge_halfedge(e))}; };
+  std::vector<char> on_cut(c.n_vertices(), 0);
+  auto add = [&](int e) {
+    const auto [u, v] = ends(e);
+    cut[e] = 1;
+    on_cut[u] = on_cut[v] = 1;
+    parent[find(u)] = find(v);
+  };
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) add(e);
+  std::vector<int> refused;
+  for (size_t i = 0; i < seams.size(); ++i) {
+    const auto [a, b] = seams[i];
+    if (a < 0 || b < 0 || a >= c.n_vertices() || b >= c.n_vertices() || a == b)
+      throw InvalidInput("seams: pair " + std::to_string(i) + " (" + std::to_string(a) + ", " + std::to_string(b) +
+                         ") does not name two vertices of the mesh");
+    const std::vector<int> path = seam_path(m, c, ve, a, b);
+    bool whole = !path.empty();
+    for (int e : path) {
+      if (cut[e]) continue;
+      const auto [u, v] = ends(e);
+      if (on_cut[u] && on_cut[v] && find(u) == find(v)) {
+        whole = false;  // would close a loop
+        continue;
+      }
+      add(e);
+    }
+    if (!whole) refused.push_back(static_cast<int>(i));
+  }
+  // Join every piece of cut that the seams left apart to the main cut (the one with the most edges).
+  std::vector<int> size(c.n_vertices(), 0);
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) ++size[find(ends(e)[0])];
+  const int main = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
+  for (;;) {
+    std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
+    std::vector<int> via(c.n_vertices(), -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+    for (int v = 0; v < c.n_vertices(); ++v)
+      if (on_cut[v] && find(v) != find(main)) dist[v] = 0, pq.push({0, v});
+    if (pq.empty()) break;
+    int hit = -1;
+    while (!pq.empty()) {
+      const auto [d, v] = pq.top();
+      pq.pop();
+      if (d > dist[v]) continue;
+      if (on_cut[v] && find(v) == find(main)) { hit = v; break; }
+      for (int e : ve[v]) {
+        const auto [p, q] = ends(e);
+        const int w = p == v ? q : p;
+        const double nd = d + edge_length(m, c, e) + (avoid[e] ? avoid_cost : 0.0);
+        if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+      }
+    }
+    if (hit < 0) break;  // cannot happen on a connected mesh
+    for (int v = hit; via[v] >= 0;) {
+      const int e = via[v];
+      const auto [p, q] = ends(e);
+      v = p == v ? q : p;
+      add(e);
+      if (dist[v] == 0) break;
+    }
+  }
+  return refused;
+}
+
 }  // namespace
 
 Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut) {
@@ -330,7 +452,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
           "mesh has " + std::to_string(conn.n_components()) + " connected components (expected 1)");
   require(o.seed_face >= 0 && o.seed_face < mesh.n_faces(), "cut_to_disk", "seed face out of range");
   CutResult r;
-  const std::vector<char> avoid = no_seam_flags(conn, o.no_seam);
+  const std::vector<char> avoid = detail::avoid_flags(conn, o.avoid_edges);
   r.is_cut = peel_and_prune(mesh, conn, o.seed_face, avoid);
   const int b = conn.n_boundary_loops(), g = conn.genus();
   const int n_cut = static_cast<int>(std::count(r.is_cut.begin(), r.is_cut.end(), 1));
@@ -342,6 +464,10 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       r.straightened_paths = straighten_cut(mesh, conn, r.is_cut, avoid);
       shortcut_cut(conn, r.is_cut, avoid);
     }
+  }
+  if (!o.seams.empty()) {
+    r.seams_refused = add_seams(mesh, conn, r.is_cut, avoid, o.seams);
+    r.seams_honoured = static_cast<int>(o.seams.size() - r.seams_refused.size());
   }
   r.disk = slice_along(mesh, conn, r.is_cut);
 
@@ -371,6 +497,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
     };
     const auto ve = vertex_edges(conn);
+    const double avoid_cost = total_edge_length(mesh, conn);  // an avoided edge only when nothing else reaches the cut
     Eigen::MatrixX2d uv;
     double S0 = 0;  // the current cut's first-solve L2
     double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep_solver);
@@ -400,10 +527,9 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         if (dv > dist[v]) continue;
         if (on_cut[v]) { hit = v; break; }
         for (int e : ve[v]) {
-          if (avoid[e]) continue;
           const int h = conn.edge_halfedge(e);
           const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
-          const double nd = dv + edge_length(mesh, conn, e);
+          const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
           if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
         }
       }
@@ -447,7 +573,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     ++deg[conn.from(conn.edge_halfedge(e))], ++deg[conn.to(conn.edge_halfedge(e))];
     if (conn.is_boundary_edge(e)) continue;
     ++r.cut_edges;
-    r.no_seam_cut += avoid[e];
+    r.avoided_cut += avoid[e];
     cut_len += edge_length(mesh, conn, e);
   }
   r.cut_percent = total > 0 ? 100 * cut_len / total : 0;

@@ -126,7 +126,14 @@ OneSidedDistance measure(const Samples& s, const TriMesh& to) {
 
 HausdorffResult hausdorff(const TriMesh& A, const TriMesh& B, const HausdorffOptions& o) {
   require(A.n_faces() > 0 && B.n_faces() > 0, "hausdorff", "both meshes need faces");
-  require(o.samples >= 0, "hausdorff", "samples must be >= 0");
+  check_options(o);
+  for (const TriMesh* m : {&A, &B}) {
+    const char* which = m == &A ? "first" : "second";
+    if (!m->V.allFinite()) throw InvalidInput(std::string("hausdorff: the ") + which + " mesh has a NaN or Inf coordinate");
+    if (m->F.minCoeff() < 0 || m->F.maxCoeff() >= m->n_vertices())
+      throw InvalidInput(std::string("hausdorff: a face of the ") + which + " mesh names a vertex outside [0, " +
+                         std::to_string(m->n_vertices()) + ")");
+  }
   const long n = o.samples > 0 ? o.samples : 10L * std::max(A.n_faces(), B.n_faces());
   HausdorffResult r;
   r.diag = bbox_diagonal(A);

@@ -4,6 +4,7 @@
 #include <chrono>
 #include <mutex>
 #include <numeric>
+#include <iterator>
 #include <sstream>
 #include <utility>
 
@@ -18,8 +19,18 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+int count_both(const RegionSets& s) {
+  std::vector<int> a = s.adjust, f = s.fixed, both;
+  std::sort(a.begin(), a.end());
+  std::sort(f.begin(), f.end());
+  a.erase(std::unique(a.begin(), a.end()), a.end());
+  f.erase(std::unique(f.begin(), f.end()), f.end());
+  std::set_intersection(a.begin(), a.end(), f.begin(), f.end(), std::back_inserter(both));
+  return static_cast<int>(both.size());
+}
+
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
-  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment && a.no_seam == b.no_seam &&
+  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
@@ -96,8 +107,10 @@ void check_options(const AssistOptions& o) {
 
 void check_options(const RemeshOptions& o) {
   in_range(o.grid, kMinGrid, kMaxGrid, "grid");
-  in_range(static_cast<double>(o.hausdorff.samples), 0, 1e8, "samples");
+  check_options(o.hausdorff);
 }
+
+void check_options(const HausdorffOptions& o) { in_range(static_cast<double>(o.samples), 0, 1e8, "samples"); }
 
 void check_options(const PipelineOptions& o) {
   check_options(o.map);
@@ -158,9 +171,13 @@ struct Project::Impl {
   }
   // One re-solve per stroke: the first step of eq. 3.6 gives most of the density (fandisk creases:
   // 2.35 of the converged 2.68) at a third of the cost; the spring solver of assist() iterates.
-  void make_preview_spring(const ParamResult& init, std::vector<int> fixed) {
+  static SpringOptions preview_options() {  // one re-solve per stroke
     SpringOptions so;
     so.max_iterations = 1;
+    return so;
+  }
+  void make_preview_spring(const ParamResult& init, std::vector<int> fixed) {
+    const SpringOptions so = preview_options();
     preview_spring = std::make_unique<SpringReparameterizer>(init.disk.mesh, *preview_conn, init.disk.loop, init.weights,
                                                              init.disk_uv, so, fixed);
     preview_fixed = std::move(fixed);
@@ -232,6 +249,25 @@ std::vector<int> Project::input_faces_of(const std::vector<int>& prepared_faces)
   return out;
 }
 
+ParamOptions Project::seam_options(ParamOptions o, const RegionSets& sets) const {
+  const TriMesh& m = mesh();
+  for (const auto& [a, b] : sets.seams)
+    if (a < 0 || b < 0 || a >= m.n_vertices() || b >= m.n_vertices())
+      throw InvalidInput("seams: vertex pair (" + std::to_string(a) + ", " + std::to_string(b) + ") out of range [0, " +
+                         std::to_string(m.n_vertices()) + ")");
+  o.cut.seams.insert(o.cut.seams.end(), sets.seams.begin(), sets.seams.end());
+  std::vector<int> faces = prepared_faces_of(sets.no_seam);
+  if (sets.seams_avoid_adjust) {
+    const std::vector<int> a = prepared_faces_of(sets.adjust);
+    faces.insert(faces.end(), a.begin(), a.end());
+  }
+  // the edges of those faces (measured: also keeping the cut off every edge that merely touches
+  // their vertices leaves fandisk's creases 6 cut edges instead of 11, but L2 1.457 instead of 1.205)
+  for (int f : faces)
+    for (int k = 0; k < 3; ++k) o.cut.avoid_edges.push_back({m.F(f, k), m.F(f, (k + 1) % 3)});
+  return o;
+}
+
 std::vector<int> Project::sharp_faces(double angle_deg) const {
   return input_faces_of(faces_at_sharp_edges(mesh(), Connectivity(mesh().F, mesh().n_vertices()), angle_deg));
 }
@@ -284,7 +320,8 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   const TriMesh& m = mesh();
   const Connectivity conn(m.F, m.n_vertices());
   const CutOptions co = detail::effective_cut_options(o);
-  const bool needs_cut = !conn.is_disk() || o.cut.augment > 0;
+  const bool needs_cut = detail::needs_cut(conn, o);
+  if (!needs_cut) detail::avoid_flags(conn, o.cut.avoid_edges);  // a disk is not cut, but its pairs must still be edges
   const auto t0 = std::chrono::steady_clock::now();
   if (needs_cut && !(impl_->cut && same_cut_options(co, impl_->cut_options))) {
     impl_->cut_solver.reset();
@@ -294,6 +331,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   const double cut_ms = ms_since(t0);
   auto r = std::make_shared<ParamResult>(
       detail::parameterize(m, o, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
+  r->options = without_callbacks(o);
   impl_->cut_solver.reset();  // its factorisation served this map's first solve
   if (needs_cut) r->time_ms["cut"] = cut_ms;
   if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
@@ -336,7 +374,11 @@ std::shared_ptr<const ParamResult> Project::initial() const {
 std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, const AssistOptions& o) {
   const std::vector<Region> labels = map_labels(sets);
   const auto init = o.solver == AssistSolver::Spring ? impl_->initial_with_weights() : impl_->require_initial();
-  auto r = std::make_shared<const AssistResult>(uvbrush::assist(*init, labels, mesh().n_vertices(), o));
+  auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), o);
+  ar.regions = sets;
+  if (const int both = count_both(sets); both > 0)
+    ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
+  auto r = std::make_shared<const AssistResult>(std::move(ar));
   std::lock_guard lock(impl_->mutex);
   impl_->assisted[slot_of(o.solver)] = r;
   impl_->remeshes.erase(slot_of(o.solver));
@@ -352,7 +394,11 @@ void Project::prepare_preview() {
 }
 
 std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, double strength) {
-  require(strength > 0, "preview", "strength must be > 0");
+  {
+    AssistOptions check;
+    check.strength = strength;
+    check_options(check);  // the strength range of assist()
+  }
   const auto t0 = std::chrono::steady_clock::now();
   prepare_preview();
   const auto init = impl_->require_initial();
@@ -381,6 +427,12 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
   r->adjust = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Adjust);
   r->fixed = region_report(m, r->uv.F_uv, init->uv.uv, r->uv.uv, labels, Region::Fixed);
   r->time_ms = ms_since(t0);
+  r->options.solver = AssistSolver::Spring;
+  r->options.strength = strength;
+  r->options.spring = Impl::preview_options();
+  r->regions = sets;
+  if (const int both = count_both(sets); both > 0)
+    r->warnings.insert(r->warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
   std::lock_guard lock(impl_->mutex);
   impl_->assisted[MapSlot::Preview] = r;
   impl_->remeshes.erase(MapSlot::Preview);
@@ -485,7 +537,7 @@ PipelineResult run_pipeline(Project& project, const RegionSets& input_faces, con
   auto progress = [&](const std::string& stage) {
     if (o.on_progress) o.on_progress(stage, double(++done) / steps);
   };
-  out.initial = project.map(o.map);
+  out.initial = project.map(project.seam_options(o.map, input_faces));
   out.initial_maps = 1;
   progress("initial map");
   std::vector<MapSlot> slots{MapSlot::Initial};

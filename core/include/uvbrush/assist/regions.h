@@ -3,6 +3,7 @@
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/tri_mesh.h"
 
+#include <array>
 #include <vector>
 
 namespace uvbrush {
@@ -10,10 +11,14 @@ namespace uvbrush {
 /// Per-face region labels of the seed thesis: R_a ("adjust", more resolution) and R_f ("fixed").
 enum class Region : signed char { None = -1, Adjust = 0, Fixed = 1 };
 
-/// Face sets as 0-based face ids; a face in both is fixed.
+/// Face sets as 0-based face ids; a face in both is fixed. The seam controls drawn with them
+/// shape the initial map's cut (Project::seam_options()), not the re-parameterization.
 struct RegionSets {
   std::vector<int> adjust;
   std::vector<int> fixed;
+  std::vector<std::array<int, 2>> seams = {};  ///< vertex pairs the cut must contain (CutOptions::seams)
+  std::vector<int> no_seam = {};               ///< faces no cut edge may touch where the topology allows
+  bool seams_avoid_adjust = false;             ///< keep cut edges off the R_a faces too
 };
 
 /// Labels per face (#F) from the sets. Throws InvalidInput on an id outside [0, n_faces).

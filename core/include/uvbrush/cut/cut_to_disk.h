@@ -39,7 +39,12 @@ struct CutOptions {
   /// first, and the genus-0 seed cut, shortcuts, straightening and augmentation paths never take
   /// them. For polygons fan-triangulated by a front end (their diagonals) and painted regions.
   /// Throws InvalidInput on a pair that is not an edge.
-  std::vector<std::array<int, 2>> no_seam = {};
+  std::vector<std::array<int, 2>> avoid_edges = {};
+  /// Seams the user drew: vertex pairs, each the edge between them or else the shortest edge path
+  /// from one to the other. Each is put on the cut (joined to it by a shortest path when apart)
+  /// unless that would cut a piece off the disk; CutResult says which were refused. A mesh that
+  /// already is a disk is cut when seams are given.
+  std::vector<std::array<int, 2>> seams = {};
   /// Called after each accepted augmentation step (step, circle L2). Optional.
   std::function<void(int, double)> on_augment = {};
 };
@@ -56,7 +61,9 @@ struct CutResult {
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
-  int no_seam_cut = 0;             ///< CutOptions::no_seam edges the topology still needed on the cut
+  int avoided_cut = 0;             ///< CutOptions::avoid_edges edges the topology still needed on the cut
+  int seams_honoured = 0;          ///< CutOptions::seams on the cut
+  std::vector<int> seams_refused;  ///< indices into CutOptions::seams that would have cut a piece off
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

@@ -34,6 +34,11 @@ struct HausdorffResult {
 };
 
 /// Throws InvalidInput on an empty mesh or a face id outside A.
+/// Throws InvalidInput on a mesh without faces, a non-finite coordinate or a vertex index out of
+/// range, and InvalidOption on options out of range.
 HausdorffResult hausdorff(const TriMesh& A, const TriMesh& B, const HausdorffOptions& options = {});
+
+/// The ranges of HausdorffOptions (samples in [0, 1e8]); throws InvalidOption.
+void check_options(const HausdorffOptions& o);
 
 }  // namespace uvbrush

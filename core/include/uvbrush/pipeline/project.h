@@ -110,6 +110,11 @@ class Project {
   /// (take `map` from initial() once, so that mesh and ids stay of one map).
   std::vector<int> input_faces_of_map(const ParamResult* map) const;
 
+  /// `options` with the seam controls of `input_faces` (seams, no_seam, seams_avoid_adjust) as
+  /// CutOptions::seams and avoid_edges (the edges of the no-seam and, when asked, the R_a faces).
+  /// Throws InvalidInput naming a face or vertex id out of range.
+  ParamOptions seam_options(ParamOptions options, const RegionSets& input_faces) const;
+
   // ---- maps ----
   /// Computes the initial map (cut when the mesh is not a disk, then parameterize()). The cut is
   /// kept and reused by the next map() with the same cut settings; every assisted map and remesh

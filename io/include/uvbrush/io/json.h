@@ -54,6 +54,8 @@ nlohmann::json to_json(const ParamOptions& o);
 nlohmann::json to_json(const AssistOptions& o);
 nlohmann::json to_json(const RemeshOptions& o);
 nlohmann::json to_json(const PipelineOptions& o);
+/// [[a, b], ...] as vertex pairs (avoid_edges, seams); throws InvalidOption naming `key`.
+std::vector<std::array<int, 2>> vertex_pairs(const nlohmann::json& list, const std::string& key);
 ParamOptions param_options_from_json(const nlohmann::json& j, ParamOptions defaults = {});
 AssistOptions assist_options_from_json(const nlohmann::json& j, AssistOptions defaults = {});
 RemeshOptions remesh_options_from_json(const nlohmann::json& j, RemeshOptions defaults = {});

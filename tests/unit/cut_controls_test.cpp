@@ -1,0 +1,203 @@
+// Seam controls of the cut (CutOptions::avoid_edges, CutOptions::seams, RegionSets seam keys),
+// the remesh's grid UVs, and the shape generator by name.
+#include <gmock/gmock.h>
+#include <gtest/gtest.h>
+
+#include <array>
+#include <iostream>
+#include <set>
+
+#include "test_meshes.h"
+#include "uvbrush/errors.h"
+#include "uvbrush/io/selection.h"
+#include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/generate.h"
+#include "uvbrush/pipeline.h"
+#include "uvbrush/pipeline/project.h"
+
+namespace uvbrush {
+namespace {
+
+// The diagonal of each quad of a generated cube (faces 2i and 2i+1 are one quad).
+std::vector<std::array<int, 2>> quad_diagonals(const TriMesh& m) {
+  std::vector<std::array<int, 2>> out;
+  for (int f = 0; f + 1 < m.n_faces(); f += 2) {
+    std::vector<int> shared;
+    for (int i = 0; i < 3; ++i)
+      for (int j = 0; j < 3; ++j)
+        if (m.F(f, i) == m.F(f + 1, j)) shared.push_back(m.F(f, i));
+    EXPECT_EQ(shared.size(), 2u);
+    out.push_back({shared[0], shared[1]});
+  }
+  return out;
+}
+
+int edge_of(const Connectivity& c, int a, int b) {
+  for (int h : c.outgoing(a))
+    if (c.to(h) == b) return c.edge(h);
+  for (int h : c.outgoing(b))
+    if (c.to(h) == a) return c.edge(h);
+  return -1;
+}
+
+// Non-boundary cut edges with an endpoint on one of `faces`.
+int cut_edges_touching(const TriMesh& m, const Connectivity& c, const std::vector<char>& is_cut, const std::vector<int>& faces) {
+  std::vector<char> on(m.n_vertices(), 0);
+  for (int f : faces)
+    for (int k = 0; k < 3; ++k) on[m.F(f, k)] = 1;
+  int n = 0;
+  for (int e = 0; e < c.n_edges(); ++e) {
+    const int h = c.edge_halfedge(e);
+    n += is_cut[e] && !c.is_boundary_edge(e) && (on[c.from(h)] || on[c.to(h)]);
+  }
+  return n;
+}
+
+TEST(CutControls, AvoidedEdgesStayOffTheCut) {
+  const TriMesh cube = generate_cube(10);
+  const ParamResult plain = parameterize(cube);
+  ParamOptions o;
+  o.cut.avoid_edges = quad_diagonals(cube);
+  const ParamResult kept = parameterize(cube, o);
+  const Connectivity c(cube.F, cube.n_vertices());
+  int diagonals_on_plain_cut = 0;
+  for (const auto& [a, b] : o.cut.avoid_edges) diagonals_on_plain_cut += plain.cut.is_cut[edge_of(c, a, b)];
+  EXPECT_GT(diagonals_on_plain_cut, 0);  // without the control the cut runs through quads
+  EXPECT_EQ(kept.cut.avoided_cut, 0);
+  for (const auto& [a, b] : o.cut.avoid_edges) EXPECT_FALSE(kept.cut.is_cut[edge_of(c, a, b)]);
+  EXPECT_EQ(kept.metrics.flipped, 0);
+  EXPECT_LT(kept.metrics.l2_stretch, 1.1 * plain.metrics.l2_stretch);
+  std::cout << "[cube 10] diagonals on the cut " << diagonals_on_plain_cut << " -> 0, L2 " << plain.metrics.l2_stretch << " -> "
+            << kept.metrics.l2_stretch << "\n";
+}
+
+TEST(CutControls, PairsThatAreNotEdgesAreRefused) {
+  ParamOptions o;
+  o.cut.avoid_edges = {{0, 500}};
+  EXPECT_THROW(parameterize(generate_cube(6), o), InvalidInput);
+  Project disk(generate_grid(6));  // a disk is not cut, but its pairs are still checked
+  EXPECT_THROW(disk.map(o), InvalidInput);
+  ParamOptions s;
+  s.cut.seams = {{0, 100000}};
+  EXPECT_THROW(parameterize(generate_cube(6), s), InvalidInput);
+}
+
+TEST(CutControls, SeamThatWouldCutAPieceOffIsRefused) {
+  // On a plane grid the shortest path between opposite corners runs through the interior: on the
+  // cut it would split the disk in two.
+  const TriMesh grid = generate_grid(8);
+  int a = 0, b = 0;  // the corners (0, 0) and (1, 1)
+  for (int v = 0; v < grid.n_vertices(); ++v) {
+    if (grid.V(v, 0) + grid.V(v, 1) < grid.V(a, 0) + grid.V(a, 1)) a = v;
+    if (grid.V(v, 0) + grid.V(v, 1) > grid.V(b, 0) + grid.V(b, 1)) b = v;
+  }
+  ParamOptions o;
+  o.cut.seams = {{a, b}};
+  const ParamResult r = parameterize(grid, o);
+  EXPECT_EQ(r.cut.seams_honoured, 0);
+  EXPECT_THAT(r.cut.seams_refused, testing::ElementsAre(0));
+  EXPECT_EQ(r.metrics.flipped, 0);
+}
+
+TEST(CutControls, UserSeamOnRockerArm) {
+  UVBRUSH_LOAD_SHARED(in, "rocker-arm.obj");
+  Project project(in.mesh);
+  const TriMesh& m = project.mesh();
+  const Connectivity c(m.F, m.n_vertices());
+  const auto plain = project.map();
+  // a seam from the vertex of least x to one 12 rings of edges away (the drawn stroke), and one
+  // that runs across the whole part (it meets the cut: the edges that would close a loop are left out)
+  int a = 0, far = 0;
+  for (int v = 0; v < m.n_vertices(); ++v) {
+    if (m.V(v, 0) < m.V(a, 0)) a = v;
+    if (m.V(v, 0) > m.V(far, 0)) far = v;
+  }
+  std::vector<int> depth(m.n_vertices(), -1), queue{a};
+  depth[a] = 0;
+  int b = a;
+  for (size_t q = 0; q < queue.size(); ++q)
+    for (int h : c.outgoing(queue[q]))
+      if (depth[c.to(h)] < 0) {
+        depth[c.to(h)] = depth[queue[q]] + 1;
+        queue.push_back(c.to(h));
+        if (depth[c.to(h)] == 12) b = c.to(h);
+      }
+  RegionSets sets;
+  sets.seams = {{a, b}};
+  const auto seamed = project.map(project.seam_options({}, sets));
+  EXPECT_EQ(seamed->cut.seams_honoured, 1);
+  EXPECT_TRUE(seamed->cut.seams_refused.empty());
+  EXPECT_GT(seamed->cut.cut_edges, plain->cut.cut_edges);
+  EXPECT_EQ(seamed->metrics.flipped, 0);
+  // both ends of the seam are on the cut: duplicated wedges or boundary of the disk
+  std::set<int> on_cut;
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (seamed->cut.is_cut[e]) on_cut.insert(c.from(c.edge_halfedge(e))), on_cut.insert(c.to(c.edge_halfedge(e)));
+  EXPECT_TRUE(on_cut.count(a) && on_cut.count(b));
+  EXPECT_LT(seamed->metrics.l2_stretch, 1.25 * plain->metrics.l2_stretch);
+  sets.seams.push_back({a, far});
+  const auto both = project.map(project.seam_options({}, sets));
+  EXPECT_EQ(both->metrics.flipped, 0);
+  EXPECT_EQ(both->cut.seams_honoured + static_cast<int>(both->cut.seams_refused.size()), 2);
+  std::cout << "[rocker-arm] across the part: honoured " << both->cut.seams_honoured << " of 2, cut edges " << both->cut.cut_edges
+            << ", L2 " << both->metrics.l2_stretch << "\n";
+  std::cout << "[rocker-arm] seam " << a << "-" << b << ": cut edges " << plain->cut.cut_edges << " -> " << seamed->cut.cut_edges
+            << ", L2 " << plain->metrics.l2_stretch << " -> " << seamed->metrics.l2_stretch << "\n";
+}
+
+TEST(CutControls, CutAvoidsPaintedCreasesOnFandisk) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  Project project(in.mesh);
+  const TriMesh& m = project.mesh();
+  const Connectivity c(m.F, m.n_vertices());
+  RegionSets sets;
+  sets.adjust = project.sharp_faces(30);
+  const auto plain = project.map();
+  const int before = cut_edges_touching(m, c, plain->cut.is_cut, project.prepared_faces_of(sets.adjust));
+  sets.seams_avoid_adjust = true;
+  const auto avoided = project.map(project.seam_options({}, sets));
+  const int after = cut_edges_touching(m, c, avoided->cut.is_cut, project.prepared_faces_of(sets.adjust));
+  std::cout << "[fandisk creases] cut edges touching R_a " << before << " -> " << after << " (avoided edges still cut "
+            << avoided->cut.avoided_cut << "), L2 " << plain->metrics.l2_stretch << " -> " << avoided->metrics.l2_stretch << "\n";
+  EXPECT_GT(before, 0);
+  EXPECT_LT(after, before);
+  EXPECT_EQ(avoided->metrics.flipped, 0);
+  EXPECT_LT(avoided->metrics.l2_stretch, 1.1 * plain->metrics.l2_stretch);
+}
+
+TEST(CutControls, SelectionJsonCarriesTheSeamKeys) {
+  const RegionSets s = io::parse_selection_json(R"({"adjust": [1], "seams": [[0, 1]], "no_seam": [3, 4], "seams_avoid_adjust": true})");
+  EXPECT_THAT(s.seams, testing::ElementsAre(std::array<int, 2>{0, 1}));
+  EXPECT_THAT(s.no_seam, testing::ElementsAre(3, 4));
+  EXPECT_TRUE(s.seams_avoid_adjust);
+  EXPECT_THROW(io::parse_selection_json(R"({"seams": [[0]]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"seams_avoid_adjust": 1})"), IoError);
+  const RegionSets back = io::parse_selection_json(io::selection_json(s));
+  EXPECT_EQ(back.seams, s.seams);
+  EXPECT_EQ(back.no_seam, s.no_seam);
+}
+
+TEST(Remesh, StitchedGridUvsPointAtTheirSamples) {
+  Project p(generate_cube(8));
+  p.map();
+  const auto r = p.remesh(MapSlot::Initial, {.grid = 33, .evaluate = false});
+  const RemeshResult& g = r->remesh;
+  ASSERT_EQ(g.stitched_uv.F_uv.rows(), g.stitched.F.rows());
+  for (Eigen::Index f = 0; f < g.stitched.F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::RowVector2d uv = g.stitched_uv.uv.row(g.stitched_uv.F_uv(f, k));
+      const int i = static_cast<int>(std::lround(uv(0) * 32)), j = static_cast<int>(std::lround(uv(1) * 32));
+      ASSERT_EQ(g.image.positions.row(j * 33 + i), g.stitched.V.row(g.stitched.F(f, k)));
+    }
+}
+
+TEST(Generate, ShapesByName) {
+  EXPECT_EQ(generate_shape("cube").n_vertices(), 5402);
+  EXPECT_EQ(generate_shape("sphere", 4).n_faces(), 8 * 16);
+  EXPECT_GT(generate_shape("torus", 8).n_faces(), 0);
+  EXPECT_GT(generate_shape("grid", 3).n_faces(), 0);
+  EXPECT_THROW(generate_shape("dodecahedron"), InvalidInput);
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -22,6 +22,8 @@ void add_assist_flags(CLI::App* cmd, AssistFlags& f) {
   cmd->add_option("--direction", f.direction, "descent line-search direction: gradient (default) or random (the thesis's)");
   cmd->add_option("--sweeps", o.descent.max_sweeps, "descent passes at most")->capture_default_str();
   cmd->add_option("--seed", o.descent.seed, "random seed of the descent directions")->capture_default_str();
+  cmd->add_option("--adjust-ratio", o.adjust_ratio,
+                  "target: R_a's texel density R times the rest's (the strength is searched; 0 = off)")->capture_default_str();
 }
 
 AssistOptions AssistFlags::resolve() const {
@@ -92,7 +94,8 @@ void add_assist(CLI::App& app, Action& action) {
       } else {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
-                  << r->adjust.density_before << " -> " << r->adjust.density_after << "\n  R_f: " << r->fixed.faces
+                  << r->adjust.density_before << " -> " << r->adjust.density_after << " (x" << r->ratio.achieved
+                  << " the rest's" << (r->ratio.requested > 0 ? ", asked " + io::format_double(r->ratio.requested) : std::string()) << ")\n  R_f: " << r->fixed.faces
                   << " faces, max UV change " << r->fixed.max_uv_change << "\n  " << total << " ms\n";
       }
       return kOk;

@@ -7,9 +7,11 @@
 #include <mutex>
 #include <numeric>
 #include <limits>
+#include <memory>
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
+#include "uvbrush/mesh/geometry.h"
 #include "uvbrush/cut/cut_to_disk.h"
 #include "uvbrush/param/boundary.h"
 #include "uvbrush/param/gi_boundary.h"
@@ -323,42 +325,129 @@ AssistSolver parse_assist_solver(const std::string& s) {
   throw InvalidInput("solver: unknown '" + s + "' (expected descent or spring)");
 }
 
+namespace {
+
+// R_a's density over the rest's, from R_a's density and its 3D-area share.
+double density_ratio(double density_a, double area_share_a) {
+  const double rest = (1 - density_a * area_share_a) / (1 - area_share_a);
+  return rest > 0 ? density_a / rest : std::numeric_limits<double>::infinity();
+}
+
+}  // namespace
+
 AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
                     const AssistOptions& o) {
   const auto t0 = std::chrono::steady_clock::now();
   const TriMesh& mesh = initial.mesh;
   require(static_cast<int>(labels.size()) == mesh.n_faces(), "assist", "need one region label per face");
   const Connectivity conn(mesh.F, mesh.n_vertices());
-  const Eigen::VectorXd w = face_weights(mesh, conn, labels, o.strength, n_input_vertices);
   const TriMesh& disk = initial.disk.mesh;
   const Connectivity dconn(disk.F, disk.n_vertices());
   AssistResult r;
-  r.weighted_before = weighted_stretch(disk, initial.disk_uv, w).mesh;
-  Eigen::MatrixX2d uv;
-  if (o.solver == AssistSolver::Descent) {
-    const DescentResult d = descent_reparameterize(disk, dconn, initial.disk_uv, w, labels, o.descent);
-    uv = d.uv;
-    r.iterations = d.sweeps;
-  } else {
-    // R_f's wedges are constrained like the boundary (ALGORITHMS.md 17.6), so they stay
-    // bit-identical; should the constraint fold a triangle, the descent (which keeps R_f by never
-    // moving it) serves instead, and the result says so.
-    const std::vector<int> fixed = fixed_wedges(disk, labels);
-    try {
-      SpringReparameterizer spring(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv, o.spring, fixed);
-      uv = spring.run(w);
-      r.iterations = spring.last_iterations();
-      if (spring.last_shortened_steps() > 0)
-        r.warnings.push_back("R_f's constraints shortened " + std::to_string(spring.last_shortened_steps()) +
+  const std::vector<int> fixed = fixed_wedges(disk, labels);
+  std::unique_ptr<SpringReparameterizer> spring;  // built once, re-solved per strength
+  bool spring_failed = false;
+  // One solve at `strength`, from `start`; sets r.iterations and the warnings of that solve.
+  auto solve = [&](double strength, const Eigen::MatrixX2d& start, std::vector<std::string>& warnings) {
+    const Eigen::VectorXd w = face_weights(mesh, conn, labels, strength, n_input_vertices);
+    if (o.solver == AssistSolver::Spring && !spring_failed) {
+      // R_f's wedges are constrained like the boundary (ALGORITHMS.md 17.6), so they stay
+      // bit-identical; should the constraint fold a triangle, the descent (which keeps R_f by never
+      // moving it) serves instead, and the result says so.
+      try {
+        if (!spring)
+          spring = std::make_unique<SpringReparameterizer>(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv,
+                                                           o.spring, fixed);
+        Eigen::MatrixX2d uv = spring->run(w);
+        r.iterations = spring->last_iterations();
+        if (spring->last_shortened_steps() > 0)
+          warnings.push_back("R_f's constraints shortened " + std::to_string(spring->last_shortened_steps()) +
                              " spring step(s) to keep every triangle (less density than without R_f)");
-    } catch (const SolverFailure& e) {
-      if (fixed.empty()) throw;
-      r.warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");
-      const DescentResult d = descent_reparameterize(disk, dconn, initial.disk_uv, w, labels, o.descent);
-      uv = d.uv;
-      r.iterations = d.sweeps;
+        return std::make_pair(uv, w);
+      } catch (const SolverFailure& e) {
+        if (fixed.empty()) throw;
+        spring_failed = true;
+        warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");
+      }
     }
+    const DescentResult d = descent_reparameterize(disk, dconn, start, w, labels, o.descent);
+    r.iterations = d.sweeps;
+    return std::make_pair(d.uv, w);
+  };
+
+  double strength = o.strength;
+  std::vector<std::string> warnings;
+  auto [uv, w] = solve(strength, initial.disk_uv, warnings);
+  int solves = 1;
+  double area_share = 0;  // R_a's share of the 3D area
+  {
+    const Eigen::VectorXd A = face_areas(mesh);
+    double a = 0, t = 0;
+    for (int f = 0; f < mesh.n_faces(); ++f) {
+      t += A(f);
+      if (labels[f] == Region::Adjust) a += A(f);
+    }
+    area_share = t > 0 ? a / t : 0;
   }
+  auto ratio_of = [&](const Eigen::MatrixX2d& m) {
+    UvMap map{m, initial.uv.F_uv};
+    const RegionReport a = region_report(mesh, map.F_uv, initial.uv.uv, m, labels, Region::Adjust);
+    return density_ratio(a.density_after, area_share);
+  };
+  if (o.adjust_ratio > 0 && area_share > 0 && area_share < 1) {
+    // Steps on (log strength, log ratio), every solve from the initial map (started from the last
+    // map, the descent would not come back down and the ratio would depend on the path): secant
+    // steps until the goal is bracketed, then regula falsi inside the bracket (kept off its ends).
+    const double goal = std::log(o.adjust_ratio);
+    double s_now = std::log(strength), r_now = std::log(ratio_of(uv));
+    Eigen::MatrixX2d best_uv = uv;
+    Eigen::VectorXd best_w = w;
+    double best_err = std::abs(r_now - goal), best_s = strength;
+    std::optional<std::pair<double, double>> lo, hi;  // (log s, log r) below / above the goal
+    auto bracket = [&](double ls, double lr) {
+      if (lr < goal && (!lo || ls > lo->first)) lo = {ls, lr};
+      if (lr >= goal && (!hi || ls < hi->first)) hi = {ls, lr};
+    };
+    bracket(s_now, r_now);
+    std::optional<std::pair<double, double>> prev;
+    const double s_min = std::log(1e-6), s_max = std::log(1e6);
+    while (solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
+      double next;
+      if (lo && hi) {
+        const double t = std::clamp((goal - lo->second) / (hi->second - lo->second), 0.1, 0.9);
+        next = lo->first + t * (hi->first - lo->first);
+      } else {
+        const double dir = goal > r_now ? 1.0 : -1.0;
+        double step = dir;
+        if (prev && s_now != prev->first) {
+          const double slope = (r_now - prev->second) / (s_now - prev->first);
+          if (slope > 1e-3) step = std::clamp((goal - r_now) / slope, -3.0, 3.0);
+          if (step * dir < 0.5) step = 0.5 * dir;
+        }
+        next = std::clamp(s_now + step, s_min, s_max);
+        if (next == s_now) break;  // at the end of the strength range
+      }
+      std::vector<std::string> wn;
+      auto [uv1, w1] = solve(std::exp(next), initial.disk_uv, wn);  // from the initial map: the ratio is a function of the strength
+      ++solves;
+      const double r1 = std::log(ratio_of(uv1));
+      if (std::abs(r1 - goal) < best_err) best_err = std::abs(r1 - goal), best_uv = uv1, best_w = w1, best_s = std::exp(next), warnings = wn;
+      prev = {s_now, r_now};
+      s_now = next, r_now = r1, uv = uv1;
+      bracket(s_now, r_now);
+    }
+    uv = best_uv, w = best_w, strength = best_s;
+    r.ratio.requested = o.adjust_ratio;
+    r.ratio.met = std::exp(best_err) - 1 <= o.ratio_tolerance;
+    if (!r.ratio.met)
+      warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
+                         std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength));
+  }
+  r.warnings = warnings;
+  r.ratio.achieved = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
+  r.ratio.strength = strength;
+  r.ratio.solves = solves;
+  r.weighted_before = weighted_stretch(disk, initial.disk_uv, w).mesh;
   r.weighted_after = weighted_stretch(disk, uv, w).mesh;
   r.uv.uv = uv;
   r.uv.F_uv = initial.uv.F_uv;

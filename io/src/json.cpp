@@ -39,6 +39,10 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   j["adjust"] = to_json(r.adjust);
   j["fixed"] = to_json(r.fixed);
   j["max_fixed_uv_change"] = r.fixed.max_uv_change;
+  j["density_ratio"] = r.ratio.achieved;  // R_a density / the rest's
+  if (r.ratio.requested > 0)
+    j["adjust_ratio"] = {{"requested", r.ratio.requested}, {"achieved", r.ratio.achieved}, {"strength", r.ratio.strength},
+                         {"solves", r.ratio.solves}, {"met", r.ratio.met}};
   j["assist_ms"] = r.time_ms;
   return j;
 }
@@ -285,11 +289,14 @@ json to_json(const AssistOptions& o) {
           {"direction", o.descent.gradient_direction ? "gradient" : "random"},
           {"seed", o.descent.seed},
           {"spring_eta", o.spring.eta},
-          {"spring_iterations", o.spring.max_iterations}};
+          {"spring_iterations", o.spring.max_iterations},
+          {"adjust_ratio", o.adjust_ratio}};
 }
 
 AssistOptions assist_options_from_json(const json& j, AssistOptions o) {
-  only_keys(j, {"solver", "strength", "sweeps", "direction", "seed", "spring_eta", "spring_iterations"}, "assist options");
+  only_keys(j, {"solver", "strength", "sweeps", "direction", "seed", "spring_eta", "spring_iterations", "adjust_ratio"},
+            "assist options");
+  take(j, "adjust_ratio", o.adjust_ratio);
   std::string s;
   if (j.contains("solver")) take(j, "solver", s), o.solver = parse_as_option(parse_assist_solver, s);
   if (j.contains("direction")) {

@@ -66,11 +66,15 @@ RegionSets selection_from_json(const nlohmann::json& j, const std::string& name)
       } catch (const InvalidInput& e) {
         throw IoError(name + ": " + e.what());
       }
+    } else if (it.key() == "adjust_ratio") {
+      if (!it.value().is_number() || !(it.value().get<double>() > 1))
+        throw IoError(name + ": \"adjust_ratio\" must be a number above 1");
+      s.adjust_ratio = it.value().get<double>();
     } else if (it.key() == "seams_avoid_adjust") {
       if (!it.value().is_boolean()) throw IoError(name + ": \"seams_avoid_adjust\" must be true or false");
       s.seams_avoid_adjust = it.value().get<bool>();
     } else {
-      throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust, fixed, seams, no_seam, seams_avoid_adjust)");
+      throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust, fixed, seams, no_seam, seams_avoid_adjust, adjust_ratio)");
     }
   }
   return s;
@@ -83,6 +87,7 @@ std::string selection_json(const RegionSets& sets) {
   if (!sets.seams.empty()) j["seams"] = sets.seams;
   if (!sets.no_seam.empty()) j["no_seam"] = sets.no_seam;
   if (sets.seams_avoid_adjust) j["seams_avoid_adjust"] = true;
+  if (sets.adjust_ratio > 0) j["adjust_ratio"] = sets.adjust_ratio;
   return j.dump() + "\n";
 }
 

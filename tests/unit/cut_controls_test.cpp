@@ -201,3 +201,40 @@ TEST(Generate, ShapesByName) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(AdjustRatio, FandiskCreasesReachTheAskedRatio) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  Project project(in.mesh);
+  project.map();
+  RegionSets sets;
+  sets.adjust = project.sharp_faces(30);
+  for (double want : {2.0, 3.0}) {
+    AssistOptions o;
+    o.adjust_ratio = want;
+    const auto r = project.assist(sets, o);
+    EXPECT_TRUE(r->ratio.met) << want;
+    EXPECT_NEAR(r->ratio.achieved / want, 1.0, 0.05) << want;
+    EXPECT_EQ(r->metrics.flipped, 0);
+    EXPECT_LE(r->ratio.solves, o.ratio_solves);
+    std::cout << "[fandisk creases] adjust_ratio " << want << " -> " << r->ratio.achieved << " at strength " << r->ratio.strength
+              << " in " << r->ratio.solves << " solves, L2 " << r->metrics.l2_stretch << "\n";
+  }
+  // the selection's target serves when the options ask none; an unreachable target says so
+  sets.adjust_ratio = 2.0;
+  EXPECT_NEAR(project.assist(sets)->ratio.achieved / 2.0, 1.0, 0.05);
+  AssistOptions hard;
+  hard.adjust_ratio = 90;
+  hard.ratio_solves = 3;
+  const auto r = project.assist(sets, hard);
+  EXPECT_FALSE(r->ratio.met);
+  EXPECT_THAT(r->warnings, testing::Contains(testing::HasSubstr("not reached")));
+  AssistOptions bad;
+  bad.adjust_ratio = 0.5;
+  EXPECT_THROW(project.assist(sets, bad), InvalidOption);
+}
+
+}  // namespace
+}  // namespace uvbrush

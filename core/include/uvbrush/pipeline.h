@@ -96,6 +96,22 @@ struct AssistOptions {
   double strength = 1.0;         ///< multiplies the eq. 3.4 weight of R_a faces; > 0
   DescentOptions descent = {};
   SpringOptions spring = {};
+  /// Target density ratio R (0 = off): R_a's texel density (UV-area share / 3D-area share) R times
+  /// the rest's. The strength is searched (secant / regula falsi steps on log strength, every
+  /// solve from the initial map) until the ratio is within ratio_tolerance of R, or the closest
+  /// reached is reported.
+  double adjust_ratio = 0;
+  double ratio_tolerance = 0.05;  ///< relative
+  int ratio_solves = 10;          ///< solves of the search at most
+};
+
+/// How the target density ratio was met (AssistOptions::adjust_ratio).
+struct RatioReport {
+  double requested = 0;  ///< 0 when no ratio was asked
+  double achieved = 0;   ///< R_a density / the rest's density, of the returned map
+  double strength = 0;   ///< the strength that gave it
+  int solves = 0;
+  bool met = false;      ///< within the tolerance
 };
 
 /// An assisted map and how it compares with the initial one.
@@ -108,6 +124,7 @@ struct AssistResult {
   std::vector<std::string> warnings;
   double time_ms = 0;
   AssistOptions options;          ///< what it ran with (callbacks dropped; a preview: spring, one iteration)
+  RatioReport ratio;              ///< the density ratio R_a / rest (requested when adjust_ratio > 0)
   RegionSets regions;             ///< the regions as given (input face ids), when run through a Project
 };
 

@@ -103,6 +103,9 @@ void check_options(const AssistOptions& o) {
   in_range(o.descent.max_evaluations, 1, 1000, "max_evaluations");
   in_range(o.spring.eta, 1e-3, 1, "spring_eta");
   in_range(o.spring.max_iterations, 1, 1000, "spring_iterations");
+  if (o.adjust_ratio != 0) in_range(o.adjust_ratio, 1.01, 100, "adjust_ratio");
+  in_range(o.ratio_tolerance, 1e-3, 0.5, "ratio_tolerance");
+  in_range(o.ratio_solves, 1, 50, "ratio_solves");
 }
 
 void check_options(const RemeshOptions& o) {
@@ -374,7 +377,10 @@ std::shared_ptr<const ParamResult> Project::initial() const {
 std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, const AssistOptions& o) {
   const std::vector<Region> labels = map_labels(sets);
   const auto init = o.solver == AssistSolver::Spring ? impl_->initial_with_weights() : impl_->require_initial();
-  auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), o);
+  AssistOptions run = o;
+  if (run.adjust_ratio == 0 && sets.adjust_ratio > 0) run.adjust_ratio = sets.adjust_ratio;  // the selection's target
+  check_options(run);
+  auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), run);
   ar.regions = sets;
   if (const int both = count_both(sets); both > 0)
     ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");

@@ -19,6 +19,7 @@ struct RegionSets {
   std::vector<std::array<int, 2>> seams = {};  ///< vertex pairs the cut must contain (CutOptions::seams)
   std::vector<int> no_seam = {};               ///< faces no cut edge may touch where the topology allows
   bool seams_avoid_adjust = false;             ///< keep cut edges off the R_a faces too
+  double adjust_ratio = 0;                     ///< target density ratio (AssistOptions::adjust_ratio) when > 0
 };
 
 /// Labels per face (#F) from the sets. Throws InvalidInput on an id outside [0, n_faces).

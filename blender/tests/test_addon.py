@@ -125,16 +125,22 @@ def run_unwrap(**kw):
         return {"ERROR": str(e)}
 
 
-def test_quad_cube_and_ngons(addon):
-    print("== subdivided quad cube + a cylinder with 16-gon caps")
-    clear_scene()
+def subdivided_cube(cuts):
+    """A cube of (cuts + 1)^2 quads per side, the active object."""
     bpy.ops.mesh.primitive_cube_add(size=2)
     cube = bpy.context.active_object
     bm = bmesh.new()
     bm.from_mesh(cube.data)
-    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=9, use_grid_fill=True)
+    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=cuts, use_grid_fill=True)
     bm.to_mesh(cube.data)
     bm.free()
+    return cube
+
+
+def test_quad_cube_and_ngons(addon):
+    print("== subdivided quad cube + a cylinder with 16-gon caps")
+    clear_scene()
+    cube = subdivided_cube(9)
     cube.data.uv_layers.new(name="Extra")
     before = {l.name: layer_uv(cube, l.name).copy() for l in cube.data.uv_layers}
     render_before = [l.name for l in cube.data.uv_layers if l.active_render]
@@ -189,13 +195,7 @@ def test_quad_cube_and_ngons(addon):
 def test_edit_mode_transforms_and_normals():
     print("== edit mode, a scaled object, inconsistent normals, a linked duplicate")
     clear_scene()
-    bpy.ops.mesh.primitive_cube_add(size=2)
-    cube = bpy.context.active_object
-    bm = bmesh.new()
-    bm.from_mesh(cube.data)
-    bmesh.ops.subdivide_edges(bm, edges=bm.edges[:], cuts=5, use_grid_fill=True)
-    bm.to_mesh(cube.data)
-    bm.free()
+    cube = subdivided_cube(5)
     cube.scale = (3.0, 1.0, 1.0)  # stretch is measured in world space
     select_only(cube)
     bpy.ops.object.mode_set(mode="EDIT")

@@ -377,24 +377,21 @@ def draw_report(box, r):
         box.label(text=w, icon="ERROR")
 
 
-class UVBRUSH_PT_view3d(bpy.types.Panel):
+class _SidebarPanel:
     bl_label = "uvbrush"
+    bl_region_type = "UI"
+    bl_category = "uvbrush"
+
+    def draw(self, context):
+        draw_panel(self.layout, context)
+
+
+class UVBRUSH_PT_view3d(_SidebarPanel, bpy.types.Panel):
     bl_space_type = "VIEW_3D"
-    bl_region_type = "UI"
-    bl_category = "uvbrush"
-
-    def draw(self, context):
-        draw_panel(self.layout, context)
 
 
-class UVBRUSH_PT_uv(bpy.types.Panel):
-    bl_label = "uvbrush"
+class UVBRUSH_PT_uv(_SidebarPanel, bpy.types.Panel):
     bl_space_type = "IMAGE_EDITOR"
-    bl_region_type = "UI"
-    bl_category = "uvbrush"
-
-    def draw(self, context):
-        draw_panel(self.layout, context)
 
 
 def menu_entry(self, context):

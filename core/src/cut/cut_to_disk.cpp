@@ -287,6 +287,32 @@ int straighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& c
   return replaced;
 }
 
+// Dijkstra over the edges from every vertex with dist 0 in `dist` (the others +inf) to the first
+// vertex with is_target(v); `cost(e)` is an edge's cost. Returns that vertex (-1 when none is
+// reached); via[v] is the edge v was reached by.
+template <class Cost, class Target>
+int shortest_path(const Connectivity& c, const std::vector<std::vector<int>>& ve, std::vector<double>& dist,
+                  std::vector<int>& via, Cost cost, Target is_target) {
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+  via.assign(c.n_vertices(), -1);
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (dist[v] == 0) pq.push({0, v});
+  while (!pq.empty()) {
+    const auto [d, v] = pq.top();
+    pq.pop();
+    if (d > dist[v]) continue;
+    if (is_target(v)) return v;
+    for (int e : ve[v]) {
+      const int h = c.edge_halfedge(e);
+      const int w = c.from(h) == v ? c.to(h) : c.from(h);
+      const double nd = d + cost(e);
+      if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+    }
+  }
+  return -1;
+}
+
 // The edges of a requested seam: the edge (a, b), or else the shortest edge path from a to b.
 // Empty when a and b are not connected.
 std::vector<int> seam_path(const TriMesh& m, const Connectivity& c, const std::vector<std::vector<int>>& ve, int a, int b) {
@@ -295,25 +321,11 @@ std::vector<int> seam_path(const TriMesh& m, const Connectivity& c, const std::v
     if ((c.from(h) == a ? c.to(h) : c.from(h)) == b) return {e};
   }
   std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
-  std::vector<int> via(c.n_vertices(), -1);
-  using Item = std::pair<double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+  std::vector<int> via;
   dist[a] = 0;
-  pq.push({0, a});
-  while (!pq.empty()) {
-    const auto [d, v] = pq.top();
-    pq.pop();
-    if (d > dist[v]) continue;
-    if (v == b) break;
-    for (int e : ve[v]) {
-      const int h = c.edge_halfedge(e);
-      const int w = c.from(h) == v ? c.to(h) : c.from(h);
-      const double nd = d + edge_length(m, c, e);
-      if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
-    }
-  }
   std::vector<int> path;
-  if (via[b] < 0) return path;
+  if (shortest_path(c, ve, dist, via, [&](int e) { return edge_length(m, c, e); }, [&](int v) { return v == b; }) < 0)
+    return path;
   for (int v = b; v != a;) {
     const int e = via[v];
     path.push_back(e);
@@ -373,25 +385,14 @@ std::vector<int> add_seams(const TriMesh& m, const Connectivity& c, std::vector<
   const int main = static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin());
   for (;;) {
     std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
-    std::vector<int> via(c.n_vertices(), -1);
-    using Item = std::pair<double, int>;
-    std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+    std::vector<int> via;
+    bool apart = false;
     for (int v = 0; v < c.n_vertices(); ++v)
-      if (on_cut[v] && find(v) != find(main)) dist[v] = 0, pq.push({0, v});
-    if (pq.empty()) break;
-    int hit = -1;
-    while (!pq.empty()) {
-      const auto [d, v] = pq.top();
-      pq.pop();
-      if (d > dist[v]) continue;
-      if (on_cut[v] && find(v) == find(main)) { hit = v; break; }
-      for (int e : ve[v]) {
-        const auto [p, q] = ends(e);
-        const int w = p == v ? q : p;
-        const double nd = d + edge_length(m, c, e) + (avoid[e] ? avoid_cost : 0.0);
-        if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
-      }
-    }
+      if (on_cut[v] && find(v) != find(main)) dist[v] = 0, apart = true;
+    if (!apart) break;
+    const int hit = shortest_path(
+        c, ve, dist, via, [&](int e) { return edge_length(m, c, e) + (avoid[e] ? avoid_cost : 0.0); },
+        [&](int v) { return on_cut[v] && find(v) == find(main); });
     if (hit < 0) break;  // cannot happen on a connected mesh
     for (int v = hit; via[v] >= 0;) {
       const int e = via[v];

@@ -3,7 +3,9 @@
 #include <httplib.h>
 #include <sys/socket.h>
 
+#include <algorithm>
 #include <cctype>
+#include <cstdlib>
 #include <chrono>
 #include <filesystem>
 #include <fstream>
@@ -111,6 +113,30 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   svr.set_write_timeout(http.read_timeout_s, 0);
   svr.set_keep_alive_timeout(5);
   svr.set_keep_alive_max_count(1000);
+
+  // Refused before the body is read (httplib calls this ahead of reading content): a compressed
+  // body would be inflated before any size check, a chunked one read whole before the 413.
+  const std::size_t max_body = std::max(api_options.max_upload_bytes, api_options.max_json_bytes) + 1024;
+  svr.set_pre_routing_handler([max_body](const httplib::Request& req, httplib::Response& res) {
+    auto refuse = [&res](int status, const std::string& why) {
+      res.status = status;
+      res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
+      return httplib::Server::HandlerResponse::Handled;
+    };
+    const std::string enc = req.get_header_value("Content-Encoding");
+    if (!enc.empty() && enc != "identity") return refuse(415, "Content-Encoding '" + enc + "' is not accepted: send the body uncompressed");
+    std::string te = req.get_header_value("Transfer-Encoding");
+    std::transform(te.begin(), te.end(), te.begin(), [](unsigned char ch) { return std::tolower(ch); });
+    if (te.find("chunked") != std::string::npos) return refuse(411, "chunked bodies are not accepted: send a Content-Length");
+    if (req.has_header("Content-Length")) {
+      const std::string len = req.get_header_value("Content-Length");
+      char* end = nullptr;
+      const unsigned long long n = std::strtoull(len.c_str(), &end, 10);
+      if (len.empty() || *end != '\0' || n > max_body)
+        return refuse(413, "request too large: " + len + " bytes (at most " + std::to_string(max_body) + ")");
+    }
+    return httplib::Server::HandlerResponse::Unhandled;
+  });
 
   int port = http.port;  // the bound port, known before the first request
   auto to_api = [&api, &port, &http](const httplib::Request& req, httplib::Response& res) {

@@ -12,6 +12,7 @@
 #include <set>
 #include <thread>
 
+#include <gmock/gmock.h>
 #include <nlohmann/json.hpp>
 
 #include "test_meshes.h"
@@ -348,6 +349,33 @@ TEST(Server, SurvivesClientsThatDisconnectMidRequest) {
   ASSERT_TRUE(h);
   EXPECT_EQ(h->status, 200);
   EXPECT_EQ(body_json(c.Get(("/api/state?session=" + s).c_str()))["model"]["faces"], 8 * 60 * 60);
+}
+
+TEST(Server, RefusesCompressedChunkedAndOversizedBodiesBeforeReadingThem) {
+  RunningServer srv({}, 1);
+  // Only the headers and one chunk are sent: the reply must come without the rest of the body.
+  auto reply_to = [&](const std::string& head) {
+    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+    sockaddr_in a{};
+    a.sin_family = AF_INET;
+    a.sin_port = htons(static_cast<std::uint16_t>(srv.port()));
+    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+    EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
+    EXPECT_EQ(::send(fd, head.data(), head.size(), MSG_NOSIGNAL), static_cast<ssize_t>(head.size()));
+    timeval tv{5, 0};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    char buf[512] = {0};
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    ::close(fd);
+    return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("(no reply)");
+  };
+  const std::string post = "POST /api/session HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(srv.port()) +
+                           "\r\nContent-Type: application/json\r\n";
+  EXPECT_THAT(reply_to(post + "Transfer-Encoding: chunked\r\n\r\n100000\r\n{"), testing::StartsWith("HTTP/1.1 411"));
+  EXPECT_THAT(reply_to(post + "Content-Encoding: gzip\r\nContent-Length: 900000\r\n\r\n\x1f\x8b"), testing::StartsWith("HTTP/1.1 415"));
+  EXPECT_THAT(reply_to(post + "Content-Length: 99999999999\r\n\r\n{"), testing::StartsWith("HTTP/1.1 413"));
+  auto c = srv.client();
+  EXPECT_EQ(c.Post("/api/session", "{}", kJson)->status, 200);  // an ordinary request still works
 }
 
 TEST(Server, BoundedLoadTestHasNoServerErrors) {

@@ -73,6 +73,21 @@ json body_json(const httplib::Result& r) {
   return json::parse(r->body, nullptr, false);
 }
 
+// A raw TCP connection to the server on loopback with `bytes` sent; -1 when either step failed.
+int send_raw(int port, const std::string& bytes) {
+  const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+  sockaddr_in a{};
+  a.sin_family = AF_INET;
+  a.sin_port = htons(static_cast<std::uint16_t>(port));
+  a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
+  if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0 ||
+      ::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL) != static_cast<ssize_t>(bytes.size())) {
+    ::close(fd);
+    return -1;
+  }
+  return fd;
+}
+
 std::string new_session(httplib::Client& c) {
   const auto r = c.Post("/api/session", "", kJson);
   EXPECT_TRUE(r && r->status == 200);
@@ -321,13 +336,8 @@ TEST(Server, SurvivesClientsThatDisconnectMidRequest) {
   auto c = srv.client();
   const std::string s = new_session(c);
   auto raw = [&](const std::string& bytes, bool wait_reply) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(srv.port()));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    ASSERT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-    ASSERT_EQ(::send(fd, bytes.data(), bytes.size(), MSG_NOSIGNAL), static_cast<ssize_t>(bytes.size()));
+    const int fd = send_raw(srv.port(), bytes);
+    ASSERT_GE(fd, 0);
     if (wait_reply) {
       char buf[256];
       (void)::recv(fd, buf, sizeof buf, 0);
@@ -355,13 +365,8 @@ TEST(Server, RefusesCompressedChunkedAndOversizedBodiesBeforeReadingThem) {
   RunningServer srv({}, 1);
   // Only the headers and one chunk are sent: the reply must come without the rest of the body.
   auto reply_to = [&](const std::string& head) {
-    const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
-    sockaddr_in a{};
-    a.sin_family = AF_INET;
-    a.sin_port = htons(static_cast<std::uint16_t>(srv.port()));
-    a.sin_addr.s_addr = htonl(INADDR_LOOPBACK);
-    EXPECT_EQ(::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a), 0);
-    EXPECT_EQ(::send(fd, head.data(), head.size(), MSG_NOSIGNAL), static_cast<ssize_t>(head.size()));
+    const int fd = send_raw(srv.port(), head);
+    if (fd < 0) return std::string("(connect or send failed)");
     timeval tv{5, 0};
     ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
     char buf[512] = {0};

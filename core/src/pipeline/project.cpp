@@ -259,6 +259,10 @@ ParamOptions Project::seam_options(ParamOptions o, const RegionSets& sets) const
       throw InvalidInput("seams: vertex pair (" + std::to_string(a) + ", " + std::to_string(b) + ") out of range [0, " +
                          std::to_string(m.n_vertices()) + ")");
   o.cut.seams.insert(o.cut.seams.end(), sets.seams.begin(), sets.seams.end());
+  for (int f : sets.no_seam)
+    if (f < 0 || f >= impl_->input.n_faces())
+      throw InvalidInput("selection: no_seam face id " + std::to_string(f) + " out of range [0, " +
+                         std::to_string(impl_->input.n_faces()) + ")");
   std::vector<int> faces = prepared_faces_of(sets.no_seam);
   if (sets.seams_avoid_adjust) {
     const std::vector<int> a = prepared_faces_of(sets.adjust);

@@ -8,6 +8,7 @@
 #include "uvbrush/mesh/validate.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/pipeline/project.h"
+#include "uvbrush/version.h"
 #include <nlohmann/json.hpp>
 
 #include <functional>
@@ -37,6 +38,7 @@ void add_render(CLI::App& app, Action& action);
 nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
 void add_serve(CLI::App& app, Action& action);
+void add_batch(CLI::App& app, Action& action);
 
 /// A mesh file as loaded and its Project (repairs said on stderr).
 struct Input {

@@ -9,6 +9,7 @@
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/process_tuning.h"
+#include "uvbrush/version.h"
 
 namespace uvbrush::cli {
 
@@ -59,7 +60,7 @@ int main(int argc, char** argv) {
   uvbrush::io::install_interrupt_cleanup();
   CLI::App app{"uvbrush: user-assisted parameterization of triangle meshes"};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "uvbrush 0.1.0");
+  app.set_version_flag("--version", std::string("uvbrush ") + uvbrush::version());
   Action action;
   add_info(app, action);
   add_metrics(app, action);
@@ -73,6 +74,7 @@ int main(int argc, char** argv) {
   add_render(app, action);
   add_demo(app, action);
   add_serve(app, action);
+  add_batch(app, action);
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -7,4 +7,5 @@ target_include_directories(uvbrush_core
   PRIVATE src)
 target_link_libraries(uvbrush_core PUBLIC Eigen3::Eigen PRIVATE SuiteSparse::libs TBB::tbb)
 target_compile_features(uvbrush_core PUBLIC cxx_std_20)
+set_source_files_properties(src/version.cpp PROPERTIES COMPILE_DEFINITIONS UVBRUSH_VERSION="${PROJECT_VERSION}")
 uvbrush_warnings(uvbrush_core)

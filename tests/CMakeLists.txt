@@ -2,7 +2,9 @@ include(GoogleTest)
 file(GLOB UVBRUSH_TEST_SOURCES CONFIGURE_DEPENDS unit/*.cpp support/*.cpp)
 add_executable(uvbrush_tests ${UVBRUSH_TEST_SOURCES})
 target_include_directories(uvbrush_tests PRIVATE support ${CMAKE_SOURCE_DIR}/core/src)  # core internals for white-box tests
-target_link_libraries(uvbrush_tests PRIVATE uvbrush_io uvbrush_server GTest::gtest GTest::gmock)
+find_package(OpenEXR 3 REQUIRED CONFIG)  # the batch tests read the EXR back with OpenEXR,
+find_package(TinyGLTF REQUIRED CONFIG)   # and the GLB with tinygltf
+target_link_libraries(uvbrush_tests PRIVATE uvbrush_io uvbrush_server GTest::gtest GTest::gmock OpenEXR::OpenEXR TinyGLTF::TinyGLTF)
 target_compile_definitions(uvbrush_tests PRIVATE
   UVBRUSH_MESH_DIR="${UVBRUSH_MESH_DIR}"
   UVBRUSH_CLI="$<TARGET_FILE:uvbrush>")

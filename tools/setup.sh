@@ -13,7 +13,7 @@ build=${UVBRUSH_BUILD_DIR:-$root/build}
 packages=(build-essential cmake ninja-build pkg-config
   libeigen3-dev libsuitesparse-dev libopenblas-dev libcgal-dev libgmp-dev libmpfr-dev libboost-dev
   libassimp-dev nlohmann-json3-dev libcli11-dev libcpp-httplib-dev libtbb-dev libstb-dev
-  libgtest-dev libgmock-dev libbenchmark-dev libpng-dev
+  libgtest-dev libgmock-dev libbenchmark-dev libpng-dev libopenexr-dev libtinygltf-dev
   pybind11-dev python3-dev python3-numpy)
 # The web front end is built with Node.js + npm (the machine's own when present, else Debian's);
 # the browser tests drive Debian's Chromium.

@@ -894,6 +894,8 @@ void write_obj(const std::string& path, const TriMesh& mesh, const UvMap* uv) {
   write_file_atomic(path, obj_text(mesh, uv));
 }
 
+std::string mesh_format_of(const std::string& path) { return lower_ext(path); }
+
 void write_ply_face_colors(const std::string& path, const TriMesh& mesh, const Eigen::MatrixX3i& colors) {
   if (colors.rows() != mesh.F.rows()) throw InvalidInput("write_ply_face_colors: need one colour per face");
   std::string s = "ply\nformat ascii 1.0\nelement vertex " + std::to_string(mesh.n_vertices()) +

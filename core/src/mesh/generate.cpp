@@ -127,12 +127,58 @@ TriMesh generate_grid(int n) {
   return to_mesh(V, F);
 }
 
-TriMesh generate_shape(const std::string& shape, int n) {
+TriMesh generate_holes(int genus, int n) {
+  check_n(n, 1, "generate_holes");
+  require(genus >= 1 && genus <= 200, "generate_holes", "genus must be in [1, 200], got " + std::to_string(genus));
+  // A slab one cell thick, (2g + 1) x 3 cells, with a hole at cells (2i + 1, 1): holes never touch,
+  // even diagonally, so the boundary of the cells is a manifold surface of genus g.
+  const int nx = 2 * genus + 1, ny = 3;
+  auto solid = [&](int x, int y, int z) {
+    if (x < 0 || y < 0 || z != 0 || x >= nx || y >= ny) return false;
+    return !(y == 1 && x % 2 == 1);
+  };
+  std::vector<Eigen::Vector3d> V;
+  std::vector<Eigen::Vector3i> F;
+  std::map<std::array<int, 3>, int> ids;
+  auto vid = [&](const Eigen::Vector3i& p) {  // lattice point in 1/n cell units
+    const auto [it, fresh] = ids.try_emplace({p(0), p(1), p(2)}, static_cast<int>(V.size()));
+    if (fresh) V.emplace_back(p.cast<double>() / n);
+    return it->second;
+  };
+  for (int x = 0; x < nx; ++x)
+    for (int y = 0; y < ny; ++y) {
+      if (!solid(x, y, 0)) continue;
+      for (int axis = 0; axis < 3; ++axis)
+        for (int side = 0; side < 2; ++side) {
+          Eigen::Vector3i d = Eigen::Vector3i::Zero();
+          d(axis) = side ? 1 : -1;
+          if (solid(x + d(0), y + d(1), d(2))) continue;
+          // The cell's face on that side: origin, two in-face directions ordered so that u x v = d.
+          const int a = (axis + 1) % 3, b = (axis + 2) % 3;
+          Eigen::Vector3i o(x * n, y * n, 0);
+          if (side) o(axis) += n;
+          Eigen::Vector3i eu = Eigen::Vector3i::Zero(), ev = Eigen::Vector3i::Zero();
+          eu(a) = 1, ev(b) = 1;
+          if (!side) std::swap(eu, ev);
+          for (int i = 0; i < n; ++i)
+            for (int j = 0; j < n; ++j) {
+              const int p00 = vid(o + i * eu + j * ev), p10 = vid(o + (i + 1) * eu + j * ev);
+              const int p11 = vid(o + (i + 1) * eu + (j + 1) * ev), p01 = vid(o + i * eu + (j + 1) * ev);
+              F.emplace_back(p00, p10, p11);
+              F.emplace_back(p00, p11, p01);
+            }
+        }
+    }
+  return to_mesh(V, F);
+}
+
+TriMesh generate_shape(const std::string& shape, int n, int genus) {
+  if (shape == "holes") return generate_holes(genus, n);
   if (shape == "cube") return generate_cube(n);
   if (shape == "torus") return generate_torus(n);
   if (shape == "sphere") return generate_sphere(n);
   if (shape == "grid") return generate_grid(n);
-  throw InvalidInput("generate: unknown shape '" + shape + "' (expected cube, torus, sphere or grid)");
+  throw InvalidInput("generate: unknown shape '" + shape + "' (expected cube, torus, sphere, grid or holes)");
 }
 
 }  // namespace uvbrush

@@ -21,9 +21,14 @@ TriMesh generate_sphere(int n);
 /// Planar unit-square grid [0,1]^2 at z = 0 with n x n quads (an open disk).
 TriMesh generate_grid(int n);
 
-/// The built-in shapes by name: "cube", "torus", "sphere" or "grid" (the CLI's `generate`, the
-/// bindings). Throws InvalidInput on another name or a bad n.
+/// A closed surface of genus `genus` (1..200): a slab one cell thick of (2 genus + 1) x 3 unit
+/// cells with a square hole through every other cell of the middle row; each cell face is an
+/// n x n quad grid, triangulated (a polycube: sharp edges, flat faces, long and thin).
+TriMesh generate_holes(int genus, int n);
+
+/// The built-in shapes by name: "cube", "torus", "sphere", "grid" or "holes" (of `genus`) (the
+/// CLI's `generate`, the bindings). Throws InvalidInput on another name or a bad n.
 inline constexpr int kDefaultShapeResolution = 30;  ///< the thesis's Cube at n = 30
-TriMesh generate_shape(const std::string& shape, int n = kDefaultShapeResolution);
+TriMesh generate_shape(const std::string& shape, int n = kDefaultShapeResolution, int genus = 3);
 
 }  // namespace uvbrush

@@ -29,4 +29,18 @@ void write_geometry_image(const std::string& path, const GeometryImage& image);
 /// The PATH part of write_geometry_image() in memory: 16-bit RGB PNG of the positions.
 std::string geometry_image_png(const GeometryImage& image);
 
+/// A geometry image as OpenEXR files through the OpenEXR library: 32-bit float RGB (ZIP
+/// compression) of the positions at `positions_path` and, unless `normals_path` is empty, of the
+/// unit normals; pixel (x, y) is the sample at UV (x / (n - 1), 1 - y / (n - 1)) (row 0 = v = 1, as
+/// in the PNG). Written atomically; throws IoError.
+void write_geometry_image_exr(const std::string& positions_path, const std::string& normals_path,
+                              const GeometryImage& image);
+/// OpenEXR bytes of a float RGB image (rows from the top, width * height * 3 floats).
+std::string exr_rgb_bytes(int width, int height, const std::vector<float>& rgb, const std::string& comment = "");
+/// The same images as NumPy .npy arrays of shape (n, n, 3), float32, rows as in the EXR.
+void write_geometry_image_npy(const std::string& positions_path, const std::string& normals_path,
+                              const GeometryImage& image);
+/// .npy (format 1.0) bytes of a C-ordered float32 array.
+std::string npy_f32_bytes(const std::vector<int>& shape, const std::vector<float>& data);
+
 }  // namespace uvbrush::io

@@ -5,6 +5,7 @@
 
 #include <optional>
 #include <string>
+#include <vector>
 
 namespace uvbrush::io {
 
@@ -58,6 +59,23 @@ void install_interrupt_cleanup();
 std::string obj_text(const TriMesh& mesh, const UvMap* uv);
 /// Writes OBJ atomically.
 void write_obj(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
+/// The lower-case extension of `path` without the dot ("" when none): the format it names.
+std::string mesh_format_of(const std::string& path);
+/// The extensions write_mesh() takes: obj, glb, gltf, ply.
+std::vector<std::string> writable_mesh_formats();
+/// Writes the mesh (and its per-corner UVs when given) in the format its extension names: OBJ
+/// (obj_text), GLB / glTF 2.0 (tinygltf: POSITION, NORMAL, TEXCOORD_0 with t = 1 - v, uint32
+/// indices, one mesh node; the .gltf embeds its buffer) or ASCII PLY with per-vertex s, t. glTF and
+/// PLY split a vertex wherever the UV map gives it several UVs. Atomic. Throws InvalidOption for an
+/// extension it cannot write (never a silent OBJ).
+void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
+/// The bytes write_mesh() writes for .glb / .gltf / .ply (`normals`: one per vertex, or null for
+/// area-weighted vertex normals).
+std::string glb_bytes(const TriMesh& mesh, const UvMap* uv, const Eigen::MatrixX3d* normals = nullptr,
+                      const std::string& name = "mesh");
+std::string gltf_text(const TriMesh& mesh, const UvMap* uv, const Eigen::MatrixX3d* normals = nullptr,
+                      const std::string& name = "mesh");
+std::string ply_text(const TriMesh& mesh, const UvMap* uv);
 /// ASCII PLY with one RGB colour per face (#F by 3, 0..255), written atomically.
 void write_ply_face_colors(const std::string& path, const TriMesh& mesh, const Eigen::MatrixX3i& colors);
 

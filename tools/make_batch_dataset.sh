@@ -12,7 +12,7 @@ for n in $(seq 2 2 40); do gen cube --n "$n" -o "$out/generated/cube_$n.obj"; do
 for n in $(seq 6 3 63); do gen torus --n "$n" -o "$out/generated/torus_$n.obj"; done      # genus 1
 for n in $(seq 2 2 40); do gen sphere --n "$n" -o "$out/generated/sphere_$n.obj"; done    # genus 0, smooth
 for n in $(seq 3 3 60); do gen grid --n "$n" -o "$out/generated/grid_$n.obj"; done        # open disks
-for g in $(seq 1 8); do for n in 1 2 3 4 5 6 7 8 9 10; do                                  # genus 1..8
+for g in $(seq 1 8); do for n in $(seq 1 12); do                                  # genus 1..8
   gen holes --genus "$g" --n "$n" -o "$out/generated/holes_g${g}_n$n.obj"; done; done
 shared=$root/../shared/meshes
 if [ -d "$shared" ]; then

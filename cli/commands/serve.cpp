@@ -13,7 +13,7 @@ void add_serve(CLI::App& app, Action& action) {
   auto* cmd = app.add_subcommand("serve", "Start the local web app to paint regions and compare maps (http://127.0.0.1:8080)");
   struct Args {
     std::string mesh, host = "127.0.0.1", web_dir;
-    int port = 8080, threads = 64, max_sessions = 64, max_jobs = 2, max_faces = 4'000'000;
+    int port = 8080, threads = 64, max_sessions = 64, max_jobs = 2, max_faces = kDefaultMaxFaces;
     double max_upload_mb = 512, job_time_limit = 900;
     bool open = false, allow_remote = false;
   };

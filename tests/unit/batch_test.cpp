@@ -375,7 +375,7 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
   io::write_obj(dir + "/big/large.obj", generate_torus(400));
   io::write_obj(dir + "/big/small.obj", generate_torus(12));
   std::string out;
-  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 0.5 --json 2>/dev/null", &out), 0);
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 0.5 --format glb --npy --json 2>/dev/null", &out), 0);
   const auto s = nlohmann::json::parse(out);
   EXPECT_EQ(s["timeout"], 1);
   EXPECT_EQ(s["ok"], 1);
@@ -383,6 +383,15 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
     if (j["id"] == "large") {
       EXPECT_EQ(j["status"], "timeout");
       EXPECT_THAT(j["message"].get<std::string>(), HasSubstr("time limit"));
+      EXPECT_FALSE(fs::exists(dir + "/tl/large/geometry_image.exr"));
+    } else {
+      EXPECT_EQ(j["outputs"]["map"], "map.glb");
+      tinygltf::TinyGLTF loader;
+      tinygltf::Model model;
+      std::string err, warn;
+      EXPECT_TRUE(loader.LoadBinaryFromFile(&model, &err, &warn, dir + "/tl/small/map.glb")) << err;
+      EXPECT_EQ(slurp(dir + "/tl/small/geometry_image.npy").size() % 64, (64 * 64 * 3 * 4) % 64);
+      EXPECT_TRUE(fs::exists(dir + "/tl/small/normals.npy"));
     }
 }
 

@@ -8,6 +8,9 @@
 
 namespace uvbrush {
 
+/// The largest mesh (faces) the server and `uvbrush batch` take by default.
+inline constexpr int kDefaultMaxFaces = 4'000'000;
+
 /// Classes of mesh problems that validate() recognises.
 enum class ProblemKind {
   Empty,                ///< no faces

@@ -1,7 +1,9 @@
 #pragma once
 
 #include "uvbrush/assist/reparam.h"
+#include "uvbrush/mesh/validate.h"
 #include "uvbrush/pipeline.h"
+#include "uvbrush/pipeline/project.h"
 
 #include <nlohmann/json.hpp>
 
@@ -33,13 +35,13 @@ struct BatchOptions {
   std::vector<std::string> inputs;  ///< mesh files, folders (searched recursively by extension) and manifests (.jsonl)
   std::string out;                  ///< output folder (created)
   int jobs = 0;                     ///< meshes processed at once, each in its own worker process; 0 = one per core
-  int grid = 64;                    ///< n of the n x n geometry images (each map is quantised for it)
+  int grid = RemeshOptions{}.grid;  ///< n of the n x n geometry images (each map is quantised for it)
   std::string selection_dir;        ///< optional: <selection_dir>/<id>.json is the selection of mesh <id>
   bool resume = false;              ///< skip meshes a finished-marker says are done
   int shard_index = 0;              ///< process the shard_index-th of shard_count deterministic slices
   int shard_count = 1;
   double time_limit_s = 0;          ///< per mesh, wall clock; 0 = none. A mesh over it is killed: "timeout"
-  int max_faces = 4'000'000;        ///< a mesh with more faces is refused
+  int max_faces = kDefaultMaxFaces; ///< a mesh with more faces is refused
   std::string format = "obj";       ///< the map file's format: obj, glb, gltf or ply
   bool npy = false;                 ///< also write the geometry images as .npy
   bool evaluate = true;             ///< Metro distance between each mesh and its remesh

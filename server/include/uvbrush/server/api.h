@@ -14,6 +14,8 @@
 #include <mutex>
 #include <string>
 
+#include "uvbrush/mesh/validate.h"
+
 namespace uvbrush::server {
 
 /// One HTTP request as the API sees it.
@@ -37,7 +39,7 @@ struct ApiResponse {
 struct ApiOptions {
   std::size_t max_upload_bytes = std::size_t(512) << 20;  ///< a mesh upload at most
   std::size_t max_json_bytes = std::size_t(64) << 20;     ///< a JSON body at most
-  int max_faces = 4'000'000;     ///< faces of an uploaded or generated mesh at most
+  int max_faces = kDefaultMaxFaces;     ///< faces of an uploaded or generated mesh at most
   int max_sessions = 64;         ///< browser tabs (sessions) kept; the least recently used idle one goes
   long max_samples = 20'000'000;  ///< Metro samples per direction a remesh request may ask for
   int max_grid = 2049;           ///< remesh size n at most (memory: 2049^2 samples ~ 0.5 GB)

@@ -51,7 +51,7 @@ struct Input {
 /// ParamOptions whose defaults they show; enumerations come as names.
 struct ParamFlags {
   ParamOptions options;
-  std::string domain, method, start, lu, deprecated_solver;
+  std::string domain, method, start, lu, deprecated_solver, initial_cut;
   bool no_damping = false, no_insert = false, augment = false, no_augment = false;
   /// The options the flags give; throws InvalidOption on a bad value.
   ParamOptions resolve() const;

@@ -33,6 +33,9 @@ void add_param_flags(CLI::App* cmd, ParamFlags& f) {
   cmd->add_option("--max-augment", o.cut.max_augment, "cut augmentation steps at most")->capture_default_str();
   cmd->add_option("--augment-rounds", o.cut.circle_rounds, "Yoshizawa rounds of each circle map inside the augmentation")
       ->capture_default_str();
+  cmd->add_option("--initial-cut", f.initial_cut, "closed meshes with handles: auto (the shorter), peel or loops (shortest system of loops)")
+      ->default_str(to_string(o.cut.initial));
+  cmd->add_option("--loop-bases", o.cut.loop_bases, "base points tried for the shortest loops")->capture_default_str();
   cmd->add_flag("--augment", f.augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", f.no_augment, "no cut augmentation");
   cmd->add_flag("--no-insert", f.no_insert, "fail instead of splitting chords the square cannot avoid");
@@ -53,6 +56,7 @@ ParamOptions ParamFlags::resolve_unchecked() const {
   if (!domain.empty()) o.domain = parse_domain(domain);
   if (!method.empty()) o.method = parse_method(method);
   if (!start.empty()) o.stretch.start = parse_weight_kind(start);
+  if (!initial_cut.empty()) o.cut.initial = parse_initial_cut(initial_cut);
   std::string backend = lu;
   if (!deprecated_solver.empty()) {
     std::cerr << "uvbrush: warning: param --solver is deprecated; use --lu " << deprecated_solver << "\n";

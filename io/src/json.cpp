@@ -162,6 +162,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
   if (r.was_cut) {
     j["cut_edges"] = r.cut.cut_edges;
     j["cut_percent"] = r.cut.cut_percent;
+    j["initial_cut"] = to_string(r.cut.initial);
     j["cut_nodes"] = r.cut.cut_nodes;
     j["cut_paths"] = r.cut.cut_paths;
     j["augment_iterations"] = r.cut.augment_iterations;
@@ -248,13 +249,15 @@ json to_json(const ParamOptions& o) {
           {"augment", augment_name(o.cut.augment)},
           {"max_augment", o.cut.max_augment},
           {"augment_rounds", o.cut.circle_rounds},
+          {"initial_cut", to_string(o.cut.initial)},
+          {"loop_bases", o.cut.loop_bases},
           {"avoid_edges", o.cut.avoid_edges},
           {"seams", o.cut.seams}};
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "avoid_edges", "seams"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "avoid_edges", "seams"},
             "map options");
   std::string s;
   if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
@@ -263,6 +266,8 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   if (j.contains("method")) take(j, "method", s), o.method = parse_as_option(parse_method, s);
   if (j.contains("start")) take(j, "start", s), o.stretch.start = parse_as_option(parse_weight_kind, s);
   if (j.contains("lu")) take(j, "lu", s), o.stretch.backend = parse_as_option(parse_lu_backend, s);
+  if (j.contains("initial_cut")) take(j, "initial_cut", s), o.cut.initial = parse_as_option(parse_initial_cut, s);
+  take(j, "loop_bases", o.cut.loop_bases);
   if (j.contains("augment")) {
     take(j, "augment", s);
     if (s != "auto" && s != "on" && s != "off") throw InvalidOption("augment: '" + s + "' is not auto, on or off");

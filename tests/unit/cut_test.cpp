@@ -132,3 +132,40 @@ TEST(Cut, FandiskBeatsTheThesisStretch) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(ShortestLoops, AGenusSevenSlabThatPeelingCannotMapGetsAFlipFreeSquareMap) {
+  // The peeling's cut of this polycube slab leaves long pockets with both sides on one side of
+  // the square (solver failure); the shortest loops map it.
+  const TriMesh slab = generate_holes(7, 7);
+  ParamOptions peel;
+  peel.cut.initial = InitialCut::Peel;
+  EXPECT_THROW(parameterize(slab, peel), SolverFailure);
+  const ParamResult r = parameterize(slab);
+  EXPECT_EQ(r.cut.initial, InitialCut::Loops);
+  EXPECT_EQ(r.metrics.flipped, 0);
+  EXPECT_LT(r.metrics.l2_stretch, 4.5);
+  const Connectivity conn(slab.F, slab.n_vertices());
+  EXPECT_EQ(conn.genus(), 7);
+}
+
+TEST(ShortestLoops, AutoKeepsTheCutWhoseMapStretchesLess) {
+  UVBRUSH_LOAD_SHARED(holes, "3holes.off");
+  ParamOptions peel, loops;
+  peel.cut.initial = InitialCut::Peel;
+  loops.cut.initial = InitialCut::Loops;
+  const ParamResult p = parameterize(holes.mesh, peel), l = parameterize(holes.mesh, loops), a = parameterize(holes.mesh);
+  EXPECT_LT(l.cut.cut_percent, p.cut.cut_percent);  // measured 2.06 % vs 2.31 %
+  EXPECT_EQ(a.cut.initial, InitialCut::Loops);
+  EXPECT_LT(a.metrics.l2_stretch, p.metrics.l2_stretch * 0.95);  // measured 1.724 vs 1.881
+  EXPECT_EQ(a.metrics.flipped, 0);
+  UVBRUSH_LOAD_SHARED(fertility, "fertility.off");
+  const ParamResult f = parameterize(fertility.mesh), fp = parameterize(fertility.mesh, peel);
+  EXPECT_LE(f.metrics.l2_stretch, fp.metrics.l2_stretch + 1e-12);  // the loops would give 4.69: peel is kept
+  EXPECT_EQ(f.cut.initial, InitialCut::Peel);
+}
+
+}  // namespace
+}  // namespace uvbrush

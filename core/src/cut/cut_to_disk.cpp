@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numeric>
 #include <queue>
@@ -59,6 +60,31 @@ std::vector<char> detail::avoid_flags(const Connectivity& c, const std::vector<s
 
 namespace {
 
+// Prune: remove non-boundary edges with an endpoint of cut-degree 1, repeatedly.
+void prune_dangling(const Connectivity& c, std::vector<char>& cut) {
+  const auto ve = vertex_edges(c);
+  std::vector<int> deg(c.n_vertices(), 0);
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+  std::vector<int> stack;
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (deg[v] == 1) stack.push_back(v);
+  while (!stack.empty()) {
+    const int v = stack.back();
+    stack.pop_back();
+    if (deg[v] != 1) continue;
+    for (int e : ve[v]) {
+      if (!cut[e] || c.is_boundary_edge(e)) continue;
+      cut[e] = 0;
+      const int h = c.edge_halfedge(e);
+      const int w = c.from(h) == v ? c.to(h) : c.from(h);
+      --deg[v];
+      if (--deg[w] == 1) stack.push_back(w);
+      break;
+    }
+  }
+}
+
 // Face peeling by dual geodesic distance from the seed face, then pruning of dangling edges.
 // Edges marked `avoid` are crossed first (at no distance), so they stay off the cut unless the
 // topology needs them: a polygon's triangles join before anything else.
@@ -89,29 +115,76 @@ std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int se
     cut[c.edge(h)] = 0;
     push_face(g, d);
   }
-  // Prune: remove non-boundary edges with an endpoint of cut-degree 1, repeatedly.
+  prune_dangling(c, cut);
+  return cut;
+}
+
+// A greedy shortest system of loops through `base` (Erickson & Whittlesey 2005): T = shortest-path
+// tree from base; C = maximum spanning tree of the dual graph over the edges not in T, by loop
+// length d(u) + |uv| + d(v); the 2g edges in neither each close one loop. Cutting along T and those
+// edges leaves the faces joined by the tree C, a disk; pruning drops the branches of T on no loop.
+// Avoided edges cost a whole mesh's edge length more. Returns the cut (pruned) and its length.
+std::pair<std::vector<char>, double> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
+                                                         const std::vector<char>& avoid) {
   const auto ve = vertex_edges(c);
-  std::vector<int> deg(c.n_vertices(), 0);
-  for (int e = 0; e < c.n_edges(); ++e)
-    if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
-  std::vector<int> stack;
-  for (int v = 0; v < c.n_vertices(); ++v)
-    if (deg[v] == 1) stack.push_back(v);
-  while (!stack.empty()) {
-    const int v = stack.back();
-    stack.pop_back();
-    if (deg[v] != 1) continue;
+  const double penalty = total_edge_length(m, c);
+  std::vector<double> len(c.n_edges());
+  for (int e = 0; e < c.n_edges(); ++e) len[e] = edge_length(m, c, e) + (avoid[e] ? penalty : 0.0);
+  std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
+  std::vector<int> via(c.n_vertices(), -1);
+  using Item = std::pair<double, int>;
+  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+  dist[base] = 0;
+  pq.push({0, base});
+  while (!pq.empty()) {
+    const auto [d, v] = pq.top();
+    pq.pop();
+    if (d > dist[v]) continue;
     for (int e : ve[v]) {
-      if (!cut[e] || c.is_boundary_edge(e)) continue;
-      cut[e] = 0;
       const int h = c.edge_halfedge(e);
       const int w = c.from(h) == v ? c.to(h) : c.from(h);
-      --deg[v];
-      if (--deg[w] == 1) stack.push_back(w);
-      break;
+      if (d + len[e] < dist[w]) dist[w] = d + len[e], via[w] = e, pq.push({dist[w], w});
     }
   }
-  return cut;
+  std::vector<char> in_tree(c.n_edges(), 0);
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (via[v] >= 0) in_tree[via[v]] = 1;
+  std::vector<int> others;
+  std::vector<double> loop_len(c.n_edges(), 0);
+  for (int e = 0; e < c.n_edges(); ++e) {
+    if (in_tree[e]) continue;
+    const int h = c.edge_halfedge(e);
+    loop_len[e] = dist[c.from(h)] + len[e] + dist[c.to(h)];
+    others.push_back(e);
+  }
+  std::stable_sort(others.begin(), others.end(), [&](int a, int b) { return loop_len[a] > loop_len[b]; });
+  std::vector<int> parent(m.n_faces());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int f) {
+    while (parent[f] != f) f = parent[f] = parent[parent[f]];
+    return f;
+  };
+  std::vector<char> cut(c.n_edges(), 0);
+  for (int e : others) {
+    const int h = c.edge_halfedge(e), o = c.opposite(h);
+    const int a = find(Connectivity::face(h)), b = find(Connectivity::face(o));
+    if (a != b) {
+      parent[a] = b;  // in the cotree C
+      continue;
+    }
+    cut[e] = 1;  // a loop edge: its loop runs up the tree from both ends
+    for (int v : {c.from(h), c.to(h)})
+      while (via[v] >= 0 && !cut[via[v]]) {
+        cut[via[v]] = 1;
+        const int hv = c.edge_halfedge(via[v]);
+        v = c.from(hv) == v ? c.to(hv) : c.from(hv);
+      }
+  }
+  prune_dangling(c, cut);
+  double total = 0;
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) total += len[e];
+  return {cut, total};
 }
 
 // Closed genus 0: two edges at the vertex of largest angle defect, spanning the widest angle
@@ -443,6 +516,22 @@ Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vecto
   return d;
 }
 
+InitialCut parse_initial_cut(const std::string& name) {
+  if (name == "auto") return InitialCut::Auto;
+  if (name == "peel") return InitialCut::Peel;
+  if (name == "loops") return InitialCut::Loops;
+  throw InvalidInput("initial cut '" + name + "' is not auto, peel or loops");
+}
+
+const char* to_string(InitialCut c) {
+  switch (c) {
+    case InitialCut::Auto: return "auto";
+    case InitialCut::Peel: return "peel";
+    case InitialCut::Loops: return "loops";
+  }
+  return "auto";
+}
+
 CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& o) {
   return detail::cut_to_disk(mesh, conn, o, nullptr);
 }
@@ -466,103 +555,190 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       shortcut_cut(conn, r.is_cut, avoid);
     }
   }
-  if (!o.seams.empty()) {
-    r.seams_refused = add_seams(mesh, conn, r.is_cut, avoid, o.seams);
-    r.seams_honoured = static_cast<int>(o.seams.size() - r.seams_refused.size());
-  }
-  r.disk = slice_along(mesh, conn, r.is_cut);
-
-  const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;
-  if (augment) {
-    // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
-    // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
-    // Returns the circle L2 (infinity when screened out) and the first solve's L2 in *first.
-    // With `keep`, the analysed system stays in *keep with the mean-value factorisation stashed.
-    auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
-                         std::shared_ptr<PreparedConvexMap>* keep) {
-      auto prep = std::make_shared<PreparedConvexMap>();
-      prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
-      const Connectivity& dc = *prep->conn;
-      const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
-      StretchOptions so = o.stretch;
-      so.on_round = {};
-      so.max_iterations = o.circle_rounds;
-      so.screen_above = screen_above;
-      prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
-      if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
-      const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
-      prep->solver->release_factorization();
-      if (keep) *keep = std::move(prep);
-      *uv = s.uv;
-      *first = s.l2_history.front();
-      return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
-    };
+  CutResult loops;  // the shortest-loops candidate, when it differs from the peeling's cut
+  bool have_loops = false;
+  std::function<double(const std::vector<char>&)> circle_proxy;
+  if (b == 0 && g > 0 && o.initial != InitialCut::Peel) {
+    // Shortest systems of loops from a few base points (the seed face's first vertex, then each
+    // vertex farthest from those before), straightened like the peeling's; the shortest wins, and
+    // it replaces the peeling's cut when shorter (InitialCut::Auto) or always (Loops).
     const auto ve = vertex_edges(conn);
-    const double avoid_cost = total_edge_length(mesh, conn);  // an avoided edge only when nothing else reaches the cut
-    Eigen::MatrixX2d uv;
-    double S0 = 0;  // the current cut's first-solve L2
-    double S = circle_l2(r.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep_solver);
-    r.augment_l2.push_back(S);
-    for (int step = 0; step < o.max_augment; ++step) {
-      std::vector<char> on_cut(mesh.n_vertices(), 0);
+    const double penalty = total_edge_length(mesh, conn);
+    auto length = [&](const std::vector<char>& cut) {
+      double t = 0;
       for (int e = 0; e < conn.n_edges(); ++e)
-        if (r.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
-      const Eigen::VectorXd sigma = vertex_stretch(r.disk.mesh, uv);
-      std::vector<int> order;
-      for (int w = 0; w < r.disk.mesh.n_vertices(); ++w)
-        if (!on_cut[r.disk.wedge_vertex[w]]) order.push_back(w);
-      std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
-      if (order.empty()) break;
-      const int start = r.disk.wedge_vertex[order[0]];
-      // Dijkstra from `start` through uncut vertices to the first cut vertex.
-      std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
-      std::vector<int> via(mesh.n_vertices(), -1);
-      using Item = std::pair<double, int>;
-      std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
-      dist[start] = 0;
-      pq.push({0, start});
-      int hit = -1;
-      while (!pq.empty()) {
-        const auto [dv, v] = pq.top();
-        pq.pop();
-        if (dv > dist[v]) continue;
-        if (on_cut[v]) { hit = v; break; }
-        for (int e : ve[v]) {
-          const int h = conn.edge_halfedge(e);
-          const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
-          const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
-          if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
-        }
+        if (cut[e]) t += edge_length(mesh, conn, e) + (avoid[e] ? penalty : 0.0);
+      return t;
+    };
+    std::vector<double> far(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+    int base = mesh.F(o.seed_face, 0);
+    std::vector<char> best;
+    double best_len = std::numeric_limits<double>::infinity();
+    int best_straightened = 0;
+    for (int k = 0; k < o.loop_bases && base >= 0; ++k) {
+      auto [cut, len] = shortest_loops_cut(mesh, conn, base, avoid);
+      shortcut_cut(conn, cut, avoid);
+      const int straightened = straighten_cut(mesh, conn, cut, avoid);
+      shortcut_cut(conn, cut, avoid);
+      len = length(cut);
+      if (len < best_len) best_len = len, best = std::move(cut), best_straightened = straightened;
+      // Next base: the vertex farthest (by edge paths) from every base so far.
+      std::vector<double> d(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+      d[base] = 0;
+      std::vector<int> via;
+      shortest_path(conn, ve, d, via, [&](int e) { return edge_length(mesh, conn, e); }, [](int) { return false; });
+      base = -1;
+      double farthest = 0;
+      for (int v = 0; v < mesh.n_vertices(); ++v) {
+        far[v] = std::min(far[v], d[v]);
+        if (std::isfinite(far[v]) && far[v] > farthest) farthest = far[v], base = v;
       }
-      if (hit < 0) break;
-      std::vector<char> trial = r.is_cut;
-      for (int v = hit; v != start;) {
-        const int e = via[v];
-        trial[e] = 1;
-        const int h = conn.edge_halfedge(e);
-        v = conn.from(h) == v ? conn.to(h) : conn.from(h);
-      }
-      Disk d2;
-      try {
-        d2 = slice_along(mesh, conn, trial);
-      } catch (const InvalidInput&) {
-        break;
-      }
-      Eigen::MatrixX2d uv2;
-      double S20 = 0;
-      const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin), nullptr);
-      if (std::isinf(S2)) ++r.screened_trials;
-      if (!(S2 < S * (1 - 1e-4))) break;
-      S0 = S20;
-      r.is_cut = std::move(trial);
-      r.disk = std::move(d2);
-      if (keep_solver) keep_solver->reset();  // it was the old disk's
-      uv = std::move(uv2);
-      S = S2;
-      r.augment_l2.push_back(S);
-      ++r.augment_iterations;
-      if (o.on_augment) o.on_augment(r.augment_iterations, S);
     }
+    // Auto: the loops replace the peeling's cut when their circle map (mean value start, then
+    // circle_rounds Yoshizawa rounds, as each augmentation trial) stretches less; a shorter cut
+    // alone is not enough (fertility: 6 % shorter, but 8 loops through one base point crowd it).
+    auto circle_l2_of = [&](const std::vector<char>& cut) {
+      try {
+        const Disk d = slice_along(mesh, conn, cut);
+        const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
+        StretchOptions so = o.stretch;
+        so.on_round = {};
+        so.max_iterations = o.circle_rounds;
+        ConvexMapSolver solver(d.mesh, dc, d.loop, so.backend);
+        return minimize_stretch(d.mesh, solver, convex_weights(d.mesh, dc, so.start), circle_boundary(d.mesh, d.loop).uv, so, dc).l2_stretch;
+      } catch (const std::exception&) {
+        return std::numeric_limits<double>::infinity();
+      }
+    };
+    if (!best.empty() && best != r.is_cut) {
+      loops.is_cut = std::move(best);
+      loops.straightened_paths = best_straightened;
+      loops.initial = InitialCut::Loops;
+      have_loops = true;
+    }
+    circle_proxy = circle_l2_of;
+  }
+  // Seams, slicing and augmentation of one candidate cut; returns its final circle L2 (NaN when
+  // augmentation is off).
+  auto finish = [&](CutResult& cr, std::shared_ptr<PreparedConvexMap>* keep) {
+    double final_l2 = std::numeric_limits<double>::quiet_NaN();
+    if (!o.seams.empty()) {
+      cr.seams_refused = add_seams(mesh, conn, cr.is_cut, avoid, o.seams);
+      cr.seams_honoured = static_cast<int>(o.seams.size() - cr.seams_refused.size());
+    }
+    cr.disk = slice_along(mesh, conn, cr.is_cut);
+
+    const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;
+    if (augment) {
+      // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
+      // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
+      // Returns the circle L2 (infinity when screened out) and the first solve's L2 in *first.
+      // With `keep`, the analysed system stays in *keep with the mean-value factorisation stashed.
+      auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
+                           std::shared_ptr<PreparedConvexMap>* keep) {
+        auto prep = std::make_shared<PreparedConvexMap>();
+        prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
+        const Connectivity& dc = *prep->conn;
+        const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
+        StretchOptions so = o.stretch;
+        so.on_round = {};
+        so.max_iterations = o.circle_rounds;
+        so.screen_above = screen_above;
+        prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
+        if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
+        const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
+        prep->solver->release_factorization();
+        if (keep) *keep = std::move(prep);
+        *uv = s.uv;
+        *first = s.l2_history.front();
+        return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
+      };
+      const auto ve = vertex_edges(conn);
+      const double avoid_cost = total_edge_length(mesh, conn);  // an avoided edge only when nothing else reaches the cut
+      Eigen::MatrixX2d uv;
+      double S0 = 0;  // the current cut's first-solve L2
+      double S = circle_l2(cr.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep);
+      final_l2 = S;
+      cr.augment_l2.push_back(S);
+      for (int step = 0; step < o.max_augment; ++step) {
+        std::vector<char> on_cut(mesh.n_vertices(), 0);
+        for (int e = 0; e < conn.n_edges(); ++e)
+          if (cr.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
+        const Eigen::VectorXd sigma = vertex_stretch(cr.disk.mesh, uv);
+        std::vector<int> order;
+        for (int w = 0; w < cr.disk.mesh.n_vertices(); ++w)
+          if (!on_cut[cr.disk.wedge_vertex[w]]) order.push_back(w);
+        std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
+        if (order.empty()) break;
+        const int start = cr.disk.wedge_vertex[order[0]];
+        // Dijkstra from `start` through uncut vertices to the first cut vertex.
+        std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+        std::vector<int> via(mesh.n_vertices(), -1);
+        using Item = std::pair<double, int>;
+        std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+        dist[start] = 0;
+        pq.push({0, start});
+        int hit = -1;
+        while (!pq.empty()) {
+          const auto [dv, v] = pq.top();
+          pq.pop();
+          if (dv > dist[v]) continue;
+          if (on_cut[v]) { hit = v; break; }
+          for (int e : ve[v]) {
+            const int h = conn.edge_halfedge(e);
+            const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
+            const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
+            if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+          }
+        }
+        if (hit < 0) break;
+        std::vector<char> trial = cr.is_cut;
+        for (int v = hit; v != start;) {
+          const int e = via[v];
+          trial[e] = 1;
+          const int h = conn.edge_halfedge(e);
+          v = conn.from(h) == v ? conn.to(h) : conn.from(h);
+        }
+        Disk d2;
+        try {
+          d2 = slice_along(mesh, conn, trial);
+        } catch (const InvalidInput&) {
+          break;
+        }
+        Eigen::MatrixX2d uv2;
+        double S20 = 0;
+        const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin), nullptr);
+        if (std::isinf(S2)) ++cr.screened_trials;
+        if (!(S2 < S * (1 - 1e-4))) break;
+        S0 = S20;
+        cr.is_cut = std::move(trial);
+        cr.disk = std::move(d2);
+        if (keep) keep->reset();  // it was the old disk's
+        uv = std::move(uv2);
+        S = S2;
+        final_l2 = S;
+        cr.augment_l2.push_back(S);
+        ++cr.augment_iterations;
+        if (o.on_augment) o.on_augment(cr.augment_iterations, S);
+      }
+    }
+    return final_l2;
+  };
+  const double peel_l2 = finish(r, keep_solver);
+  if (have_loops) {
+    // Auto keeps the candidate whose circle map stretches less after its augmentation (a shorter
+    // cut alone is not enough: on fertility the loops are 6 % shorter but their 8 loops through one
+    // base point crowd it, L2 1.80 -> 4.69); Loops keeps the loops.
+    std::shared_ptr<PreparedConvexMap> keep_loops;
+    const double loops_l2 = finish(loops, keep_solver ? &keep_loops : nullptr);
+    const double a = std::isnan(peel_l2) ? circle_proxy(r.is_cut) : peel_l2;
+    const double l = std::isnan(loops_l2) ? circle_proxy(loops.is_cut) : loops_l2;
+    if (o.initial == InitialCut::Loops || l < a) {
+      r = std::move(loops);
+      if (keep_solver) *keep_solver = std::move(keep_loops);
+    }
+  } else if (o.initial == InitialCut::Loops && b == 0 && g > 0) {
+    r.initial = InitialCut::Loops;  // the loops gave the peeling's own cut
   }
 
   // Figures: cut edges, cut % (boundary edges excluded), nodes and paths.

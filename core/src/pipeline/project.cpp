@@ -30,7 +30,7 @@ int count_both(const RegionSets& s) {
 }
 
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
-  return a.seed_face == b.seed_face && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
+  return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
@@ -92,6 +92,7 @@ void check_options(const ParamOptions& o) {
   in_range(o.stretch.relative_tolerance, 0, 1, "relative_tolerance");
   in_range(o.corner_candidates, 1, 64, "corner_candidates");
   in_range(o.cut.max_augment, 0, 10000, "max_augment");
+  in_range(o.cut.loop_bases, 1, 64, "loop_bases");
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
   in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");

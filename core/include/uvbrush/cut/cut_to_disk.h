@@ -9,12 +9,25 @@
 #include <functional>
 #include <memory>
 #include <array>
+#include <string>
 #include <vector>
 
 namespace uvbrush {
 
+/// Where the initial cut graph of a closed mesh with handles comes from.
+enum class InitialCut {
+  Auto,   ///< the shorter of Peel and Loops (each straightened)
+  Peel,   ///< face peeling + pruning (Gu, Gortler, Hoppe 2002)
+  Loops,  ///< a greedy shortest system of 2g loops through a base point (Erickson, Whittlesey 2005)
+};
+InitialCut parse_initial_cut(const std::string& name);  ///< "auto", "peel", "loops"; throws InvalidInput
+const char* to_string(InitialCut c);
+
 /// Settings of cut_to_disk().
 struct CutOptions {
+  /// The initial cut of a closed mesh of genus >= 1 (meshes with boundaries and genus 0 peel).
+  InitialCut initial = InitialCut::Auto;
+  int loop_bases = 4;          ///< base points tried for InitialCut::Loops / Auto (farthest-point order)
   int seed_face = 0;           ///< face the peeling starts from
   /// Cut augmentation (Gu, Gortler, Hoppe 2002 with Yoshizawa on the circle, seed thesis 3.2):
   /// -1 = automatic (on for closed meshes and for g > 0 or several loops), 0 = off, 1 = on.
@@ -57,6 +70,7 @@ struct CutResult {
   double cut_percent = 0;          ///< cut length / total edge length x 100 (seed thesis Table 4.1)
   int cut_nodes = 0;               ///< cut vertices of cut-degree != 2 (input boundary edges count)
   int cut_paths = 0;               ///< boundary paths of the disk between node wedges
+  InitialCut initial = InitialCut::Peel;  ///< which initial cut was kept (Peel or Loops)
   int augment_iterations = 0;      ///< accepted augmentation steps
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step

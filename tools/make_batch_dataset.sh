@@ -27,5 +27,6 @@ echo "this is not a mesh" > "$out/broken/text.ply"
 printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf 1 2 3\nf 4 5 6\n' > "$out/broken/two_parts.obj"
 printf 'v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 -1 0\nv 0 0 1\nf 1 2 3\nf 1 2 4\nf 1 2 5\n' > "$out/broken/fin.obj"
 head -c 4096 /dev/urandom > "$out/broken/junk.stl"
-find "$out" -type f -o -type l | sort | sed 's/.*/{"mesh": "&"}/' > "$out.jsonl"
+abs=$(cd "$out" && pwd)
+find "$abs" -type f -o -type l | sort | sed 's/.*/{"mesh": "&"}/' > "$out.jsonl"
 echo "dataset: $(wc -l < "$out.jsonl") meshes in $out (manifest $out.jsonl)"

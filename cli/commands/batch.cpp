@@ -12,6 +12,12 @@
 namespace uvbrush::cli {
 namespace {
 
+std::string joined(const std::vector<std::string>& list, const std::string& prefix, const std::string& sep) {
+  std::string s;
+  for (const std::string& e : list) s += (s.empty() ? "" : sep) + prefix + e;
+  return s;
+}
+
 std::string duration_text(double s) {
   std::ostringstream o;
   if (s >= 3600) o << static_cast<int>(s / 3600) << " h " << static_cast<int>(std::fmod(s, 3600) / 60) << " min";
@@ -37,18 +43,20 @@ void add_batch(CLI::App& app, Action& action) {
   };
   auto a = std::make_shared<Args>();
   io::BatchOptions& o = a->options;
-  cmd->add_option("INPUTS", o.inputs, "mesh files, folders (searched recursively for .obj .off .ply .stl .gltf .glb) or manifests (.jsonl)");
+  cmd->add_option("INPUTS", o.inputs, "mesh files, folders (searched recursively for " + joined(io::batch_mesh_extensions(), ".", " ") + ") or manifests (.jsonl)");
   cmd->add_option("--out", o.out, "output folder (created)")->required();
   cmd->add_option("--jobs", o.jobs, "meshes at once, each in its own process (0 = one per core)")->capture_default_str();
   cmd->add_option("--grid", o.grid, "geometry image size n (n x n samples)")->capture_default_str();
   cmd->add_option("--selection-dir", o.selection_dir, "folder of selections: <id>.json is the R_a / R_f of mesh <id>");
-  cmd->add_flag("--resume", o.resume, "skip the meshes an earlier run finished (its done.json markers)");
-  cmd->add_option("--manifest", a->manifests, "JSON lines {\"mesh\": path, \"selection\": path?, \"id\": name?} (paths relative to the manifest)");
+  cmd->add_flag("--resume", o.resume, "continue an earlier run into --out: skip the meshes its done.json markers say are finished (with the same settings)");
+  cmd->add_flag("--retry-failed", o.retry_failed, "with --resume: run the meshes recorded failed or timeout again");
+  cmd->add_option("--manifest", a->manifests,
+                  "JSON lines {\"mesh\": path, \"selection\": path?, \"id\": name?, \"meta\": {...}?} (paths relative to the manifest; meta is copied into the result line); repeatable");
   cmd->add_option("--shard", a->shard, "I/K: process only the I-th of K deterministic slices (e.g. $SLURM_ARRAY_TASK_ID/K)");
   cmd->add_option("--time-limit", o.time_limit_s, "seconds per mesh before it is killed and recorded as timeout (0 = none)")
       ->capture_default_str();
   cmd->add_option("--max-faces", o.max_faces, "meshes with more faces are refused")->capture_default_str();
-  cmd->add_option("--format", o.format, "the map file: obj, glb, gltf or ply")->capture_default_str();
+  cmd->add_option("--format", o.format, "the map file: " + joined(io::writable_mesh_formats(), "", ", "))->capture_default_str();
   cmd->add_flag("--npy", o.npy, "also write the geometry images as NumPy .npy (n x n x 3 float32)");
   cmd->add_flag("--no-hausdorff", a->no_hausdorff, "skip the Metro distance of each remesh");
   add_assist_flags(cmd, a->assist);
@@ -57,8 +65,8 @@ void add_batch(CLI::App& app, Action& action) {
   cmd->callback([&action, a] {
     action = [a] {
       io::BatchOptions o = a->options;
-      for (const std::string& m : a->manifests) o.inputs.push_back(m);
-      if (o.inputs.empty()) throw InvalidOption("batch: give mesh files, folders or --manifest");
+      o.manifests = a->manifests;
+      if (o.inputs.empty() && o.manifests.empty()) throw InvalidOption("batch: give mesh files, folders or --manifest");
       if (!a->shard.empty()) {
         int i = -1, k = 0;
         char slash = 0;
@@ -67,6 +75,7 @@ void add_batch(CLI::App& app, Action& action) {
           throw InvalidOption("--shard: '" + a->shard + "' is not I/K");
         o.shard_index = i, o.shard_count = k;
       }
+      if (o.retry_failed && !o.resume) throw InvalidOption("--retry-failed needs --resume");
       o.assist = a->assist.resolve();
       if (a->no_hausdorff) o.evaluate = false;
       const bool tty = ::isatty(2);

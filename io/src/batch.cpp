@@ -40,11 +40,28 @@ using Clock = std::chrono::steady_clock;
 
 double ms_since(Clock::time_point t0) { return std::chrono::duration<double, std::milli>(Clock::now() - t0).count(); }
 
+std::uint64_t fnv1a(const std::string& s) {
+  std::uint64_t h = 1469598103934665603ull;
+  for (unsigned char c : s) h = (h ^ c) * 1099511628211ull;
+  return h;
+}
+
 std::string sanitize_id(std::string s) {
   for (size_t at = s.find('/'); at != std::string::npos; at = s.find('/', at + 2)) s.replace(at, 1, "__");
-  for (char& c : s)
-    if (!(std::isalnum(static_cast<unsigned char>(c)) || c == '.' || c == '_' || c == '-')) c = '_';
-  if (s.empty() || s[0] == '.') s = "_" + s;  // never a hidden or empty folder name
+  for (char& c : s) {
+    const unsigned char u = static_cast<unsigned char>(c);
+    if (u >= 0x80) continue;  // UTF-8: file systems take it
+    if (!(std::isalnum(u) || c == '.' || c == '_' || c == '-')) c = '_';
+  }
+  // Never a hidden or empty folder name, nor the results file's.
+  if (s.empty() || s[0] == '.' || s == "results.jsonl") s = "_" + s;
+  if (s.size() > 200) {  // NAME_MAX is 255 bytes; staging adds a suffix
+    char hex[17];
+    std::snprintf(hex, sizeof hex, "%016llx", static_cast<unsigned long long>(fnv1a(s)));
+    size_t cut = 183;
+    while (cut > 0 && (static_cast<unsigned char>(s[cut]) & 0xC0) == 0x80) --cut;  // not inside a UTF-8 character
+    s = s.substr(0, cut) + "-" + hex;
+  }
   return s;
 }
 
@@ -55,7 +72,8 @@ bool is_mesh_file(const fs::path& p) {
 }
 
 struct Candidate {
-  std::string id, mesh, selection, ext;
+  std::string id, mesh, selection, ext, folder;  ///< folder: the name of the folder input it came from
+  nlohmann::json meta = nullptr;
   bool explicit_id = false;
 };
 
@@ -75,8 +93,10 @@ void read_manifest(const std::string& path, std::vector<Candidate>& out) {
     if (!j.is_object() || !j.contains("mesh") || !j["mesh"].is_string())
       throw IoError(path + ":" + std::to_string(no) + ": needs {\"mesh\": path, \"selection\": path?, \"id\": name?}");
     for (const auto& [k, v] : j.items())
-      if (k != "mesh" && k != "selection" && k != "id") throw IoError(path + ":" + std::to_string(no) + ": unknown key \"" + k + "\"");
+      if (k != "mesh" && k != "selection" && k != "id" && k != "meta")
+        throw IoError(path + ":" + std::to_string(no) + ": unknown key \"" + k + "\" (keys: mesh, selection, id, meta)");
     Candidate c;
+    if (j.contains("meta")) c.meta = j["meta"];
     const fs::path mesh = j["mesh"].get<std::string>();
     c.mesh = (mesh.is_absolute() ? mesh : base / mesh).lexically_normal().string();
     c.ext = mesh_format_of(c.mesh);
@@ -97,9 +117,37 @@ void read_manifest(const std::string& path, std::vector<Candidate>& out) {
   }
 }
 
-/// Appends one line with a single write() (shards may append to the same file) and flushes it to disk.
+/// An fcntl (POSIX record) lock on a file, which NFS carries too; released on destruction.
+class FileLock {
+ public:
+  /// Blocks until the lock is held (`wait`), or returns with held() false when another process has it.
+  FileLock(const fs::path& path, bool wait) {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0666);
+    if (fd_ < 0) throw IoError(path.string() + ": cannot open the lock file (" + std::strerror(errno) + ")");
+    struct flock fl {};
+    fl.l_type = F_WRLCK;
+    fl.l_whence = SEEK_SET;
+    int rc;
+    do rc = ::fcntl(fd_, wait ? F_SETLKW : F_SETLK, &fl);
+    while (rc != 0 && errno == EINTR);
+    held_ = rc == 0;
+  }
+  ~FileLock() {
+    if (fd_ >= 0) ::close(fd_);  // closing releases the lock
+  }
+  FileLock(const FileLock&) = delete;
+  FileLock& operator=(const FileLock&) = delete;
+  bool held() const { return held_; }
+
+ private:
+  int fd_ = -1;
+  bool held_ = false;
+};
+
+/// Appends one line with a single write() under the results lock, and flushes it to disk.
 void append_line(const fs::path& path, const nlohmann::json& j) {
   const std::string s = j.dump() + "\n";
+  FileLock lock(path.parent_path() / ".results.lock", true);
   const int fd = ::open(path.c_str(), O_WRONLY | O_APPEND | O_CREAT | O_CLOEXEC, 0666);
   if (fd < 0) throw IoError(path.string() + ": cannot open (" + std::strerror(errno) + ")");
   const ssize_t n = ::write(fd, s.data(), s.size());
@@ -109,18 +157,38 @@ void append_line(const fs::path& path, const nlohmann::json& j) {
   if (n != static_cast<ssize_t>(s.size())) throw IoError(path.string() + ": cannot append (" + std::strerror(err) + ")");
 }
 
-/// Ids with a parseable line in results.jsonl (unparseable lines are ignored).
-std::set<std::string> recorded_ids(const fs::path& results) {
+/// Under the results lock: drops the lines of `drop` and every line that does not parse (a
+/// fragment a crash of the machine left), atomically. Returns the ids that keep a line.
+std::set<std::string> rewrite_results(const fs::path& results, const std::set<std::string>& drop) {
+  FileLock lock(results.parent_path() / ".results.lock", true);
   std::set<std::string> ids;
-  std::ifstream in(results);
-  std::string line;
-  while (std::getline(in, line)) {
+  std::ifstream in(results, std::ios::binary);
+  if (!in) return ids;
+  std::ostringstream all;
+  all << in.rdbuf();
+  const std::string text = all.str();
+  std::string kept;
+  bool changed = !text.empty() && text.back() != '\n';  // a fragment at the end
+  for (size_t at = 0; at < text.size();) {
+    size_t nl = text.find('\n', at);
+    const bool complete = nl != std::string::npos;
+    if (!complete) nl = text.size();
+    const std::string line = text.substr(at, nl - at);
+    at = nl + 1;
+    std::string id;
     try {
       const nlohmann::json j = nlohmann::json::parse(line);
-      if (j.is_object() && j.contains("id") && j["id"].is_string()) ids.insert(j["id"].get<std::string>());
+      if (complete && j.is_object() && j.contains("id") && j["id"].is_string()) id = j["id"].get<std::string>();
     } catch (const std::exception&) {
     }
+    if (!id.empty() && !drop.count(id)) {
+      ids.insert(id);
+      kept += line + "\n";
+    } else {
+      changed = true;
+    }
   }
+  if (changed) write_file_atomic(results.string(), kept);
   return ids;
 }
 
@@ -146,6 +214,7 @@ nlohmann::json base_line(const BatchItem& item) {
   j["id"] = item.id;
   j["mesh"] = item.mesh;
   j["selection"] = item.selection.empty() ? nlohmann::json() : nlohmann::json(item.selection);
+  j["meta"] = item.meta;
   j["status"] = "failed";
   for (const char* k : {"message", "error_type", "stage", "vertices", "faces", "L2_stretch", "Linf_stretch", "flipped",
                         "initial_L2_stretch", "hausdorff", "map", "grid", "outputs"})
@@ -185,8 +254,11 @@ void check_options(const BatchOptions& o) {
   if (!(o.time_limit_s >= 0) || o.time_limit_s > 1e7) throw InvalidOption("time limit " + std::to_string(o.time_limit_s) + " s is outside [0, 1e7] (0 = none)");
   if (o.max_faces < 1) throw InvalidOption("max faces " + std::to_string(o.max_faces) + " is below 1");
   const auto fmts = writable_mesh_formats();
-  if (std::find(fmts.begin(), fmts.end(), o.format) == fmts.end())
-    throw InvalidOption("format '" + o.format + "' is not one of obj, glb, gltf, ply");
+  if (std::find(fmts.begin(), fmts.end(), o.format) == fmts.end()) {
+    std::string list;
+    for (const std::string& f : fmts) list += (list.empty() ? "" : ", ") + f;
+    throw InvalidOption("format '" + o.format + "' is not one of " + list);
+  }
   RemeshOptions r;
   r.grid = o.grid;
   check_options(r);
@@ -199,54 +271,97 @@ void check_options(const BatchOptions& o) {
 
 std::vector<BatchItem> collect_batch_items(const BatchOptions& o) {
   std::vector<Candidate> cands;
+  std::error_code ec;
+  const fs::path out_dir = o.out.empty() ? fs::path() : fs::weakly_canonical(o.out, ec);
+  if (!o.selection_dir.empty() && !fs::is_directory(o.selection_dir, ec))
+    throw IoError(o.selection_dir + ": the selection folder does not exist");
+  auto add_file = [&](const std::string& in) {
+    Candidate c;
+    c.mesh = fs::path(in).lexically_normal().string();
+    c.ext = mesh_format_of(c.mesh);
+    c.id = sanitize_id(fs::path(in).stem().string());
+    cands.push_back(std::move(c));
+  };
+  for (const std::string& in : o.manifests) read_manifest(in, cands);
   for (const std::string& in : o.inputs) {
-    std::error_code ec;
-    if (!fs::exists(in, ec)) throw IoError(in + ": no such file or folder");
+    if (!fs::exists(fs::symlink_status(in, ec))) throw IoError(in + ": no such file or folder");
     if (fs::is_directory(in, ec)) {
+      const fs::path root = fs::path(in).lexically_normal();
       std::vector<fs::path> files;
-      for (auto it = fs::recursive_directory_iterator(in, fs::directory_options::skip_permission_denied, ec);
-           it != fs::recursive_directory_iterator(); it.increment(ec)) {
+      auto it = fs::recursive_directory_iterator(
+          in, fs::directory_options::skip_permission_denied | fs::directory_options::follow_directory_symlink, ec);
+      if (ec) throw IoError(in + ": cannot list (" + ec.message() + ")");
+      for (; it != fs::recursive_directory_iterator(); it.increment(ec)) {
         if (ec) throw IoError(in + ": cannot list (" + ec.message() + ")");
-        if (it->is_regular_file(ec) && is_mesh_file(it->path())) files.push_back(it->path());
+        const fs::path& p = it->path();
+        std::error_code e2;
+        if (it->is_directory(e2)) {
+          // Hidden folders, the output folder (a resumed run must not read its own maps) and loops.
+          if (p.filename().string().starts_with(".") || it.depth() >= 64 ||
+              (!out_dir.empty() && fs::weakly_canonical(p, e2) == out_dir))
+            it.disable_recursion_pending();
+          continue;
+        }
+        // Dangling links are kept: they are recorded as refused ("file not found"), not lost.
+        if (is_mesh_file(p) && (it->is_regular_file(e2) || it->is_symlink(e2))) files.push_back(p);
       }
       std::sort(files.begin(), files.end());
       for (const fs::path& f : files) {
         Candidate c;
         c.mesh = f.lexically_normal().string();
         c.ext = mesh_format_of(c.mesh);
-        c.id = sanitize_id(f.lexically_normal().lexically_relative(fs::path(in).lexically_normal()).replace_extension().generic_string());
+        c.folder = root.filename().empty() ? root.parent_path().filename().string() : root.filename().string();
+        c.id = sanitize_id(f.lexically_normal().lexically_relative(root).replace_extension().generic_string());
         cands.push_back(std::move(c));
       }
     } else if (mesh_format_of(in) == "jsonl") {
       read_manifest(in, cands);
+    } else if (is_mesh_file(in)) {
+      add_file(in);
     } else {
-      Candidate c;
-      c.mesh = fs::path(in).lexically_normal().string();
-      c.ext = mesh_format_of(c.mesh);
-      c.id = sanitize_id(fs::path(in).stem().string());
-      cands.push_back(std::move(c));
+      throw IoError(in + ": neither a mesh file (." + [] {
+        std::string list;
+        for (const std::string& e : batch_mesh_extensions()) list += (list.empty() ? "" : ", .") + e;
+        return list;
+      }() + "), a folder nor a manifest (.jsonl; --manifest takes any name)");
     }
   }
-  if (cands.empty()) throw InvalidInput("batch: the inputs hold no mesh file (." + std::string("obj, .off, .ply, .stl, .gltf, .glb") + ")");
-  // The same file given twice (a folder and a file in it) is one item.
-  std::sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) { return std::tie(a.id, a.mesh) < std::tie(b.id, b.mesh); });
-  cands.erase(std::unique(cands.begin(), cands.end(),
-                          [](const Candidate& a, const Candidate& b) { return a.id == b.id && a.mesh == b.mesh && a.selection == b.selection; }),
-              cands.end());
-  std::map<std::string, int> count;
-  for (const Candidate& c : cands) ++count[c.id];
-  for (Candidate& c : cands)
-    if (count[c.id] > 1 && !c.explicit_id) c.id += "_" + c.ext;
-  std::map<std::string, std::string> seen;
+  if (cands.empty()) throw InvalidInput("batch: the inputs hold no mesh file");
+  // A file reached twice (a folder and a file in it, two spellings of one path) is one item; the
+  // first one listed keeps its id.
+  {
+    std::set<std::string> files;
+    std::vector<Candidate> unique;
+    for (Candidate& c : cands) {
+      std::error_code e2;
+      const fs::path canon = fs::weakly_canonical(c.mesh, e2);
+      if (files.insert((e2 ? fs::path(c.mesh) : canon).string() + "\n" + c.selection).second) unique.push_back(std::move(c));
+    }
+    cands = std::move(unique);
+  }
+  // Collisions: the extension, then the input folder's name, tell them apart.
+  auto disambiguate = [&](auto tag) {
+    std::map<std::string, int> count;
+    for (const Candidate& c : cands) ++count[c.id];
+    for (Candidate& c : cands)
+      if (count[c.id] > 1 && !c.explicit_id) c.id = tag(c);
+  };
+  disambiguate([](const Candidate& c) { return sanitize_id(c.id + "_" + c.ext); });
+  disambiguate([](const Candidate& c) { return c.folder.empty() ? c.id : sanitize_id(c.folder + "__" + c.id); });
+  std::map<std::string, const Candidate*> seen;
   std::vector<BatchItem> items;
-  for (Candidate& c : cands) {
-    const auto [it, fresh] = seen.emplace(c.id, c.mesh);
-    if (!fresh) throw IoError("batch: " + it->second + " and " + c.mesh + " both get the id '" + c.id + "' (give ids in a manifest)");
-    BatchItem item{c.id, c.mesh, c.selection};
+  for (const Candidate& c : cands) {
+    const auto [it, fresh] = seen.emplace(c.id, &c);
+    if (!fresh)
+      throw IoError("batch: " + it->second->mesh + " and " + c.mesh + " both get the id '" + c.id + "'" +
+                    (c.explicit_id && it->second->explicit_id ? " (the manifest gives it twice)" : " (give them ids in a manifest)"));
+  }
+  for (const Candidate& c : cands) {
+    BatchItem item{c.id, c.mesh, c.selection, c.meta};
     if (item.selection.empty() && !o.selection_dir.empty()) {
       const fs::path sel = fs::path(o.selection_dir) / (c.id + ".json");
-      std::error_code ec;
-      if (fs::exists(sel, ec)) item.selection = sel.string();
+      std::error_code e2;
+      if (fs::exists(sel, e2)) item.selection = sel.string();
     }
     items.push_back(std::move(item));
   }
@@ -255,9 +370,16 @@ std::vector<BatchItem> collect_batch_items(const BatchOptions& o) {
 }
 
 bool in_shard(const std::string& id, int index, int count) {
-  std::uint64_t h = 1469598103934665603ull;
-  for (unsigned char c : id) h = (h ^ c) * 1099511628211ull;
-  return static_cast<int>(h % static_cast<std::uint64_t>(count)) == index;
+  return static_cast<int>(fnv1a(id) % static_cast<std::uint64_t>(count)) == index;
+}
+
+nlohmann::json batch_settings(const BatchOptions& o) {
+  ParamOptions m = o.map;
+  m.grid = o.grid;
+  m.on_progress = {};
+  m.stretch.on_round = {};
+  return {{"grid", o.grid}, {"format", o.format}, {"npy", o.npy}, {"evaluate", o.evaluate}, {"max_faces", o.max_faces},
+          {"map", to_json(m)}, {"assist", to_json(o.assist)}};
 }
 
 nlohmann::json process_batch_item(const BatchItem& item, const BatchOptions& o, const std::string& dir) {
@@ -273,6 +395,9 @@ nlohmann::json process_batch_item(const BatchItem& item, const BatchOptions& o, 
     line["faces"] = in.mesh.n_faces();
     if (in.mesh.n_faces() > o.max_faces)
       throw InvalidInput(std::to_string(in.mesh.n_faces()) + " faces, more than the batch's limit of " + std::to_string(o.max_faces));
+    if (in.mesh.n_vertices() > 0 && in.mesh.V.cwiseAbs().maxCoeff() > 1e37)  // the EXR and .npy files are float32
+      throw InvalidInput("coordinates up to " + format_double(in.mesh.V.cwiseAbs().maxCoeff()) +
+                         ": beyond what the float32 geometry image holds (scale the mesh)");
     t["load"] = ms_since(t0);
     stage = "prepare", t0 = Clock::now();
     Project project(std::move(in.mesh));
@@ -372,7 +497,13 @@ BatchSummary run_batch(const BatchOptions& o) {
   const fs::path out(o.out), work = out / ".work", results = out / "results.jsonl";
   std::error_code ec;
   fs::create_directories(work, ec);
-  if (ec) throw IoError(o.out + ": cannot create the output folder (" + ec.message() + ")");
+  if (ec) throw IoError(o.out + ": cannot create the output folder there (" + ec.message() + ")");
+  // One run per shard and folder at a time (a Slurm requeue, a shard started twice).
+  const std::string shard_name = std::to_string(o.shard_index) + "-of-" + std::to_string(o.shard_count);
+  const FileLock shard_lock(out / (".shard-" + shard_name + ".lock"), false);
+  if (!shard_lock.held())
+    throw IoError(o.out + ": another uvbrush batch is running shard " + std::to_string(o.shard_index) + "/" +
+                  std::to_string(o.shard_count) + " into this folder");
   std::set<std::string> mine;
   for (const BatchItem& it : items) mine.insert(it.id);
   // Staging folders of a killed run (<id>.<pid>-<n>) of this shard's ids.
@@ -381,27 +512,56 @@ BatchSummary run_batch(const BatchOptions& o) {
     const size_t dot = name.rfind('.');
     if (dot != std::string::npos && mine.count(name.substr(0, dot))) fs::remove_all(e.path(), ec);
   }
-  const std::set<std::string> recorded = recorded_ids(results);
+  // What earlier runs left: a complete marker made with these settings is done; a line without
+  // its marker (a deleted folder), or with --retry-failed a failed / timed-out one, runs again.
+  const nlohmann::json settings = batch_settings(o);
   std::vector<const BatchItem*> todo;
+  std::vector<nlohmann::json> skipped_lines;
+  std::set<std::string> redo;
   for (const BatchItem& it : items) {
-    if (o.resume) {
-      if (const auto marker = finished_marker(out / it.id, it.id)) {
+    const auto marker = finished_marker(out / it.id, it.id);
+    if (marker) {
+      if (!o.resume)
+        throw IoError(o.out + ": already holds results of '" + it.id + "' (--resume continues that run; or choose another output folder)");
+      const nlohmann::json made = marker->value("settings", nlohmann::json());
+      if (made != settings) {
+        std::string what = "other settings";
+        if (made.is_object())
+          for (const auto& [k, v] : settings.items())
+            if (!made.contains(k) || made[k] != v) {
+              what = k + " " + (made.contains(k) ? made[k].dump() : std::string("unknown")) + " (now " + v.dump() + ")";
+              break;
+            }
+        throw IoError(o.out + ": '" + it.id + "' was made with " + what + "; resume with the same settings or choose another output folder");
+      }
+      const std::string st = marker->value("status", std::string());
+      if (!(o.retry_failed && (st == "failed" || st == "timeout"))) {
+        nlohmann::json line = *marker;
+        line.erase("settings");
+        skipped_lines.push_back(std::move(line));
         ++summary.skipped;
-        if (!recorded.count(it.id)) append_line(results, *marker);  // killed between the marker and the line
         continue;
       }
-      if (recorded.count(it.id))
-        throw IoError(results.string() + ": has a line for '" + it.id + "' but " + (out / it.id / "done.json").string() +
-                      " is missing; remove that line (or the folder) and resume again");
-    } else if (recorded.count(it.id) || fs::exists(out / it.id / "done.json")) {
-      throw IoError(o.out + ": already holds results of '" + it.id + "' (--resume continues that run; or choose another output folder)");
     }
+    redo.insert(it.id);
     todo.push_back(&it);
   }
+  const std::set<std::string> recorded = rewrite_results(results, o.resume ? redo : std::set<std::string>{});
+  for (const nlohmann::json& line : skipped_lines)
+    if (!recorded.count(line["id"].get<std::string>())) append_line(results, line);  // killed between marker and line
+  if (!o.resume)
+    for (const BatchItem* it : todo)
+      if (recorded.count(it->id)) throw IoError(o.out + ": already holds results of '" + it->id + "' (--resume continues that run)");
+
   const int cores = std::max(1u, std::thread::hardware_concurrency());
   const int jobs = std::max(1, std::min<int>(o.jobs > 0 ? o.jobs : cores, static_cast<int>(std::max<size_t>(todo.size(), 1))));
   const int threads = std::max(1, cores / jobs);
   const pid_t coordinator = ::getpid();
+  // Workers must be waited for: a caller that ignores SIGCHLD would have them reaped unseen.
+  struct sigaction dfl {}, old_chld {};
+  dfl.sa_handler = SIG_DFL;
+  ::sigemptyset(&dfl.sa_mask);
+  ::sigaction(SIGCHLD, &dfl, &old_chld);
 
   struct Running {
     const BatchItem* item;
@@ -410,6 +570,16 @@ BatchSummary run_batch(const BatchOptions& o) {
     bool timed_out = false;
   };
   std::map<pid_t, Running> running;
+  // On any error below, no worker is left behind.
+  struct Reaper {
+    std::map<pid_t, Running>& running;
+    struct sigaction old;
+    ~Reaper() {
+      for (const auto& [pid, r] : running) ::kill(pid, SIGKILL);
+      for (const auto& [pid, r] : running) ::waitpid(pid, nullptr, 0);
+      ::sigaction(SIGCHLD, &old, nullptr);
+    }
+  } reaper{running, old_chld};
   size_t next = 0;
   BatchProgress progress;
   progress.todo = static_cast<int>(todo.size());
@@ -418,17 +588,18 @@ BatchSummary run_batch(const BatchOptions& o) {
   auto record = [&](const Running& r, int status) {
     const fs::path final_dir = out / r.item->id;
     nlohmann::json line;
-    std::ifstream in(r.staging / "result.json");
     bool have = false;
-    if (!r.timed_out && WIFEXITED(status) && WEXITSTATUS(status) == 0 && in) {
+    if (WIFEXITED(status) && WEXITSTATUS(status) == 0) {  // a worker that finished just as its time ran out counts
+      std::ifstream in(r.staging / "result.json");
       try {
-        line = nlohmann::json::parse(in);
+        if (in) line = nlohmann::json::parse(in);
         have = line.is_object() && line.value("id", std::string()) == r.item->id;
       } catch (const std::exception&) {
       }
     }
     if (!have) {
       line = base_line(*r.item);
+      line["stage"] = "worker";
       const std::string last = last_line_of(r.staging / "log.txt");
       if (r.timed_out) {
         line["status"] = "timeout";
@@ -457,7 +628,9 @@ BatchSummary run_batch(const BatchOptions& o) {
       fs::remove_all(r.staging, ec);
       write_file_atomic((final_dir / "report.json").string(), nlohmann::json{{"result", line}}.dump(2) + "\n");
     }
-    write_file_atomic((final_dir / "done.json").string(), line.dump(2) + "\n");  // the finished-marker, last
+    nlohmann::json marker = line;
+    marker["settings"] = settings;
+    write_file_atomic((final_dir / "done.json").string(), marker.dump(2) + "\n");  // the finished-marker, last
     append_line(results, line);
     const std::string st = line["status"];
     if (st == "ok") ++summary.ok;
@@ -478,17 +651,21 @@ BatchSummary run_batch(const BatchOptions& o) {
     const pid_t pid = ::fork();
     if (pid < 0) throw IoError(std::string("batch: cannot start a worker (") + std::strerror(errno) + ")");
     if (pid == 0) {
-      ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a worker never outlives its coordinator
-      if (::getppid() != coordinator) ::_exit(1);
-      const int log = ::open((staging / "log.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
-      if (log >= 0) ::dup2(log, 1), ::dup2(log, 2);
       int code = 0;
       try {
+        ::prctl(PR_SET_PDEATHSIG, SIGKILL);  // a worker never outlives its coordinator
+        if (::getppid() != coordinator) ::_exit(1);
+        ::sigaction(SIGCHLD, &old_chld, nullptr);
+        const int log = ::open((staging / "log.txt").c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0666);
+        if (log >= 0) ::dup2(log, 1), ::dup2(log, 2);
         tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
         const nlohmann::json line = process_batch_item(item, o, staging.string());
         write_file_atomic((staging / "result.json").string(), line.dump() + "\n");
       } catch (const std::exception& e) {
         std::fprintf(stderr, "uvbrush batch worker: %s\n", e.what());
+        code = 5;
+      } catch (...) {
+        std::fprintf(stderr, "uvbrush batch worker: unknown exception\n");
         code = 5;
       }
       std::fflush(stdout), std::fflush(stderr);
@@ -499,17 +676,21 @@ BatchSummary run_batch(const BatchOptions& o) {
 
   while (next < todo.size() || !running.empty()) {
     while (static_cast<int>(running.size()) < jobs && next < todo.size()) spawn(*todo[next++]);
-    int status = 0;
-    const pid_t pid = ::waitpid(-1, &status, WNOHANG);
-    if (pid > 0) {
-      const auto it = running.find(pid);
-      if (it == running.end()) continue;
+    bool reaped = false;
+    for (auto it = running.begin(); it != running.end();) {
+      int status = 0;
+      const pid_t pid = ::waitpid(it->first, &status, WNOHANG);
+      if (pid == 0 || (pid < 0 && errno == EINTR)) {
+        ++it;
+        continue;
+      }
+      if (pid < 0) throw IoError(std::string("batch: lost a worker (waitpid: ") + std::strerror(errno) + ")");
       const Running r = it->second;
-      running.erase(it);
+      it = running.erase(it);
       record(r, status);
-      continue;
+      reaped = true;
     }
-    if (pid < 0 && errno != EINTR && errno != ECHILD) throw IoError(std::string("batch: waitpid: ") + std::strerror(errno));
+    if (reaped) continue;
     if (o.time_limit_s > 0)
       for (auto& [p, r] : running)
         if (!r.timed_out && std::chrono::duration<double>(Clock::now() - r.start).count() > o.time_limit_s) {

@@ -6,6 +6,7 @@
 #include <OpenEXR/ImfStdIO.h>
 #include <OpenEXR/ImfStringAttribute.h>
 
+#include <bit>
 #include <cstring>
 #include <string>
 #include <vector>
@@ -84,7 +85,8 @@ std::string npy_f32_bytes(const std::vector<int>& shape, const std::vector<float
   out += header;
   const size_t at = out.size();
   out.resize(at + data.size() * sizeof(float));
-  std::memcpy(out.data() + at, data.data(), data.size() * sizeof(float));  // x86-64 and aarch64: little-endian
+  static_assert(std::endian::native == std::endian::little, "the .npy header says '<f4'");
+  std::memcpy(out.data() + at, data.data(), data.size() * sizeof(float));
   return out;
 }
 

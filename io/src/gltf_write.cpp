@@ -51,7 +51,7 @@ SplitMesh split_by_uv(const TriMesh& mesh, const UvMap* uv) {
   return s;
 }
 
-/// Area-weighted vertex normals of the mesh (unit; zero where no face has area).
+/// Area-weighted vertex normals of the mesh (unit; +z where no face has area).
 Eigen::MatrixX3d vertex_normals(const TriMesh& mesh) {
   Eigen::MatrixX3d n = Eigen::MatrixX3d::Zero(mesh.n_vertices(), 3);
   for (int f = 0; f < mesh.n_faces(); ++f) {
@@ -62,6 +62,7 @@ Eigen::MatrixX3d vertex_normals(const TriMesh& mesh) {
   for (int v = 0; v < n.rows(); ++v) {
     const double len = n.row(v).norm();
     if (len > 0) n.row(v) /= len;
+    else n.row(v) = Eigen::RowVector3d(0, 0, 1);  // unused or on zero-area faces only: glTF wants unit normals
   }
   return n;
 }
@@ -192,7 +193,9 @@ void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv) {
   if (ext == "glb") return write_file_atomic(path, glb_bytes(mesh, uv, nullptr, name));
   if (ext == "gltf") return write_file_atomic(path, gltf_text(mesh, uv, nullptr, name));
   if (ext == "ply") return write_file_atomic(path, ply_text(mesh, uv));
-  throw InvalidOption(path + ": cannot write '." + ext + "' files (uvbrush writes .obj, .glb, .gltf and .ply)");
+  std::string list;
+  for (const std::string& f : writable_mesh_formats()) list += (list.empty() ? "." : ", .") + f;
+  throw InvalidOption(path + ": cannot write '." + ext + "' files (uvbrush writes " + list + ")");
 }
 
 }  // namespace uvbrush::io

@@ -852,6 +852,13 @@ void write_file_atomic(const std::string& path, const std::string& content) {
     p += n;
     left -= static_cast<std::size_t>(n);
   }
+  // On disk before the rename, so that a crash of the machine cannot leave an empty file behind a
+  // complete name (a batch's finished-marker lists files written this way).
+  if (::fdatasync(fd) != 0 && errno != EINVAL && errno != EROFS) {
+    ::close(fd);
+    fs::remove(tmp, ec);
+    throw IoError(path + ": write failed (" + std::strerror(errno) + ")");
+  }
   if (::close(fd) != 0) {
     fs::remove(tmp, ec);
     throw IoError(path + ": write failed (disk full?)");

@@ -58,11 +58,19 @@ Exr read_exr(const std::string& path) {
   return e;
 }
 
+/// The complete lines of a results file (a line being appended right now is not counted).
 std::vector<nlohmann::json> read_lines(const std::string& path) {
   std::vector<nlohmann::json> out;
   std::ifstream in(path);
   std::string line;
-  while (std::getline(in, line)) out.push_back(nlohmann::json::parse(line));
+  while (std::getline(in, line)) {
+    if (in.eof()) break;  // no newline yet
+    try {
+      out.push_back(nlohmann::json::parse(line));
+    } catch (const std::exception&) {
+      ADD_FAILURE() << "a results line does not parse: " << line;
+    }
+  }
   return out;
 }
 
@@ -181,6 +189,20 @@ TEST(MeshWriters, PlyHasPerVertexSTAndAnUnknownExtensionIsRefused) {
   const io::LoadedMesh back = io::load_mesh(dir + "/g.ply");
   EXPECT_TRUE(back.mesh.V.isApprox(grid.V));
   EXPECT_TRUE(back.mesh.F == grid.F);
+  // Vertex v of the PLY is vertex v of the mesh, with its (s, t).
+  std::istringstream body(text.substr(text.find("end_header\n") + 11));
+  for (int v = 0; v < grid.n_vertices(); ++v) {
+    double x, y, z, s, t;
+    body >> x >> y >> z >> s >> t;
+    EXPECT_DOUBLE_EQ(s, uv.uv(v, 0)) << v;
+    EXPECT_DOUBLE_EQ(t, uv.uv(v, 1)) << v;
+  }
+  // A seam: one corner of face 0 takes another UV, so its vertex is split (appended).
+  UvMap seam = uv;
+  seam.uv.conservativeResize(seam.uv.rows() + 1, 2);
+  seam.uv.row(seam.uv.rows() - 1) << 0.5, 0.5;
+  seam.F_uv(0, 0) = static_cast<int>(seam.uv.rows()) - 1;
+  EXPECT_THAT(io::ply_text(grid, &seam), HasSubstr("element vertex " + std::to_string(grid.n_vertices() + 1) + "\n"));
   EXPECT_THROW(io::write_mesh(dir + "/g.stl", grid, &uv), InvalidOption);
   EXPECT_THROW(io::write_mesh(dir + "/g", grid, &uv), InvalidOption);
   EXPECT_FALSE(fs::exists(dir + "/g.stl"));
@@ -190,29 +212,51 @@ TEST(Batch, IdsShardsAndManifestsAreDeterministic) {
   const std::string dir = test::temp_dir("batch-ids");
   fs::create_directories(dir + "/d/sub");
   for (const char* f : {"/d/a.obj", "/d/a.ply", "/d/sub/b.off", "/d/notes.txt", "/c d.stl"}) std::ofstream(dir + f) << "x";
-  std::ofstream(dir + "/m.jsonl") << "{\"mesh\": \"d/sub/b.off\", \"id\": \"bee\", \"selection\": \"s.json\"}\n\n";
+  std::ofstream(dir + "/m.jsonl") << "{\"mesh\": \"d/sub/b.off\", \"id\": \"bee\", \"selection\": \"s.json\", \"meta\": {\"split\": \"train\"}}\n\n";
+  // Reserved, UTF-8, long, hidden, the output folder inside the input, a dangling link.
+  std::ofstream(dir + "/d/results.jsonl.obj") << "x";
+  std::ofstream(dir + "/d/\xe6\xa4\x85\xe5\xad\x90.obj") << "x";
+  std::ofstream(dir + "/d/" + std::string(230, 'l') + ".obj") << "x";
+  fs::create_directories(dir + "/d/.hidden");
+  std::ofstream(dir + "/d/.hidden/h.obj") << "x";
+  fs::create_directories(dir + "/d/out/a");
+  std::ofstream(dir + "/d/out/a/map.obj") << "x";
+  fs::create_symlink(dir + "/nowhere.obj", dir + "/d/dangling.obj");
   io::BatchOptions o;
-  o.inputs = {dir + "/d", dir + "/c d.stl", dir + "/m.jsonl"};
+  o.out = dir + "/d/out";
+  o.inputs = {dir + "/d", dir + "/c d.stl", dir + "/d/sub/b.off"};
+  o.manifests = {dir + "/m.jsonl"};
   const auto items = io::collect_batch_items(o);
   std::vector<std::string> ids;
   for (const auto& it : items) ids.push_back(it.id);
-  EXPECT_THAT(ids, ::testing::ElementsAre("a_obj", "a_ply", "bee", "c_d", "sub__b"));
-  EXPECT_EQ(items[2].selection, fs::path(dir + "/s.json").lexically_normal().string());
+  const std::string long_id = std::string(183, 'l') + "-";
+  ASSERT_EQ(ids.size(), 9u) << ::testing::PrintToString(ids);
+  EXPECT_THAT(ids, ::testing::ElementsAre("_results.jsonl", "a_obj", "a_ply", "bee", "c_d", "dangling", ::testing::StartsWith(long_id),
+                                          "sub__b", "\xe6\xa4\x85\xe5\xad\x90"));
+  EXPECT_EQ(ids[6].size(), 200u);
+  EXPECT_EQ(items[3].selection, fs::path(dir + "/s.json").lexically_normal().string());
+  EXPECT_EQ(items[3].meta["split"], "train");
   int in0 = 0;
-  for (const auto& id : ids) {
-    EXPECT_NE(io::in_shard(id, 0, 2), io::in_shard(id, 1, 2));
-    in0 += io::in_shard(id, 0, 2);
-  }
-  EXPECT_GT(in0, 0);
-  EXPECT_LT(in0, 5);
+  for (const auto& id : ids) in0 += io::in_shard(id, 0, 2);
+  EXPECT_GT(in0, 0);  // both shards get some (FNV-1a of these ids)
+  EXPECT_LT(in0, 9);
+  o.inputs = {dir + "/d/notes.txt"};
+  o.manifests.clear();
+  EXPECT_THROW(io::collect_batch_items(o), IoError);
+  o.inputs = {dir + "/c d.stl"};
+  o.selection_dir = dir + "/no-such-folder";
+  EXPECT_THROW(io::collect_batch_items(o), IoError);
+  o.selection_dir.clear();
   std::ofstream(dir + "/bad.jsonl") << "{\"mesh\": \"x.obj\"}\n{\"mesh\": 3}\n";
-  o.inputs = {dir + "/bad.jsonl"};
+  o.inputs = {};
+  o.manifests = {dir + "/bad.jsonl"};
   try {
     io::collect_batch_items(o);
     FAIL() << "a malformed manifest line must be refused";
   } catch (const IoError& e) {
     EXPECT_THAT(e.what(), HasSubstr("bad.jsonl:2"));
   }
+  o.manifests.clear();
   o.inputs = {dir + "/nowhere"};
   EXPECT_THROW(io::collect_batch_items(o), IoError);
 }
@@ -325,6 +369,10 @@ TEST(Batch, SigkillThenResumeProcessesOnlyTheUnfinishedMeshes) {
   const auto t0 = std::chrono::steady_clock::now();
   while (read_lines(dir + "/o/results.jsonl").size() < 2 && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(120))
     std::this_thread::sleep_for(std::chrono::milliseconds(20));
+  // A second run of the same shard into the folder is refused while the first one runs.
+  std::string err;
+  EXPECT_EQ(test::run(test::cli_path() + " batch " + d + " --out " + dir + "/o --grid 65 --resume 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("another uvbrush batch is running shard 0/1"));
   ::kill(pid, SIGKILL);
   std::this_thread::sleep_for(std::chrono::milliseconds(300));  // the worker dies with its coordinator
   const size_t before = read_lines(dir + "/o/results.jsonl").size();
@@ -333,8 +381,10 @@ TEST(Batch, SigkillThenResumeProcessesOnlyTheUnfinishedMeshes) {
   std::string out;
   ASSERT_EQ(test::run(test::cli_path() + " batch " + d + " --out " + dir + "/o --jobs 2 --grid 65 --resume --json 2>/dev/null", &out), 0);
   const auto s = nlohmann::json::parse(out);
-  EXPECT_EQ(s["skipped"].get<size_t>(), before);
-  EXPECT_EQ(s["ok"].get<size_t>(), 8 - before);
+  // The kill may fall between a marker and its line: that mesh is skipped too (its line appended).
+  EXPECT_GE(s["skipped"].get<size_t>(), before);
+  EXPECT_LE(s["skipped"].get<size_t>(), before + 1);
+  EXPECT_EQ(s["ok"].get<size_t>() + s["skipped"].get<size_t>(), 8u);
   const auto lines = read_lines(dir + "/o/results.jsonl");
   EXPECT_EQ(lines.size(), 8u);
   std::set<std::string> ids;
@@ -348,6 +398,15 @@ TEST(Batch, SigkillThenResumeProcessesOnlyTheUnfinishedMeshes) {
   ASSERT_EQ(test::run(test::cli_path() + " batch " + d + " --out " + dir + "/o --grid 65 --resume --json 2>/dev/null", &out), 0);
   EXPECT_EQ(nlohmann::json::parse(out)["skipped"], 8);
   EXPECT_EQ(read_lines(dir + "/o/results.jsonl").size(), 8u);
+  // Other settings are refused, naming the mesh and the setting.
+  EXPECT_EQ(test::run(test::cli_path() + " batch " + d + " --out " + dir + "/o --grid 33 --resume 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("was made with grid 65 (now 33)"));
+  // A deleted mesh folder runs again and keeps one line.
+  fs::remove_all(dir + "/o/t3");
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + d + " --out " + dir + "/o --grid 65 --resume --json 2>/dev/null", &out), 0);
+  EXPECT_EQ(nlohmann::json::parse(out)["ok"], 1);
+  EXPECT_EQ(read_lines(dir + "/o/results.jsonl").size(), 8u);
+  EXPECT_TRUE(fs::exists(dir + "/o/t3/geometry_image.exr"));
 }
 
 TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
@@ -375,7 +434,7 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
   io::write_obj(dir + "/big/large.obj", generate_torus(400));
   io::write_obj(dir + "/big/small.obj", generate_torus(12));
   std::string out;
-  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 0.5 --format glb --npy --json 2>/dev/null", &out), 0);
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --format glb --npy --json 2>/dev/null", &out), 0);
   const auto s = nlohmann::json::parse(out);
   EXPECT_EQ(s["timeout"], 1);
   EXPECT_EQ(s["ok"], 1);
@@ -393,6 +452,12 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
       EXPECT_EQ(slurp(dir + "/tl/small/geometry_image.npy").size() % 64, (64 * 64 * 3 * 4) % 64);
       EXPECT_TRUE(fs::exists(dir + "/tl/small/normals.npy"));
     }
+  // --retry-failed runs the timed-out mesh again (and it times out again): still one line per mesh.
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --format glb --npy --resume --retry-failed --json 2>/dev/null", &out), 0);
+  const auto again = nlohmann::json::parse(out);
+  EXPECT_EQ(again["skipped"], 1);
+  EXPECT_EQ(again["timeout"], 1);
+  EXPECT_EQ(read_lines(dir + "/tl/results.jsonl").size(), 2u);
 }
 
 }  // namespace

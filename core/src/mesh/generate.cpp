@@ -129,7 +129,8 @@ TriMesh generate_grid(int n) {
 
 TriMesh generate_holes(int genus, int n) {
   check_n(n, 1, "generate_holes");
-  require(genus >= 1 && genus <= 200, "generate_holes", "genus must be in [1, 200], got " + std::to_string(genus));
+  require(genus >= 1 && genus <= kMaxShapeGenus, "generate_holes",
+          "genus must be in [1, " + std::to_string(kMaxShapeGenus) + "], got " + std::to_string(genus));
   // A slab one cell thick, (2g + 1) x 3 cells, with a hole at cells (2i + 1, 1): holes never touch,
   // even diagonally, so the boundary of the cells is a manifold surface of genus g.
   const int nx = 2 * genus + 1, ny = 3;

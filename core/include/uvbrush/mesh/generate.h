@@ -29,6 +29,8 @@ TriMesh generate_holes(int genus, int n);
 /// The built-in shapes by name: "cube", "torus", "sphere", "grid" or "holes" (of `genus`) (the
 /// CLI's `generate`, the bindings). Throws InvalidInput on another name or a bad n.
 inline constexpr int kDefaultShapeResolution = 30;  ///< the thesis's Cube at n = 30
-TriMesh generate_shape(const std::string& shape, int n = kDefaultShapeResolution, int genus = 3);
+inline constexpr int kDefaultShapeGenus = 3;        ///< of "holes"
+inline constexpr int kMaxShapeGenus = 200;
+TriMesh generate_shape(const std::string& shape, int n = kDefaultShapeResolution, int genus = kDefaultShapeGenus);
 
 }  // namespace uvbrush

@@ -189,8 +189,38 @@ AssistOptions without_callbacks(AssistOptions o) {
   return o;
 }
 
+namespace {
+ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
+                              PreparedConvexMap* prepared);
+}  // namespace
+
 ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
                                  PreparedConvexMap* prepared) {
+  try {
+    return parameterize_once(mesh, o, precomputed, prepared);
+  } catch (const SolverFailure&) {
+    // InitialCut::Auto picks the peeling's cut or the shortest loops by their circle maps; when the
+    // square map of that cut folds (a pocket with both sides on one side of the square collapses
+    // in double precision), the other one is tried before giving up.
+    if (o.cut.initial != InitialCut::Auto || o.domain != Domain::Square) throw;
+    const Connectivity conn(mesh.F, mesh.n_vertices());
+    if (conn.n_boundary_loops() != 0 || conn.genus() == 0) throw;
+    for (InitialCut other : {InitialCut::Peel, InitialCut::Loops}) {
+      if (precomputed && precomputed->initial == other) continue;
+      ParamOptions o2 = o;
+      o2.cut.initial = other;
+      try {
+        return parameterize_once(mesh, o2, nullptr, nullptr);
+      } catch (const SolverFailure&) {
+      }
+    }
+    throw;
+  }
+}
+
+namespace {
+ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
+                              PreparedConvexMap* prepared) {
   const auto t0 = std::chrono::steady_clock::now();
   const Connectivity conn(mesh.F, mesh.n_vertices());
   if (!detail::needs_cut(conn, o)) return map_existing_disk(mesh, conn, o, t0);
@@ -251,6 +281,8 @@ ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, con
     }
   }
 }
+
+}  // namespace
 
 ParamResult detail::chart_of_uv(const TriMesh& mesh, const UvMap& uv) {
   require(uv.F_uv.rows() == mesh.F.rows(), "chart_from_uv", "UV faces and mesh faces differ in number");

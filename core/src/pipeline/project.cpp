@@ -341,6 +341,8 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
       detail::parameterize(m, o, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
   r->options = without_callbacks(o);
   impl_->cut_solver.reset();  // its factorisation served this map's first solve
+  if (needs_cut && r->cut.initial != impl_->cut->initial)
+    impl_->cut = std::make_shared<const CutResult>(r->cut);  // the other initial cut served (detail::parameterize)
   if (needs_cut) r->time_ms["cut"] = cut_ms;
   if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
   impl_->preview_spring.reset();

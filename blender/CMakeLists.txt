@@ -17,6 +17,10 @@ if(UVBRUSH_BUILD_TESTS)
       COMMAND ${BLENDER} -b --factory-startup --python ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_addon.py --
               --addons ${CMAKE_BINARY_DIR}/blender --meshes ${UVBRUSH_MESH_DIR} --out ${CMAKE_BINARY_DIR}/blender-test)
     set_tests_properties(blender_addon PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600)
+    add_test(NAME blender_glb_import
+      COMMAND ${BLENDER} -b --factory-startup --python ${CMAKE_CURRENT_SOURCE_DIR}/tests/test_glb_import.py --
+              --uvbrush $<TARGET_FILE:uvbrush> --out ${CMAKE_BINARY_DIR}/blender-glb)
+    set_tests_properties(blender_glb_import PROPERTIES TIMEOUT 300)
   else()
     add_test(NAME blender_addon COMMAND sh -c "echo 'SKIPPED: Blender or the Python module is missing (apt-get install blender)'; [ \"$CI\" = true ] && exit 1; exit 77")
     set_tests_properties(blender_addon PROPERTIES SKIP_RETURN_CODE 77)

@@ -80,7 +80,11 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
 std::string hint_text(Hint h);
 
 /// Prints one JSON object on stdout (and nothing else there).
-inline void print_json(const nlohmann::json& j) { std::cout << j.dump(2) << "\n"; }
+/// Objects carry "uvbrush_version".
+inline void print_json(nlohmann::json j) {
+  if (j.is_object() && !j.contains("uvbrush_version")) j["uvbrush_version"] = version();
+  std::cout << j.dump(2) << "\n";
+}
 
 /// A progress line on stderr that rewrites itself when stderr is a terminal.
 void progress_line(const std::string& stage, double fraction);

@@ -62,6 +62,7 @@ void add_assist(CLI::App& app, Action& action) {
       const auto t0 = std::chrono::steady_clock::now();
       AssistOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
+      io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels, a->regions.seams}, a->force);
       const Input input = load_input(a->path);
       Project& project = *input.project;
@@ -85,7 +86,7 @@ void add_assist(CLI::App& app, Action& action) {
       for (const std::string& w : project.warnings()) std::cerr << "uvbrush: warning: " << w << "\n";
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
       const auto initial = project.initial();
-      io::write_obj(a->out, initial->mesh, &r->uv);
+      io::write_mesh(a->out, initial->mesh, &r->uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, *initial, o);
       j["time_ms"] = total;

@@ -29,6 +29,7 @@ void add_cut(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       io::require_output_folder(a->out);
+      io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path}, a->force);
       CutOptions o = a->options;
       if (a->augment) o.augment = 1;
@@ -41,7 +42,7 @@ void add_cut(CLI::App& app, Action& action) {
       const Connectivity conn(prepared.mesh.F, prepared.mesh.n_vertices());
       if (!a->json) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
       const CutResult r = cut_to_disk(prepared.mesh, conn, o);
-      io::write_obj(a->out, r.disk.mesh);
+      io::write_mesh(a->out, r.disk.mesh);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j{{"cut_edges", r.cut_edges},       {"cut_percent", r.cut_percent},
                        {"cut_nodes", r.cut_nodes},       {"cut_paths", r.cut_paths},

@@ -94,6 +94,7 @@ void add_param(CLI::App& app, Action& action) {
       const auto t0 = std::chrono::steady_clock::now();
       ParamOptions o = a->flags.resolve();
       io::require_output_folder(a->out);
+      io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path, a->seams}, a->force);
       Input input = load_input(a->path);
       if (!a->seams.empty()) {
@@ -107,7 +108,7 @@ void add_param(CLI::App& app, Action& action) {
         if (tty) std::cerr << "\ryoshizawa round " << round << "  L2 " << l2 << (accepted ? "" : " (rejected)") << "      " << std::flush;
       };
       const auto r = input.project->map(o);
-      io::write_obj(a->out, r->mesh, &r->uv);
+      io::write_mesh(a->out, r->mesh, &r->uv);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, o);
       j["time_ms"] = total;

@@ -32,6 +32,7 @@ void add_remesh(CLI::App& app, Action& action) {
       if (a->no_hausdorff) o.evaluate = false;
       check_options(o);
       io::require_output_folder(a->out);
+      for (const std::string& out : {a->out, a->raw}) io::check_writable_mesh_path(out);
       for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
       const io::LoadedMesh in = io::load_mesh(a->path);
       if (!in.uv) throw InvalidInput(a->path + ": has no UV coordinates on every face");
@@ -39,8 +40,8 @@ void add_remesh(CLI::App& app, Action& action) {
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";
-      io::write_obj(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
-      if (!a->raw.empty()) io::write_obj(a->raw, r->remesh.raw);
+      io::write_mesh(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
+      if (!a->raw.empty()) io::write_mesh(a->raw, r->remesh.raw);
       if (!a->image.empty()) io::write_geometry_image(a->image, r->remesh.image);
       const nlohmann::json j = io::to_json(*r);
       if (a->json) {

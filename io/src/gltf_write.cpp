@@ -2,6 +2,7 @@
 // libtinygltf-dev); both split vertices where a UV seam gives one position several UVs.
 #include <tiny_gltf.h>
 
+#include <algorithm>
 #include <cstring>
 #include <filesystem>
 #include <map>
@@ -186,16 +187,23 @@ std::string ply_text(const TriMesh& mesh, const UvMap* uv) {
 
 std::vector<std::string> writable_mesh_formats() { return {"obj", "glb", "gltf", "ply"}; }
 
+void check_writable_mesh_path(const std::string& path) {
+  const std::string ext = mesh_format_of(path);
+  const auto fmts = writable_mesh_formats();
+  if (ext.empty() || std::find(fmts.begin(), fmts.end(), ext) != fmts.end()) return;
+  std::string list;
+  for (const std::string& f : fmts) list += (list.empty() ? "." : ", .") + f;
+  throw InvalidOption(path + ": cannot write '." + ext + "' files (uvbrush writes " + list + ")");
+}
+
 void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv) {
+  check_writable_mesh_path(path);
   const std::string ext = mesh_format_of(path);
   const std::string name = std::filesystem::path(path).stem().string();
-  if (ext == "obj") return write_obj(path, mesh, uv);
+  if (ext == "obj" || ext.empty()) return write_obj(path, mesh, uv);
   if (ext == "glb") return write_file_atomic(path, glb_bytes(mesh, uv, nullptr, name));
   if (ext == "gltf") return write_file_atomic(path, gltf_text(mesh, uv, nullptr, name));
-  if (ext == "ply") return write_file_atomic(path, ply_text(mesh, uv));
-  std::string list;
-  for (const std::string& f : writable_mesh_formats()) list += (list.empty() ? "." : ", .") + f;
-  throw InvalidOption(path + ": cannot write '." + ext + "' files (uvbrush writes " + list + ")");
+  write_file_atomic(path, ply_text(mesh, uv));
 }
 
 }  // namespace uvbrush::io

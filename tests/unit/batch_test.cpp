@@ -204,7 +204,9 @@ TEST(MeshWriters, PlyHasPerVertexSTAndAnUnknownExtensionIsRefused) {
   seam.F_uv(0, 0) = static_cast<int>(seam.uv.rows()) - 1;
   EXPECT_THAT(io::ply_text(grid, &seam), HasSubstr("element vertex " + std::to_string(grid.n_vertices() + 1) + "\n"));
   EXPECT_THROW(io::write_mesh(dir + "/g.stl", grid, &uv), InvalidOption);
-  EXPECT_THROW(io::write_mesh(dir + "/g", grid, &uv), InvalidOption);
+  EXPECT_THROW(io::write_mesh(dir + "/g.x3d", grid, &uv), InvalidOption);
+  io::write_mesh(dir + "/g", grid, &uv);  // no extension: OBJ
+  EXPECT_TRUE(io::load_mesh_bytes(slurp(dir + "/g"), "g.obj").uv.has_value());
   EXPECT_FALSE(fs::exists(dir + "/g.stl"));
 }
 

@@ -66,9 +66,12 @@ std::vector<std::string> writable_mesh_formats();
 /// Writes the mesh (and its per-corner UVs when given) in the format its extension names: OBJ
 /// (obj_text), GLB / glTF 2.0 (tinygltf: POSITION, NORMAL, TEXCOORD_0 with t = 1 - v, uint32
 /// indices, one mesh node; the .gltf embeds its buffer) or ASCII PLY with per-vertex s, t. glTF and
-/// PLY split a vertex wherever the UV map gives it several UVs. Atomic. Throws InvalidOption for an
+/// PLY split a vertex wherever the UV map gives it several UVs (the first #V vertices are the
+/// mesh's, in order). A path without extension is OBJ. Atomic. Throws InvalidOption for an
 /// extension it cannot write (never a silent OBJ).
 void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
+/// Throws the InvalidOption of write_mesh() now, before a long computation.
+void check_writable_mesh_path(const std::string& path);
 /// The bytes write_mesh() writes for .glb / .gltf / .ply (`normals`: one per vertex, or null for
 /// area-weighted vertex normals).
 std::string glb_bytes(const TriMesh& mesh, const UvMap* uv, const Eigen::MatrixX3d* normals = nullptr,

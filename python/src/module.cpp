@@ -359,13 +359,13 @@ PYBIND11_MODULE(uvbrush, m) {
             throw InvalidInput("uv: an index of " + std::string(uv_faces.is_none() ? "F" : "uv_faces") + " is outside the " +
                                std::to_string(map->uv.rows()) + " UV rows");
         }
-        const std::string ext = path.size() >= 4 ? path.substr(path.size() - 4) : "";
-        if (ext != ".obj" && ext != ".OBJ") throw IoError(path + ": save writes OBJ files (.obj)");
+        io::check_writable_mesh_path(path);
         py::gil_scoped_release nogil;
-        io::write_obj(path, mesh, map ? &*map : nullptr);
+        io::write_mesh(path, mesh, map ? &*map : nullptr);
       },
       py::arg("path"), py::arg("V"), py::arg("F"), py::arg("uv") = py::none(), py::arg("uv_faces") = py::none(),
-      "Writes an OBJ atomically; uv (k x 2) with uv_faces (m x 3, default F) adds per-corner vt.");
+      "Writes a mesh atomically in the format of its extension (.obj, .glb, .gltf, .ply); uv (k x 2) with uv_faces "
+      "(m x 3, default F) adds per-corner UVs (OBJ vt, glTF TEXCOORD_0, PLY s, t).");
 
   // ---- maps
   py::class_<PyMap>(m, "Map", "A UV map of a project: the initial one or an assisted one.")

@@ -50,8 +50,12 @@ def test_save_and_load_round_trip(tmp_path):
     assert V2.shape[0] == V.shape[0]
     np.testing.assert_array_equal(np.unique(V2, axis=0), np.unique(V, axis=0))
     np.testing.assert_array_equal(V2[F2], r.vertices[r.faces])
-    with pytest.raises(uvbrush.FileError, match="OBJ"):
-        uvbrush.save(str(tmp_path / "t.ply"), V, F)
+    with pytest.raises(uvbrush.InvalidOption, match="cannot write '.stl'"):
+        uvbrush.save(str(tmp_path / "t.stl"), V, F)
+    for ext in ("glb", "ply"):  # the format of the extension, read back as the same surface
+        uvbrush.save(tmp_path / ("t." + ext), r.vertices, r.faces, uv=r.uv)
+        V3, F3 = uvbrush.load(tmp_path / ("t." + ext))
+        assert F3.shape == r.faces.shape
     with pytest.raises(uvbrush.InvalidInput, match="uv"):
         uvbrush.save(path, V, F, uv=np.zeros((3, 2)))
 

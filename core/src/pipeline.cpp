@@ -167,6 +167,7 @@ CutOptions detail::effective_cut_options(const ParamOptions& o) {
   CutOptions c = o.cut;
   c.stretch = o.stretch;
   c.stretch.on_round = {};
+  if (!c.on_progress) c.on_progress = o.on_progress;  // a job's cancellation reaches the cut
   return c;
 }
 
@@ -180,6 +181,7 @@ ParamOptions without_callbacks(ParamOptions o) {
   o.on_progress = {};
   o.stretch.on_round = {};
   o.cut.on_augment = {};
+  o.cut.on_progress = {};
   o.cut.stretch.on_round = {};
   return o;
 }
@@ -190,6 +192,7 @@ AssistOptions without_callbacks(AssistOptions o) {
 }
 
 namespace {
+constexpr int kFoldRetryPhases = 8;  ///< corner phases tried when a square map folds
 ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
                               PreparedConvexMap* prepared);
 }  // namespace
@@ -264,11 +267,22 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
     const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
     GiBoundary gi = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1);
     if (gi.feasible) {
-      r.grid_intervals = gi.grid_intervals;
-      r.cut.cut_paths = gi.paths;
-      r.time_ms["boundary"] = ms_since(t1);
-      map_disk(r.mesh, o, r, &gi.boundary, prepared);
-      return r;
+      // A long pocket of the disk with both sides on one side of the square can fold in double
+      // precision; other corner phases (spread over the perimeter) put a corner inside it.
+      for (int rank = 0;; ++rank) {
+        r.grid_intervals = gi.grid_intervals;
+        r.cut.cut_paths = gi.paths;
+        r.time_ms["boundary"] = ms_since(t1);
+        try {
+          map_disk(r.mesh, o, r, &gi.boundary, rank == 0 ? prepared : nullptr);
+          return r;
+        } catch (const SolverFailure&) {
+          if (rank + 1 >= kFoldRetryPhases) throw;
+        }
+        GiBoundary next = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1, rank + 1);
+        if (!next.feasible) throw SolverFailure("parameterize: every corner placement tried folds the square map", Hint::CircleDomain);
+        gi = std::move(next);
+      }
     }
     if (!o.allow_insertion || round >= 4)
       throw InvalidInput("parameterize: " + std::to_string(gi.bad_chords.size()) +

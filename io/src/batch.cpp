@@ -128,9 +128,17 @@ class FileLock {
     fl.l_type = F_WRLCK;
     fl.l_whence = SEEK_SET;
     int rc;
-    do rc = ::fcntl(fd_, wait ? F_SETLKW : F_SETLK, &fl);
+    // Open-file-description locks: two runs in one process exclude each other too, and closing
+    // another descriptor of the file does not drop them.
+    do rc = ::fcntl(fd_, wait ? F_OFD_SETLKW : F_OFD_SETLK, &fl);
     while (rc != 0 && errno == EINTR);
     held_ = rc == 0;
+    if (!held_ && (wait || (errno != EAGAIN && errno != EACCES))) {
+      const int err = errno;
+      ::close(fd_);
+      fd_ = -1;
+      throw IoError(path.string() + ": cannot lock (" + std::strerror(err) + "; a file system without locks?)");
+    }
   }
   ~FileLock() {
     if (fd_ >= 0) ::close(fd_);  // closing releases the lock
@@ -378,7 +386,7 @@ nlohmann::json batch_settings(const BatchOptions& o) {
   m.grid = o.grid;
   m.on_progress = {};
   m.stretch.on_round = {};
-  return {{"grid", o.grid}, {"format", o.format}, {"npy", o.npy}, {"evaluate", o.evaluate}, {"max_faces", o.max_faces},
+  return {{"uvbrush_version", version()}, {"grid", o.grid}, {"format", o.format}, {"npy", o.npy}, {"evaluate", o.evaluate}, {"max_faces", o.max_faces},
           {"map", to_json(m)}, {"assist", to_json(o.assist)}};
 }
 
@@ -500,6 +508,24 @@ BatchSummary run_batch(const BatchOptions& o) {
   if (ec) throw IoError(o.out + ": cannot create the output folder there (" + ec.message() + ")");
   // One run per shard and folder at a time (a Slurm requeue, a shard started twice).
   const std::string shard_name = std::to_string(o.shard_index) + "-of-" + std::to_string(o.shard_count);
+  {
+    // Every run into a folder slices it into the same K shards (else two runs could own one mesh).
+    const fs::path kfile = out / ".shards";
+    const int fd = ::open(kfile.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_CLOEXEC, 0666);
+    if (fd >= 0) {
+      const std::string k = std::to_string(o.shard_count) + "\n";
+      const bool ok = ::write(fd, k.data(), k.size()) == static_cast<ssize_t>(k.size());
+      ::close(fd);
+      if (!ok) throw IoError(kfile.string() + ": cannot write");
+    } else {
+      std::ifstream in(kfile);
+      int k = 0;
+      if (!(in >> k)) throw IoError(kfile.string() + ": unreadable (it records the shard count of the folder)");
+      if (k != o.shard_count)
+        throw IoError(o.out + ": was sliced into " + std::to_string(k) + " shards; --shard I/" + std::to_string(o.shard_count) +
+                      " would give meshes to two runs");
+    }
+  }
   const FileLock shard_lock(out / (".shard-" + shard_name + ".lock"), false);
   if (!shard_lock.held())
     throw IoError(o.out + ": another uvbrush batch is running shard " + std::to_string(o.shard_index) + "/" +

@@ -126,6 +126,7 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
       progress("cut: augmentation step " + std::to_string(step),
                0.05 + 0.4 * std::min(1.0, step / 20.0));
     };
+    po.cut.on_progress = [&](const std::string& stage, double f) { progress(stage, 0.05 + 0.4 * f); };
     po.stretch.on_round = [&](int round, double, bool) {
       progress("Yoshizawa round " + std::to_string(round),
                0.5 + 0.45 * std::min(1.0, round / 30.0));

@@ -434,9 +434,9 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
   // A mesh over the time limit is killed and recorded; the others go on.
   fs::create_directories(dir + "/big");
   io::write_obj(dir + "/big/large.obj", generate_torus(400));
-  io::write_obj(dir + "/big/small.obj", generate_torus(12));
+  io::write_obj(dir + "/big/small.obj", generate_torus(6));  // well inside the limit, also under ASan
   std::string out;
-  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --format glb --npy --json 2>/dev/null", &out), 0);
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --no-hausdorff --format glb --npy --json 2>/dev/null", &out), 0);
   const auto s = nlohmann::json::parse(out);
   EXPECT_EQ(s["timeout"], 1);
   EXPECT_EQ(s["ok"], 1);
@@ -455,7 +455,7 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
       EXPECT_TRUE(fs::exists(dir + "/tl/small/normals.npy"));
     }
   // --retry-failed runs the timed-out mesh again (and it times out again): still one line per mesh.
-  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --format glb --npy --resume --retry-failed --json 2>/dev/null", &out), 0);
+  ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --no-hausdorff --format glb --npy --resume --retry-failed --json 2>/dev/null", &out), 0);
   const auto again = nlohmann::json::parse(out);
   EXPECT_EQ(again["skipped"], 1);
   EXPECT_EQ(again["timeout"], 1);

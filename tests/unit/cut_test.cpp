@@ -136,19 +136,31 @@ TEST(Cut, FandiskBeatsTheThesisStretch) {
 namespace uvbrush {
 namespace {
 
-TEST(ShortestLoops, AGenusSevenSlabThatPeelingCannotMapGetsAFlipFreeSquareMap) {
-  // The peeling's cut of this polycube slab leaves long pockets with both sides on one side of
-  // the square (solver failure); the shortest loops map it.
+TEST(ShortestLoops, AGenusSevenSlabGetsAFlipFreeSquareMapWithHalfThePeelingsStretch) {
+  // The peeling's cut of this polycube slab leaves long pockets whose first corner placement folds
+  // (another phase maps it, L2 7.64); the shortest loops give 3.97.
   const TriMesh slab = generate_holes(7, 7);
   ParamOptions peel;
   peel.cut.initial = InitialCut::Peel;
-  EXPECT_THROW(parameterize(slab, peel), SolverFailure);
+  const ParamResult p = parameterize(slab, peel);
+  EXPECT_EQ(p.metrics.flipped, 0);
   const ParamResult r = parameterize(slab);
   EXPECT_EQ(r.cut.initial, InitialCut::Loops);
   EXPECT_EQ(r.metrics.flipped, 0);
   EXPECT_LT(r.metrics.l2_stretch, 4.5);
+  EXPECT_LT(r.metrics.l2_stretch, 0.6 * p.metrics.l2_stretch);
   const Connectivity conn(slab.F, slab.n_vertices());
   EXPECT_EQ(conn.genus(), 7);
+}
+
+TEST(ShortestLoops, FoldingCornerPhasesAreRetried) {
+  // Cut by both methods, the first corner phase of these slabs folds at n = 64; other phases map them.
+  for (const auto& [g, n] : std::vector<std::pair<int, int>>{{5, 9}, {5, 12}, {7, 12}}) {
+    ParamOptions o;
+    o.grid = 64;
+    const ParamResult r = parameterize(generate_holes(g, n), o);
+    EXPECT_EQ(r.metrics.flipped, 0) << g << " " << n;
+  }
 }
 
 TEST(ShortestLoops, AutoKeepsTheCutWhoseMapStretchesLess) {

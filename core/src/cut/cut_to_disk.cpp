@@ -576,6 +576,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     double best_len = std::numeric_limits<double>::infinity();
     int best_straightened = 0;
     for (int k = 0; k < o.loop_bases && base >= 0; ++k) {
+      if (o.on_progress) o.on_progress("cut", 0.1 * k / o.loop_bases);
       auto [cut, len] = shortest_loops_cut(mesh, conn, base, avoid);
       shortcut_cut(conn, cut, avoid);
       const int straightened = straighten_cut(mesh, conn, cut, avoid);
@@ -661,6 +662,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       final_l2 = S;
       cr.augment_l2.push_back(S);
       for (int step = 0; step < o.max_augment; ++step) {
+      if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
         std::vector<char> on_cut(mesh.n_vertices(), 0);
         for (int e = 0; e < conn.n_edges(); ++e)
           if (cr.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
@@ -724,15 +726,25 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     }
     return final_l2;
   };
-  const double peel_l2 = finish(r, keep_solver);
+  const bool loops_only = have_loops && o.initial == InitialCut::Loops;
+  const double peel_l2 = loops_only ? 0.0 : finish(r, keep_solver);
   if (have_loops) {
     // Auto keeps the candidate whose circle map stretches less after its augmentation (a shorter
     // cut alone is not enough: on fertility the loops are 6 % shorter but their 8 loops through one
     // base point crowd it, L2 1.80 -> 4.69); Loops keeps the loops.
     std::shared_ptr<PreparedConvexMap> keep_loops;
-    const double loops_l2 = finish(loops, keep_solver ? &keep_loops : nullptr);
-    const double a = std::isnan(peel_l2) ? circle_proxy(r.is_cut) : peel_l2;
+    double loops_l2 = std::numeric_limits<double>::infinity();
+    try {
+      loops_l2 = finish(loops, keep_solver ? &keep_loops : nullptr);
+    } catch (const std::exception&) {
+      if (loops_only) throw;  // Auto keeps the peeling's cut when the loops' one cannot be used
+    }
+    const double a = loops_only ? 0.0 : std::isnan(peel_l2) ? circle_proxy(r.is_cut) : peel_l2;
     const double l = std::isnan(loops_l2) ? circle_proxy(loops.is_cut) : loops_l2;
+    if (loops_only) {
+      r = std::move(loops);
+      if (keep_solver) *keep_solver = std::move(keep_loops);
+    } else
     if (o.initial == InitialCut::Loops || l < a) {
       r = std::move(loops);
       if (keep_solver) *keep_solver = std::move(keep_loops);

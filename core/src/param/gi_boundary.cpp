@@ -39,7 +39,7 @@ Eigen::Vector2d perimeter_uv(double t, int G) {
 }  // namespace
 
 GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut,
-                                   const Disk& disk, const Connectivity& dconn, int G) {
+                                   const Disk& disk, const Connectivity& dconn, int G, int phase_rank) {
   require(G >= 1 && G <= (1 << 22), "geometry_image_boundary", "grid intervals must be in [1, 4194304]");
   const int m0 = static_cast<int>(disk.loop.size());
   require(m0 >= 3, "geometry_image_boundary", "loop too short");
@@ -183,6 +183,7 @@ GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn
   double best_cost = std::numeric_limits<double>::infinity();
   Layout best;
   int best_r = -1, min_bad = std::numeric_limits<int>::max();
+  std::vector<std::tuple<double, long, Layout>> feasible_phases;  // for phase_rank > 0
   std::vector<std::pair<int, int>> fewest_bad;
   // Phases are tried on a 1024-step subset for fine grids (e.g. the lcm grid that serves several
   // remesh sizes at once); every phase for G <= 256.
@@ -270,9 +271,31 @@ GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn
     const int bad = static_cast<int>(bad_here.size());
     if (bad < min_bad) min_bad = bad, fewest_bad = std::move(bad_here);
     if (bad > 0) continue;
+    if (phase_rank > 0) feasible_phases.emplace_back(cost, r, lay);
     if (cost < best_cost) best_cost = cost, best = lay, best_r = static_cast<int>(r);
   }
   GiBoundary out;
+  if (phase_rank > 0 && best_r >= 0) {
+    // The phase_rank-th of the cheapest chord-free phases at least N / 16 apart from each other.
+    std::stable_sort(feasible_phases.begin(), feasible_phases.end(),
+                     [](const auto& a, const auto& b) { return std::get<0>(a) < std::get<0>(b); });
+    std::vector<long> chosen;
+    const long spacing = std::max(1L, N / 16);
+    for (const auto& [cost, r, lay] : feasible_phases) {
+      bool apart = true;
+      for (long c : chosen) apart = apart && std::min((r - c + N) % N, (c - r + N) % N) >= spacing;
+      if (!apart) continue;
+      chosen.push_back(r);
+      if (static_cast<int>(chosen.size()) == phase_rank + 1) {
+        best_cost = cost, best = lay, best_r = static_cast<int>(r);
+        break;
+      }
+    }
+    if (static_cast<int>(chosen.size()) < phase_rank + 1) {
+      out.feasible = false;  // no such phase: bad_chords stays empty
+      return out;
+    }
+  }
   if (best_r < 0) {
     if (min_bad == std::numeric_limits<int>::max())
       throw InvalidInput("square boundary: no corner placement puts the four corners on cut-nodes");

@@ -16,7 +16,7 @@ namespace uvbrush {
 
 /// Where the initial cut graph of a closed mesh with handles comes from.
 enum class InitialCut {
-  Auto,   ///< the shorter of Peel and Loops (each straightened)
+  Auto,   ///< of Peel and Loops, the one whose circle map stretches less after its augmentation
   Peel,   ///< face peeling + pruning (Gu, Gortler, Hoppe 2002)
   Loops,  ///< a greedy shortest system of 2g loops through a base point (Erickson, Whittlesey 2005)
 };
@@ -60,6 +60,9 @@ struct CutOptions {
   std::vector<std::array<int, 2>> seams = {};
   /// Called after each accepted augmentation step (step, circle L2). Optional.
   std::function<void(int, double)> on_augment = {};
+  /// Progress ("cut", fraction): before each shortest-loops base point, each candidate's
+  /// augmentation and each augmentation trial. Optional; may throw to cancel.
+  std::function<void(const std::string&, double)> on_progress = {};
 };
 
 /// A cut of a mesh into one disk and the sliced disk itself.

@@ -30,8 +30,10 @@ struct GiBoundary {
 /// Builds the constrained square boundary. `is_cut` marks the cut edges of `conn` (the uncut
 /// mesh), input-boundary edges included. Throws InvalidInput when the grid is too coarse for the
 /// cut. When every corner phase leaves a chord on a side, returns feasible = false with the chords
-/// to split (ALGORITHMS.md 3.3 rule R4).
+/// to split (ALGORITHMS.md 3.3 rule R4). `phase_rank` k > 0 takes the k-th cheapest chord-free
+/// phase instead of the cheapest, among phases at least 4G / 16 apart (another placement of the
+/// corners when the cheapest one's map folds); feasible = false with no chords when there is none.
 GiBoundary geometry_image_boundary(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut,
-                                   const Disk& disk, const Connectivity& disk_conn, int G = 256);
+                                   const Disk& disk, const Connectivity& disk_conn, int G = 256, int phase_rank = 0);
 
 }  // namespace uvbrush

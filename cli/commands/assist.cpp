@@ -51,7 +51,7 @@ void add_assist(CLI::App& app, Action& action) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
-  cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
+  cmd->add_option("-o,--output", a->out, "output mesh with per-corner UVs: .obj, .glb, .gltf or .ply (by extension)")->required();
   a->regions.add_to(cmd);
   cmd->add_option("--init", a->init, "start from this map (an OBJ of uvbrush param on the same mesh)");
   add_assist_flags(cmd, a->flags);

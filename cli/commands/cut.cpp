@@ -18,7 +18,7 @@ void add_cut(CLI::App& app, Action& action) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
-  cmd->add_option("-o,--output", a->out, "output OBJ of the opened disk (wedges as vertices)")->required();
+  cmd->add_option("-o,--output", a->out, "output mesh of the opened disk (wedges as vertices): .obj, .glb, .gltf or .ply")->required();
   cmd->add_option("--max-augment", a->options.max_augment, "cut augmentation steps at most")->capture_default_str();
   cmd->add_option("--seed-face", a->options.seed_face, "face the peeling starts from")->capture_default_str();
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");

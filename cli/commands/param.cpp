@@ -82,7 +82,7 @@ void add_param(CLI::App& app, Action& action) {
   };
   auto a = std::make_shared<Args>();
   cmd->add_option("MESH", a->path, "input mesh")->required();
-  cmd->add_option("-o,--output", a->out, "output OBJ with per-corner UVs")->required();
+  cmd->add_option("-o,--output", a->out, "output mesh with per-corner UVs: .obj, .glb, .gltf or .ply (by extension)")->required();
   add_param_flags(cmd, a->flags);
   cmd->add_option("--seams", a->seams,
                   "seam JSON {\"seams\": [[v0, v1], ...], \"no_seam\": [face ids]}: edges (or shortest edge paths) the cut "

@@ -20,7 +20,7 @@ void add_remesh(CLI::App& app, Action& action) {
   cmd->add_option("PARAM", a->path, "OBJ with one square chart (uvbrush param / assist output)")->required();
   cmd->add_option("--grid", a->options.grid, "geometry image size n (n x n samples); any n: the map is re-quantised when its boundary does not fit")
       ->capture_default_str();
-  cmd->add_option("-o,--output", a->out, "stitched remesh OBJ")->required();
+  cmd->add_option("-o,--output", a->out, "stitched remesh with its grid UVs: .obj, .glb, .gltf or .ply")->required();
   cmd->add_option("--image", a->image, "also write the geometry image: 16-bit PNG + .json sidecar (box), .f32 raw floats");
   cmd->add_option("--raw", a->raw, "also write the raw n x n grid mesh (before stitching)");
   cmd->add_flag("--no-hausdorff", a->no_hausdorff, "skip the Metro distance between the map's mesh and the remesh");

@@ -96,7 +96,10 @@ void read_manifest(const std::string& path, std::vector<Candidate>& out) {
       if (k != "mesh" && k != "selection" && k != "id" && k != "meta")
         throw IoError(path + ":" + std::to_string(no) + ": unknown key \"" + k + "\" (keys: mesh, selection, id, meta)");
     Candidate c;
-    if (j.contains("meta")) c.meta = j["meta"];
+    if (j.contains("meta")) {
+      if (!j["meta"].is_object()) throw IoError(path + ":" + std::to_string(no) + ": \"meta\" must be an object");
+      c.meta = j["meta"];
+    }
     const fs::path mesh = j["mesh"].get<std::string>();
     c.mesh = (mesh.is_absolute() ? mesh : base / mesh).lexically_normal().string();
     c.ext = mesh_format_of(c.mesh);
@@ -356,6 +359,21 @@ std::vector<BatchItem> collect_batch_items(const BatchOptions& o) {
   };
   disambiguate([](const Candidate& c) { return sanitize_id(c.id + "_" + c.ext); });
   disambiguate([](const Candidate& c) { return c.folder.empty() ? c.id : sanitize_id(c.folder + "__" + c.id); });
+  {
+    // Still equal (`a b.obj` and `a_b.obj`): _2, _3, ... in path order, so the run goes on.
+    std::stable_sort(cands.begin(), cands.end(), [](const Candidate& a, const Candidate& b) { return a.mesh < b.mesh; });
+    std::map<std::string, int> seen_times;
+    std::set<std::string> taken;
+    for (const Candidate& c : cands) taken.insert(c.id);
+    for (Candidate& c : cands) {
+      if (c.explicit_id || ++seen_times[c.id] == 1) continue;
+      std::string id;
+      for (int k = seen_times[c.id]; taken.count(id = sanitize_id(c.id + "_" + std::to_string(k))); ++k) {
+      }
+      taken.insert(id);
+      c.id = id;
+    }
+  }
   std::map<std::string, const Candidate*> seen;
   std::vector<BatchItem> items;
   for (const Candidate& c : cands) {
@@ -522,7 +540,7 @@ BatchSummary run_batch(const BatchOptions& o) {
       int k = 0;
       if (!(in >> k)) throw IoError(kfile.string() + ": unreadable (it records the shard count of the folder)");
       if (k != o.shard_count)
-        throw IoError(o.out + ": was sliced into " + std::to_string(k) + " shards; --shard I/" + std::to_string(o.shard_count) +
+        throw IoError(o.out + ": was sliced into " + std::to_string(k) + (k == 1 ? " shard" : " shards") + "; --shard I/" + std::to_string(o.shard_count) +
                       " would give meshes to two runs");
     }
   }

@@ -119,74 +119,6 @@ std::vector<char> peel_and_prune(const TriMesh& m, const Connectivity& c, int se
   return cut;
 }
 
-// A greedy shortest system of loops through `base` (Erickson & Whittlesey 2005): T = shortest-path
-// tree from base; C = maximum spanning tree of the dual graph over the edges not in T, by loop
-// length d(u) + |uv| + d(v); the 2g edges in neither each close one loop. Cutting along T and those
-// edges leaves the faces joined by the tree C, a disk; pruning drops the branches of T on no loop.
-// Avoided edges cost a whole mesh's edge length more. Returns the cut (pruned) and its length.
-std::pair<std::vector<char>, double> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
-                                                         const std::vector<char>& avoid) {
-  const auto ve = vertex_edges(c);
-  const double penalty = total_edge_length(m, c);
-  std::vector<double> len(c.n_edges());
-  for (int e = 0; e < c.n_edges(); ++e) len[e] = edge_length(m, c, e) + (avoid[e] ? penalty : 0.0);
-  std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
-  std::vector<int> via(c.n_vertices(), -1);
-  using Item = std::pair<double, int>;
-  std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
-  dist[base] = 0;
-  pq.push({0, base});
-  while (!pq.empty()) {
-    const auto [d, v] = pq.top();
-    pq.pop();
-    if (d > dist[v]) continue;
-    for (int e : ve[v]) {
-      const int h = c.edge_halfedge(e);
-      const int w = c.from(h) == v ? c.to(h) : c.from(h);
-      if (d + len[e] < dist[w]) dist[w] = d + len[e], via[w] = e, pq.push({dist[w], w});
-    }
-  }
-  std::vector<char> in_tree(c.n_edges(), 0);
-  for (int v = 0; v < c.n_vertices(); ++v)
-    if (via[v] >= 0) in_tree[via[v]] = 1;
-  std::vector<int> others;
-  std::vector<double> loop_len(c.n_edges(), 0);
-  for (int e = 0; e < c.n_edges(); ++e) {
-    if (in_tree[e]) continue;
-    const int h = c.edge_halfedge(e);
-    loop_len[e] = dist[c.from(h)] + len[e] + dist[c.to(h)];
-    others.push_back(e);
-  }
-  std::stable_sort(others.begin(), others.end(), [&](int a, int b) { return loop_len[a] > loop_len[b]; });
-  std::vector<int> parent(m.n_faces());
-  std::iota(parent.begin(), parent.end(), 0);
-  auto find = [&](int f) {
-    while (parent[f] != f) f = parent[f] = parent[parent[f]];
-    return f;
-  };
-  std::vector<char> cut(c.n_edges(), 0);
-  for (int e : others) {
-    const int h = c.edge_halfedge(e), o = c.opposite(h);
-    const int a = find(Connectivity::face(h)), b = find(Connectivity::face(o));
-    if (a != b) {
-      parent[a] = b;  // in the cotree C
-      continue;
-    }
-    cut[e] = 1;  // a loop edge: its loop runs up the tree from both ends
-    for (int v : {c.from(h), c.to(h)})
-      while (via[v] >= 0 && !cut[via[v]]) {
-        cut[via[v]] = 1;
-        const int hv = c.edge_halfedge(via[v]);
-        v = c.from(hv) == v ? c.to(hv) : c.from(hv);
-      }
-  }
-  prune_dangling(c, cut);
-  double total = 0;
-  for (int e = 0; e < c.n_edges(); ++e)
-    if (cut[e]) total += len[e];
-  return {cut, total};
-}
-
 // Closed genus 0: two edges at the vertex of largest angle defect, spanning the widest angle
 // between non-adjacent neighbours (ALGORITHMS.md decision 11).
 // Vertices are tried by decreasing defect until one has two such edges that are not `avoid`ed.
@@ -385,6 +317,63 @@ int shortest_path(const Connectivity& c, const std::vector<std::vector<int>>& ve
   }
   return -1;
 }
+
+// A greedy shortest system of loops through `base` (Erickson & Whittlesey 2005): T = shortest-path
+// tree from base; C = maximum spanning tree of the dual graph over the edges not in T, by loop
+// length d(u) + |uv| + d(v); the 2g edges in neither each close one loop. Cutting along T and those
+// edges leaves the faces joined by the tree C, a disk; pruning drops the branches of T on no loop.
+// Avoided edges cost a whole mesh's edge length more. Returns the cut (pruned) and its length.
+std::pair<std::vector<char>, double> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
+                                                         const std::vector<char>& avoid) {
+  const auto ve = vertex_edges(c);
+  const double penalty = total_edge_length(m, c);
+  std::vector<double> len(c.n_edges());
+  for (int e = 0; e < c.n_edges(); ++e) len[e] = edge_length(m, c, e) + (avoid[e] ? penalty : 0.0);
+  std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
+  std::vector<int> via;
+  dist[base] = 0;
+  shortest_path(c, ve, dist, via, [&](int e) { return len[e]; }, [](int) { return false; });
+  std::vector<char> in_tree(c.n_edges(), 0);
+  for (int v = 0; v < c.n_vertices(); ++v)
+    if (via[v] >= 0) in_tree[via[v]] = 1;
+  std::vector<int> others;
+  std::vector<double> loop_len(c.n_edges(), 0);
+  for (int e = 0; e < c.n_edges(); ++e) {
+    if (in_tree[e]) continue;
+    const int h = c.edge_halfedge(e);
+    loop_len[e] = dist[c.from(h)] + len[e] + dist[c.to(h)];
+    others.push_back(e);
+  }
+  std::stable_sort(others.begin(), others.end(), [&](int a, int b) { return loop_len[a] > loop_len[b]; });
+  std::vector<int> parent(m.n_faces());
+  std::iota(parent.begin(), parent.end(), 0);
+  auto find = [&](int f) {
+    while (parent[f] != f) f = parent[f] = parent[parent[f]];
+    return f;
+  };
+  std::vector<char> cut(c.n_edges(), 0);
+  for (int e : others) {
+    const int h = c.edge_halfedge(e), o = c.opposite(h);
+    const int a = find(Connectivity::face(h)), b = find(Connectivity::face(o));
+    if (a != b) {
+      parent[a] = b;  // in the cotree C
+      continue;
+    }
+    cut[e] = 1;  // a loop edge: its loop runs up the tree from both ends
+    for (int v : {c.from(h), c.to(h)})
+      while (via[v] >= 0 && !cut[via[v]]) {
+        cut[via[v]] = 1;
+        const int hv = c.edge_halfedge(via[v]);
+        v = c.from(hv) == v ? c.to(hv) : c.from(hv);
+      }
+  }
+  prune_dangling(c, cut);
+  double total = 0;
+  for (int e = 0; e < c.n_edges(); ++e)
+    if (cut[e]) total += len[e];
+  return {cut, total};
+}
+
 
 // The edges of a requested seam: the edge (a, b), or else the shortest edge path from a to b.
 // Empty when a and b are not connected.

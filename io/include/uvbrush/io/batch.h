@@ -109,6 +109,8 @@ struct BatchSummary {
 /// line; with `retry_failed`, so do those recorded "failed" or "timeout". Without `resume`, a
 /// folder that already holds results for an item is refused, so results.jsonl keeps exactly one
 /// line per mesh. Throws IoError / InvalidOption before any work.
+/// Workers are fork()ed: call it from a process that has not started threads of its own (the CLI
+/// does; a threaded host, e.g. Python with TBB already used, should run `uvbrush batch` instead).
 BatchSummary run_batch(const BatchOptions& o);
 
 }  // namespace uvbrush::io

@@ -244,7 +244,7 @@ std::string last_line_of(const fs::path& log) {
   return last.size() > 300 ? last.substr(0, 300) + "..." : last;
 }
 
-std::string random_suffix() {
+std::string staging_suffix() {
   static unsigned counter = 0;
   return std::to_string(::getpid()) + "-" + std::to_string(++counter);
 }
@@ -689,7 +689,7 @@ BatchSummary run_batch(const BatchOptions& o) {
   };
 
   auto spawn = [&](const BatchItem& item) {
-    const fs::path staging = work / (item.id + "." + random_suffix());
+    const fs::path staging = work / (item.id + "." + staging_suffix());
     fs::create_directories(staging, ec);
     if (ec) throw IoError(staging.string() + ": cannot create (" + ec.message() + ")");
     const pid_t pid = ::fork();

@@ -322,8 +322,8 @@ int shortest_path(const Connectivity& c, const std::vector<std::vector<int>>& ve
 // tree from base; C = maximum spanning tree of the dual graph over the edges not in T, by loop
 // length d(u) + |uv| + d(v); the 2g edges in neither each close one loop. Cutting along T and those
 // edges leaves the faces joined by the tree C, a disk; pruning drops the branches of T on no loop.
-// Avoided edges cost a whole mesh's edge length more. Returns the cut (pruned) and its length.
-std::pair<std::vector<char>, double> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
+// Avoided edges cost a whole mesh's edge length more. Returns the cut, pruned.
+std::vector<char> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
                                                          const std::vector<char>& avoid) {
   const auto ve = vertex_edges(c);
   const double penalty = total_edge_length(m, c);
@@ -368,10 +368,7 @@ std::pair<std::vector<char>, double> shortest_loops_cut(const TriMesh& m, const 
       }
   }
   prune_dangling(c, cut);
-  double total = 0;
-  for (int e = 0; e < c.n_edges(); ++e)
-    if (cut[e]) total += len[e];
-  return {cut, total};
+  return cut;
 }
 
 
@@ -544,6 +541,28 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       shortcut_cut(conn, r.is_cut, avoid);
     }
   }
+  // The circle map of a disk with circle_rounds Yoshizawa rounds (as each augmentation trial):
+  // returns its L2 (infinity when screened out) and the first solve's L2 in *first. With `keep`,
+  // the analysed system stays in *keep with the mean-value factorisation stashed.
+  auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
+                       std::shared_ptr<PreparedConvexMap>* keep) {
+    auto prep = std::make_shared<PreparedConvexMap>();
+    prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
+    const Connectivity& dc = *prep->conn;
+    const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
+    StretchOptions so = o.stretch;
+    so.on_round = {};
+    so.max_iterations = o.circle_rounds;
+    so.screen_above = screen_above;
+    prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
+    if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
+    const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
+    prep->solver->release_factorization();
+    if (keep) *keep = std::move(prep);
+    *uv = s.uv;
+    *first = s.l2_history.front();
+    return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
+  };
   CutResult loops;  // the shortest-loops candidate, when it differs from the peeling's cut
   bool have_loops = false;
   std::function<double(const std::vector<char>&)> circle_proxy;
@@ -566,11 +585,11 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     int best_straightened = 0;
     for (int k = 0; k < o.loop_bases && base >= 0; ++k) {
       if (o.on_progress) o.on_progress("cut", 0.1 * k / o.loop_bases);
-      auto [cut, len] = shortest_loops_cut(mesh, conn, base, avoid);
+      std::vector<char> cut = shortest_loops_cut(mesh, conn, base, avoid);
       shortcut_cut(conn, cut, avoid);
       const int straightened = straighten_cut(mesh, conn, cut, avoid);
       shortcut_cut(conn, cut, avoid);
-      len = length(cut);
+      const double len = length(cut);
       if (len < best_len) best_len = len, best = std::move(cut), best_straightened = straightened;
       // Next base: the vertex farthest (by edge paths) from every base so far.
       std::vector<double> d(mesh.n_vertices(), std::numeric_limits<double>::infinity());
@@ -589,13 +608,9 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     // alone is not enough (fertility: 6 % shorter, but 8 loops through one base point crowd it).
     auto circle_l2_of = [&](const std::vector<char>& cut) {
       try {
-        const Disk d = slice_along(mesh, conn, cut);
-        const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
-        StretchOptions so = o.stretch;
-        so.on_round = {};
-        so.max_iterations = o.circle_rounds;
-        ConvexMapSolver solver(d.mesh, dc, d.loop, so.backend);
-        return minimize_stretch(d.mesh, solver, convex_weights(d.mesh, dc, so.start), circle_boundary(d.mesh, d.loop).uv, so, dc).l2_stretch;
+        Eigen::MatrixX2d uv;
+        double first = 0;
+        return circle_l2(slice_along(mesh, conn, cut), &uv, &first, std::numeric_limits<double>::infinity(), nullptr);
       } catch (const std::exception&) {
         return std::numeric_limits<double>::infinity();
       }
@@ -622,27 +637,6 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     if (augment) {
       // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
       // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
-      // Returns the circle L2 (infinity when screened out) and the first solve's L2 in *first.
-      // With `keep`, the analysed system stays in *keep with the mean-value factorisation stashed.
-      auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
-                           std::shared_ptr<PreparedConvexMap>* keep) {
-        auto prep = std::make_shared<PreparedConvexMap>();
-        prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
-        const Connectivity& dc = *prep->conn;
-        const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
-        StretchOptions so = o.stretch;
-        so.on_round = {};
-        so.max_iterations = o.circle_rounds;
-        so.screen_above = screen_above;
-        prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
-        if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
-        const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
-        prep->solver->release_factorization();
-        if (keep) *keep = std::move(prep);
-        *uv = s.uv;
-        *first = s.l2_history.front();
-        return s.screened_out ? std::numeric_limits<double>::infinity() : s.l2_stretch;
-      };
       const auto ve = vertex_edges(conn);
       const double avoid_cost = total_edge_length(mesh, conn);  // an avoided edge only when nothing else reaches the cut
       Eigen::MatrixX2d uv;
@@ -651,7 +645,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       final_l2 = S;
       cr.augment_l2.push_back(S);
       for (int step = 0; step < o.max_augment; ++step) {
-      if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
+        if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
         std::vector<char> on_cut(mesh.n_vertices(), 0);
         for (int e = 0; e < conn.n_edges(); ++e)
           if (cr.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;

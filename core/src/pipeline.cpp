@@ -92,7 +92,9 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   for (int c = 0; c < candidates; ++c) {
     const BoundaryUv b = fixed ? *fixed
                          : o.domain == Domain::Circle ? circle_boundary(r.disk.mesh, r.disk.loop)
-                                                      : square_boundary(r.disk.mesh, dconn, r.disk.loop, c);
+                                                      : square_boundary(r.disk.mesh, dconn, r.disk.loop, c, [&o](double f) {
+                                                          if (o.on_progress) o.on_progress("boundary", f);
+                                                        });
     if (c > 0 && b.corners == previous_corners) break;  // fewer distinct placements than asked for
     previous_corners = b.corners;
     StretchResult s = minimize_stretch(r.disk.mesh, solver, w0, b.uv, so, dconn);
@@ -125,7 +127,29 @@ ParamResult map_existing_disk(const TriMesh& mesh, const Connectivity& conn, con
   std::iota(r.face_parent.begin(), r.face_parent.end(), 0);
   r.disk = disk_from_mesh(mesh, conn);
   r.time_ms["connectivity"] = ms_since(t0);
-  map_disk(mesh, o, r);
+  // Square: chords that every corner placement leaves on a side (a fan-triangulated polygon, an
+  // ear triangle) are split at their midpoints (R4), as on a sliced closed mesh. One round
+  // suffices: the loop keeps its vertices, and a split edge's halves end at the new vertex.
+  if (o.domain == Domain::Square && r.disk.mesh.n_faces() > 0 && r.disk.loop.size() >= 4) {
+    const auto t1 = std::chrono::steady_clock::now();
+    const BoundaryUv b = square_boundary(r.disk.mesh, Connectivity(r.disk.mesh.F, r.disk.mesh.n_vertices()), r.disk.loop, 0,
+                                         [&o](double f) {
+                                           if (o.on_progress) o.on_progress("boundary", f);
+                                         });
+    if (!b.bad_chords.empty()) {
+      if (!o.allow_insertion)
+        throw InvalidInput("parameterize: " + std::to_string(b.bad_chords.size()) +
+                               " chord(s) (interior edges with both ends on one side of the square) remain and vertex insertion is off",
+                           Hint::AllowInsertion);
+      for (auto [a, c] : b.bad_chords) {
+        detail::split_edge(r.mesh, r.face_parent, r.disk.wedge_vertex[a], r.disk.wedge_vertex[c]);
+        ++r.inserted_vertices;
+      }
+      r.disk = disk_from_mesh(r.mesh, Connectivity(r.mesh.F, r.mesh.n_vertices()));
+    }
+    r.time_ms["boundary"] = ms_since(t1);
+  }
+  map_disk(r.mesh, o, r);
   return r;
 }
 

@@ -191,5 +191,61 @@ TEST(Numerics, HugeTinyAndSliverInputsStayFinite) {
   EXPECT_EQ(sliver.metrics.degenerate_uv, 0);
 }
 
+
+// A convex n-gon triangulated as a fan from vertex 0: every vertex is on the boundary and every
+// fan edge is a chord, so the corners must sit next to the apex.
+TriMesh fan_polygon(int n) {
+  TriMesh m;
+  m.V.resize(n, 3);
+  for (int i = 0; i < n; ++i) m.V.row(i) << std::cos(2 * M_PI * i / n), std::sin(2 * M_PI * i / n), 0;
+  m.F.resize(n - 2, 3);
+  for (int i = 1; i + 1 < n; ++i) m.F.row(i - 1) << 0, i, i + 1;
+  return m;
+}
+
+TEST(Numerics, FanPolygonsFindTheirChordFreeCorners) {
+  // Issue 19 item 8: a 1000-gon ran 50 s in the corner search, then folded (exit 5).
+  for (int n : {1000, 10000}) {
+    const ParamResult r = parameterize(fan_polygon(n));
+    EXPECT_EQ(r.inserted_vertices, 0) << n;
+    EXPECT_EQ(r.chords_on_a_side, 0) << n;
+    EXPECT_EQ(r.metrics.flipped, 0) << n;
+    EXPECT_EQ(r.metrics.degenerate_uv, 0) << n;
+    EXPECT_LT(r.metrics.l2_stretch, 1.4) << n;
+  }
+}
+
+TEST(Numerics, PlainDiskChordsNoPlacementAvoidsAreSplit) {
+  // A decagon with an ear at every odd vertex: each ear's chord needs a corner at its tip, five
+  // corners in all, so no placement is chord-free and the chords are split (R4).
+  TriMesh m;
+  m.V.resize(10, 3);
+  for (int i = 0; i < 10; ++i) m.V.row(i) << std::cos(M_PI * i / 5), std::sin(M_PI * i / 5), 0;
+  m.F.resize(8, 3);
+  for (int i = 0; i < 5; ++i) m.F.row(i) << 2 * i, 2 * i + 1, (2 * i + 2) % 10;
+  m.F.row(5) << 0, 2, 4;
+  m.F.row(6) << 0, 4, 6;
+  m.F.row(7) << 0, 6, 8;
+  const ParamResult r = parameterize(m);
+  EXPECT_GT(r.inserted_vertices, 0);
+  EXPECT_EQ(r.mesh.n_vertices(), 10 + r.inserted_vertices);
+  EXPECT_EQ(r.metrics.flipped, 0);
+  EXPECT_EQ(r.metrics.degenerate_uv, 0);
+  EXPECT_EQ(static_cast<int>(r.face_parent.size()), r.mesh.n_faces());
+  try {
+    parameterize(m, {.allow_insertion = false});
+    FAIL();
+  } catch (const InvalidInput& e) {
+    EXPECT_EQ(e.hint, Hint::AllowInsertion);
+    EXPECT_THAT(e.what(), ::testing::HasSubstr("chord"));
+  }
+  // The search is cancellable: a throwing progress callback stops it.
+  ParamOptions o;
+  o.on_progress = [](const std::string& stage, double) {
+    if (stage == "boundary") throw std::runtime_error("cancelled in the corner search");
+  };
+  EXPECT_THROW(parameterize(fan_polygon(2000), o), std::runtime_error);
+}
+
 }  // namespace
 }  // namespace uvbrush

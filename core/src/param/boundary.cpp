@@ -53,6 +53,12 @@ int count_bad_chords(const std::vector<std::pair<int, int>>& ch, const std::arra
   return bad;
 }
 
+bool has_bad_chord(const std::vector<std::pair<int, int>>& ch, const std::array<int, 4>& c) {
+  for (auto [a, b] : ch)
+    if (sides_of(a, c) & sides_of(b, c)) return true;
+  return false;
+}
+
 }  // namespace
 
 BoundaryUv circle_boundary(const TriMesh& disk, const std::vector<int>& loop) {
@@ -93,12 +99,14 @@ BoundaryUv square_boundary_with_corners(const TriMesh& disk, const Connectivity&
       }
     }
   }
-  b.chords_on_a_side = count_bad_chords(chords(conn, loop), corners);
+  for (auto [p, q] : chords(conn, loop))
+    if (sides_of(p, corners) & sides_of(q, corners)) b.bad_chords.emplace_back(loop[p], loop[q]);
+  b.chords_on_a_side = static_cast<int>(b.bad_chords.size());
   return b;
 }
 
 BoundaryUv square_boundary(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
-                           int candidate) {
+                           int candidate, const std::function<void(double)>& progress) {
   const int m = static_cast<int>(loop.size());
   if (m < 4) throw InvalidInput("square_boundary: the boundary has " + std::to_string(m) + " vertices; the square needs at least 4", Hint::CircleDomain);
   const auto s = cumulative_length(disk, loop);
@@ -168,34 +176,120 @@ BoundaryUv square_boundary(const TriMesh& disk, const Connectivity& conn, const 
   int seen = 0;
   const Placement* fallback = unique.empty() ? nullptr : &unique.front();
   for (const Placement& p : unique) {
-    if (count_bad_chords(ch, p.corners) > 0) continue;
+    if (has_bad_chord(ch, p.corners)) continue;
     if (seen++ == candidate) return square_boundary_with_corners(disk, conn, loop, p.corners);
   }
   require(fallback != nullptr, "square_boundary", "no corner placement found");
   // No equal-arc placement is chord-free (typical of sliced closed meshes, whose loops carry
-  // faces with two cut edges): search the neighbourhood of the best placements, moving each
-  // corner by up to +-r loop positions, for the cheapest chord-free one.
+  // faces with two cut edges): a local search around the best placements moves one corner at a
+  // time by up to +-r loop positions while the number of chords on a side falls, then while the
+  // displacement does. Its cost is O(tries * rounds * 4 * (2r + 1) * chords), linear in the loop
+  // (the exhaustive (2r + 1)^4 neighbourhood it replaces took 50 s on a 1000-gon).
   if (!ch.empty()) {
     const int r = std::min(12, m / 8);
-    const size_t tries = std::min<size_t>(unique.size(), 64);
+    const size_t tries = std::min<size_t>(unique.size(), 8);
+    constexpr int kRounds = 8;
     double best_cost = std::numeric_limits<double>::infinity();
     std::array<int, 4> best{};
     for (size_t u = 0; u < tries; ++u) {
+      if (progress) progress(double(u) / double(tries));
       const std::array<int, 4> base = unique[u].corners;
-      for (int d0 = -r; d0 <= r; ++d0)
-        for (int d1 = -r; d1 <= r; ++d1)
-          for (int d2 = -r; d2 <= r; ++d2)
-            for (int d3 = -r; d3 <= r; ++d3) {
-              std::array<int, 4> c{(base[0] + d0 + m) % m, (base[1] + d1 + m) % m, (base[2] + d2 + m) % m,
-                                   (base[3] + d3 + m) % m};
-              std::sort(c.begin(), c.end());
-              if (c[0] == c[1] || c[1] == c[2] || c[2] == c[3]) continue;
-              const double cost = unique[u].cost + (std::abs(d0) + std::abs(d1) + std::abs(d2) + std::abs(d3)) * L / m / L;
-              if (cost >= best_cost || count_bad_chords(ch, c) > 0) continue;
-              best_cost = cost;
-              best = c;
-            }
+      std::array<int, 4> d{0, 0, 0, 0};
+      auto placement = [&](const std::array<int, 4>& dd, std::array<int, 4>& c) {
+        for (int k = 0; k < 4; ++k) c[k] = (base[k] + dd[k] + m) % m;
+        std::sort(c.begin(), c.end());
+        return c[0] != c[1] && c[1] != c[2] && c[2] != c[3];
+      };
+      auto displacement = [&](const std::array<int, 4>& dd) {
+        return unique[u].cost + double(std::abs(dd[0]) + std::abs(dd[1]) + std::abs(dd[2]) + std::abs(dd[3])) / m;
+      };
+      std::array<int, 4> c{};
+      int bad = placement(d, c) ? count_bad_chords(ch, c) : std::numeric_limits<int>::max();
+      for (int round = 0; round < kRounds && bad > 0; ++round) {
+        bool moved = false;
+        for (int k = 0; k < 4; ++k) {
+          std::array<int, 4> best_d = d;
+          int best_bad = bad;
+          for (int step = -r; step <= r; ++step) {
+            std::array<int, 4> dd = d;
+            dd[k] = step;
+            if (dd == d || !placement(dd, c)) continue;
+            const int nb = count_bad_chords(ch, c);
+            if (nb < best_bad || (nb == best_bad && displacement(dd) < displacement(best_d))) best_bad = nb, best_d = dd;
+          }
+          if (best_d != d) d = best_d, bad = best_bad, moved = true;
+        }
+        if (!moved) break;
+      }
+      if (bad == 0 && displacement(d) < best_cost && placement(d, c)) best_cost = displacement(d), best = c;
       if (best_cost < std::numeric_limits<double>::infinity() && u >= 4) break;
+    }
+    if (best_cost < std::numeric_limits<double>::infinity()) return square_boundary_with_corners(disk, conn, loop, best);
+  }
+  // Far from the equal arcs (a fan-triangulated polygon needs corners next to its apex): a
+  // chord is off every side iff each of its two open arcs holds a corner, so a chord-free
+  // placement is a hitting set of those arcs. For sampled first corners, the greedy stabbing of
+  // the arcs that miss it (sorted by their far end) gives the fewest further corners; when it
+  // needs at most 3, the free ones go to the middles of the longest sides.
+  if (!ch.empty()) {
+    struct Arc {
+      long lo, hi;  // loop positions, unwrapped: lo <= hi, lo >= 0
+    };
+    std::vector<Arc> arcs;
+    arcs.reserve(2 * ch.size());
+    for (auto [a0, b0] : ch) {
+      const long a = std::min(a0, b0), b = std::max(a0, b0);
+      if (b - a >= 2) arcs.push_back({a + 1, b - 1});
+      if (a + m - b >= 2) arcs.push_back({b + 1, a + m - 1});
+    }
+    bool adjacent_chord = false;  // its arc between the two neighbours is empty: nothing hits it
+    for (auto [a0, b0] : ch) adjacent_chord = adjacent_chord || std::abs(a0 - b0) == 1 || std::abs(a0 - b0) == m - 1;
+    const int starts = adjacent_chord ? 0 : std::min(m, 256);
+    double best_cost = std::numeric_limits<double>::infinity();
+    std::array<int, 4> best{};
+    std::vector<Arc> open;
+    for (int t = 0; t < starts; ++t) {
+      if (progress && t % 16 == 0) progress(double(t) / starts);
+      const long p0 = static_cast<long>(t) * m / starts;
+      open.clear();
+      for (const Arc& arc : arcs) {
+        // shift the arc to (p0, p0 + m) unless it holds p0
+        long lo = arc.lo, hi = arc.hi;
+        if (lo <= p0 && p0 <= hi) continue;
+        if (lo - m <= p0 && p0 <= hi - m) continue;
+        if (hi < p0) lo += m, hi += m;
+        if (lo > p0 + m) lo -= m, hi -= m;
+        if (lo <= p0) continue;
+        open.push_back({lo, hi});
+      }
+      std::sort(open.begin(), open.end(), [](const Arc& x, const Arc& y) { return x.hi < y.hi; });
+      std::vector<long> pts{p0};
+      for (const Arc& arc : open)
+        if (pts.back() < arc.lo) {
+          pts.push_back(arc.hi);
+          if (pts.size() > 4) break;
+        }
+      if (pts.size() > 4 || pts.back() >= p0 + m) continue;
+      while (pts.size() < 4) {  // split the longest side at its middle
+        size_t g = 0;
+        double longest = -1;
+        for (size_t k = 0; k < pts.size(); ++k) {
+          const long e = k + 1 < pts.size() ? pts[k + 1] : p0 + m;
+          if (e - pts[k] >= 2 && arc_at(e) - arc_at(pts[k]) > longest) longest = arc_at(e) - arc_at(pts[k]), g = k;
+        }
+        if (longest < 0) break;
+        const long e = g + 1 < pts.size() ? pts[g + 1] : p0 + m;
+        long mid = pts[g] + 1;
+        while (mid + 1 < e && arc_at(mid + 1) - arc_at(pts[g]) <= longest / 2) ++mid;
+        pts.insert(pts.begin() + static_cast<long>(g) + 1, mid);
+      }
+      if (pts.size() != 4) continue;
+      double cost = 0;
+      for (int k = 0; k < 4; ++k) cost += std::abs(arc_at(k < 3 ? pts[k + 1] : p0 + m) - arc_at(pts[k]) - L / 4) / L;
+      std::array<int, 4> c{};
+      for (int k = 0; k < 4; ++k) c[k] = static_cast<int>(pts[k] % m);
+      std::sort(c.begin(), c.end());
+      if (cost < best_cost && !has_bad_chord(ch, c)) best_cost = cost, best = c;
     }
     if (best_cost < std::numeric_limits<double>::infinity()) return square_boundary_with_corners(disk, conn, loop, best);
   }

@@ -51,6 +51,12 @@ int main(int argc, char** argv) {
     std::cerr << "uvbrush-loadtest: no server at " << host << ":" << port << "\n";
     return 2;
   }
+  std::string token;  // the API token, from the page as a script reads it
+  {
+    httplib::Client c(host, port);
+    const auto r = c.Get("/");
+    if (r) token = r->get_header_value("X-Uvbrush-Token");
+  }
 
   std::mutex m;
   std::vector<double> latency_ms;
@@ -75,6 +81,7 @@ int main(int argc, char** argv) {
     threads.emplace_back([&, k] {
       httplib::Client c(host, port);
       c.set_read_timeout(60, 0);
+      c.set_default_headers({{"X-Uvbrush-Token", token}});
       auto call = [&](auto&& f) -> httplib::Result {
         const auto t = Clock::now();
         httplib::Result r = f();

@@ -17,6 +17,8 @@
 
 #include "uvbrush/errors.h"
 
+#include "request.h"
+
 namespace uvbrush::server {
 
 bool is_loopback(const std::string& host) {
@@ -99,6 +101,38 @@ std::string refuse_foreign(const httplib::Request& req, const std::string& bound
   return "";
 }
 
+// The API token: a per-server secret from the OS CSPRNG that the page receives with index.html,
+// as a SameSite=Strict cookie (sent by the browser on this site's own requests and downloads,
+// never on another site's) and as a response header (for scripts: `curl -sI URL`). Every API
+// call but /api/health must present it, as that cookie or as the X-Uvbrush-Token header.
+struct ApiToken {
+  std::string value = detail::random_id() + detail::random_id();  // 256 bits
+  std::string cookie_name;                                      // per port: two servers on one host
+  bool matches(const std::string& presented) const {
+    if (presented.size() != value.size()) return false;
+    unsigned char diff = 0;  // constant time
+    for (std::size_t i = 0; i < value.size(); ++i) diff |= static_cast<unsigned char>(presented[i] ^ value[i]);
+    return diff == 0;
+  }
+  bool presented_by(const httplib::Request& req) const {
+    if (req.has_header("X-Uvbrush-Token")) return matches(req.get_header_value("X-Uvbrush-Token"));
+    const std::string cookies = req.get_header_value("Cookie");
+    for (std::size_t at = 0; at < cookies.size();) {
+      std::size_t end = cookies.find(';', at);
+      if (end == std::string::npos) end = cookies.size();
+      std::string item = cookies.substr(at, end - at);
+      item.erase(0, item.find_first_not_of(' '));
+      if (item.rfind(cookie_name + "=", 0) == 0 && matches(item.substr(cookie_name.size() + 1))) return true;
+      at = end + 1;
+    }
+    return false;
+  }
+  void hand_out(httplib::Response& res) const {
+    res.set_header("Set-Cookie", cookie_name + "=" + value + "; Path=/; HttpOnly; SameSite=Strict");
+    res.set_header("X-Uvbrush-Token", value);
+  }
+};
+
 }  // namespace
 
 void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
@@ -139,8 +173,13 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   });
 
   int port = http.port;  // the bound port, known before the first request
-  auto to_api = [&api, &port, &http](const httplib::Request& req, httplib::Response& res) {
-    if (const std::string why = refuse_foreign(req, http.host, port); !why.empty()) {
+  ApiToken token;
+  auto to_api = [&api, &port, &http, &token](const httplib::Request& req, httplib::Response& res) {
+    std::string why = refuse_foreign(req, http.host, port);
+    if (why.empty() && req.path != "/api/health" && !token.presented_by(req))
+      why = "missing or wrong API token: open the app at this server's address (its page carries the token), or send the "
+            "X-Uvbrush-Token header that GET / returns";
+    if (!why.empty()) {
       const bool host = why.rfind("Host", 0) == 0, type = why.rfind("Content-Type", 0) == 0;
       res.status = host ? 421 : type ? 415 : 403;
       res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
@@ -164,8 +203,17 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     svr.Delete(route, to_api);
     svr.Patch(route, to_api);
   }
-  svr.Get(R"(/.*)", [&files](const httplib::Request& req, httplib::Response& res) {
+  svr.Get(R"(/.*)", [&files, &token, &http, &port](const httplib::Request& req, httplib::Response& res) {
     const std::string path = req.path == "/" ? "/index.html" : req.path;
+    if (path == "/index.html") {
+      // The token goes only to a page of this server's own name (not to a rebound one).
+      if (const std::string why = refuse_foreign(req, http.host, port); !why.empty()) {
+        res.status = 421;
+        return res.set_content(why, "text/plain");
+      }
+      token.hand_out(res);
+      res.set_header("Cache-Control", "no-store");
+    }
     const auto it = files.find(path);
     if (it == files.end()) {
       if (files.empty() && path == "/index.html") return res.set_content(kNoFrontEnd, "text/html; charset=utf-8");
@@ -203,6 +251,7 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   } else if (!svr.bind_to_port(http.host, port)) {
     throw IoError("cannot listen on " + http.host + ":" + std::to_string(port) + " (in use, or not an address of this machine)");
   }
+  token.cookie_name = "uvbrush_token_" + std::to_string(port);
   svr.raise_backlog(SOMAXCONN);
   std::thread watcher;
   std::atomic<bool> done{false};

@@ -55,10 +55,22 @@ class RunningServer {
     thread_.join();
   }
   int port() const { return port_; }
+  // A client that presents the API token, read from GET / as a script would.
   httplib::Client client() const {
     httplib::Client c("127.0.0.1", port_);
     c.set_read_timeout(120, 0);
+    c.set_default_headers({{"X-Uvbrush-Token", token()}});
     return c;
+  }
+  httplib::Client client_without_token() const {
+    httplib::Client c("127.0.0.1", port_);
+    c.set_read_timeout(120, 0);
+    return c;
+  }
+  std::string token() const {
+    httplib::Client c("127.0.0.1", port_);
+    const auto r = c.Get("/");
+    return r ? r->get_header_value("X-Uvbrush-Token") : "";
   }
 
  private:
@@ -463,6 +475,57 @@ TEST(Server, RefusesForeignPagesAndDnsRebinding) {
     ids.insert(id);
   }
   EXPECT_EQ(ids.size(), 32u);
+}
+
+
+TEST(Server, EveryApiCallNeedsThePagesToken) {
+  // Issue 19 item 2: a per-server secret, handed to the page with index.html, on every API call.
+  RunningServer srv;
+  auto bare = srv.client_without_token();
+  auto page = bare.Get("/");
+  ASSERT_TRUE(page);
+  const std::string token = page->get_header_value("X-Uvbrush-Token");
+  EXPECT_EQ(token.size(), 64u);
+  const std::string cookie = page->get_header_value("Set-Cookie");
+  const std::string name = "uvbrush_token_" + std::to_string(srv.port());
+  EXPECT_EQ(cookie.rfind(name + "=" + token + ";", 0), 0u) << cookie;
+  EXPECT_NE(cookie.find("SameSite=Strict"), std::string::npos) << cookie;
+  EXPECT_NE(cookie.find("HttpOnly"), std::string::npos) << cookie;
+  EXPECT_EQ(srv.token().size(), 64u);
+  EXPECT_EQ(srv.token(), token) << "one token per server";
+  // Without it, or with a wrong one: 403 and nothing happens; /api/health stays open.
+  auto r = bare.Post("/api/session", "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << r->body;
+  EXPECT_NE(r->body.find("token"), std::string::npos) << r->body;
+  std::string wrong = token;
+  wrong[0] = wrong[0] == 'a' ? 'b' : 'a';
+  r = bare.Post("/api/session", {{"X-Uvbrush-Token", wrong}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403);
+  r = bare.Get("/api/geometry?session=x");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403);
+  r = bare.Get("/api/health");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  EXPECT_EQ(body_json(r)["sessions"], 0);
+  // The browser's way: the cookie (among others), and the header for scripts.
+  r = bare.Post("/api/session", {{"Cookie", "theme=dark; " + name + "=" + token}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  r = bare.Post("/api/session", {{"Cookie", "uvbrush_token_1=" + token}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 403) << "another port's cookie name";
+  r = bare.Post("/api/session", {{"X-Uvbrush-Token", token}}, "", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  // A rebound name gets no page and so no token.
+  r = bare.Get("/", {{"Host", "attacker.example"}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 421);
+  EXPECT_FALSE(r->has_header("X-Uvbrush-Token"));
+  EXPECT_FALSE(r->has_header("Set-Cookie"));
 }
 
 }  // namespace

@@ -48,7 +48,6 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
     o.solvers = {parse_assist_solver(a.solver)};
   }
   check_options(o);
-  fs::create_directories(a.out);
   const bool tty = ::isatty(2);
   auto say = [&](const std::string& s) {
     if (!a.json || tty)
@@ -59,12 +58,19 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
   io::LoadedMesh generated_mesh;
   if (generated) generated_mesh.mesh = *generated, generated_mesh.format = "generated";
   const Input input = generated ? prepare_input(std::move(generated_mesh)) : load_input(a.path);
+  {  // made only once the input is known to be good
+    std::error_code ec;
+    if (fs::exists(a.out, ec) && !fs::is_directory(a.out, ec)) throw IoError(a.out + ": --out exists and is not a folder");
+    fs::create_directories(a.out, ec);
+    if (ec) throw IoError(a.out + ": cannot create the output folder (" + ec.message() + ")");
+  }
   Project& project = *input.project;
   const TriMesh& mesh = project.mesh();
   const RegionSets sets = a.regions.resolve(project);
   o.on_progress = [&](const std::string& stage, double) { say(stage + " done"); };
   say("mesh " + name + ": " + std::to_string(mesh.n_vertices()) + " V, " + std::to_string(mesh.n_faces()) + " F");
   const PipelineResult r = run_pipeline(project, sets, o);
+  std::error_code ec_ignored;
   if (r.n_both > 0) std::cerr << "uvbrush: " << r.n_both << " face(s) are in both regions; they are fixed\n";
   const ParamResult& initial = *r.initial;
 
@@ -94,6 +100,9 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
   report["maps"] = maps;
   nlohmann::json remeshes = nlohmann::json::array();
   const int n_pics = *std::max_element(o.grids.begin(), o.grids.end());
+  // A run cut short leaves no report of an earlier run beside its own files: the old reports go
+  // first, and report.json, written last, says the folder's files are one complete run.
+  for (const char* old : {"/report.json", "/report.html"}) fs::remove(a.out + old, ec_ignored);
   io::write_obj(a.out + "/initial.obj", initial.mesh, &initial.uv);
   for (const auto& [slot, ar] : r.assisted)
     io::write_obj(a.out + "/assisted_" + std::string(to_string(slot)) + ".obj", initial.mesh, &ar->uv);
@@ -141,8 +150,8 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
   }
   const double total_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - t_start).count();
   report["time_s"] = total_s;
-  io::write_file_atomic(a.out + "/report.json", report.dump(2) + "\n");
   io::write_file_atomic(a.out + "/report.html", io::report_html(report, pictures));
+  io::write_file_atomic(a.out + "/report.json", report.dump(2) + "\n");  // last: the run is complete
 
   if (a.json) {
     print_json(report);

@@ -2,6 +2,7 @@
 
 #include <fcntl.h>
 #include <sys/random.h>
+#include <sys/stat.h>
 
 #include <cerrno>
 
@@ -39,18 +40,6 @@ std::string lower_ext(const std::string& path) {
   std::string ext = std::filesystem::path(path).extension().string();
   std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
   return ext.empty() ? ext : ext.substr(1);
-}
-
-std::string read_file(const std::string& path) {
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw IoError(path + ": file not found");
-  if (std::filesystem::is_directory(path, ec)) throw IoError(path + ": is a directory, not a mesh file");
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  if (in.bad()) throw IoError(path + ": read error");
-  return ss.str();
 }
 
 struct PosKey {
@@ -756,15 +745,49 @@ LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name) {
   return load_with_assimp(name, ext, bytes);
 }
 
+std::string read_input_file(const std::string& path) {
+  // stat() follows links: a loop is ELOOP, and a FIFO (blocks forever), a device (/dev/zero never
+  // ends) or a socket is refused before anything is read.
+  struct stat st{};
+  if (::stat(path.c_str(), &st) != 0) {
+    if (errno == ELOOP) throw IoError(path + ": symbolic link loop");
+    if (errno == ENOENT) {
+      struct stat lst{};
+      if (::lstat(path.c_str(), &lst) == 0) throw IoError(path + ": dangling symbolic link");
+      throw IoError(path + ": file not found");
+    }
+    throw IoError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  }
+  if (S_ISDIR(st.st_mode)) throw IoError(path + ": is a directory, not a file");
+  if (!S_ISREG(st.st_mode))
+    throw IoError(path + ": not a regular file (" + (S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISSOCK(st.st_mode) ? "a socket" : "a device") +
+                  "): uvbrush reads files");
+  const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
+  if (fd < 0) throw IoError(path + ": cannot open file (" + std::strerror(errno) + ")");
+  struct Closer {
+    int fd;
+    ~Closer() { ::close(fd); }
+  } closer{fd};
+  if (::fstat(fd, &st) != 0 || !S_ISREG(st.st_mode)) throw IoError(path + ": not a regular file: uvbrush reads files");
+  std::string out(static_cast<std::size_t>(st.st_size), '\0');
+  std::size_t got = 0;
+  while (got < out.size()) {  // at most the size the file had when opened (a growing file is cut there)
+    const ssize_t n = ::read(fd, out.data() + got, out.size() - got);
+    if (n < 0 && errno == EINTR) continue;
+    if (n < 0) throw IoError(path + ": read error (" + std::strerror(errno) + ")");
+    if (n == 0) break;
+    got += static_cast<std::size_t>(n);
+  }
+  out.resize(got);
+  return out;
+}
+
 LoadedMesh load_mesh(const std::string& path) {
   const std::string ext = lower_ext(path);
-  std::error_code ec;
-  if (!std::filesystem::exists(path, ec)) throw IoError(path + ": file not found");
-  if (std::filesystem::is_directory(path, ec)) throw IoError(path + ": is a directory, not a mesh file");
   static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
   if (std::find(std::begin(known), std::end(known), ext) == std::end(known))
     throw IoError(path + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl, .gltf or .glb)");
-  const std::string bytes = read_file(path);
+  const std::string bytes = read_input_file(path);
   if (bytes.empty()) throw IoError(path + ": file is empty");
   if (ext == "gltf") return load_with_assimp(path, ext, bytes);
   return load_mesh_bytes(bytes, path);
@@ -817,47 +840,68 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   const fs::file_status st = fs::status(target, ec);
   if (fs::exists(st) && !fs::is_regular_file(st)) throw IoError(path + ": not a regular file (refusing to replace it)");
   const fs::path dir = target.has_parent_path() ? target.parent_path() : fs::path(".");
-  // The temporary name is unpredictable and created exclusively, never through a planted link.
-  int fd = -1;
-  fs::path tmp;
-  for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
+  // A random name beside the target, never one a planted link could take over.
+  auto random_tmp_name = [&] {
     unsigned char r[8];
     if (::getrandom(r, sizeof r, 0) != static_cast<ssize_t>(sizeof r)) throw IoError(path + ": no random bytes for a temporary name");
     char hex[17];
     for (int i = 0; i < 8; ++i) std::snprintf(hex + 2 * i, 3, "%02x", r[i]);
-    tmp = dir / ("." + target.filename().string() + ".tmp." + hex);
-    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);  // umask applies
+    return dir / ("." + target.filename().string() + ".tmp." + hex);
+  };
+  // The content goes first into an unnamed file (O_TMPFILE): a SIGKILL or a crash while it is
+  // written leaves nothing behind. It gets a name only once complete and on disk, for the rename.
+  // Where the file system has no O_TMPFILE, a named file created exclusively (O_EXCL|O_NOFOLLOW).
+  fs::path tmp;
+  int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);  // umask applies
+  const bool unnamed = fd >= 0;
+  for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
+    tmp = random_tmp_name();
+    fd = ::open(tmp.c_str(), O_WRONLY | O_CREAT | O_EXCL | O_NOFOLLOW | O_CLOEXEC, 0666);
     if (fd < 0 && errno != EEXIST) throw IoError(path + ": cannot create " + tmp.string() + " (" + std::strerror(errno) + ")");
   }
   if (fd < 0) throw IoError(path + ": cannot create a temporary file beside it");
-  const std::string tmp_s = tmp.string();
-  if (tmp_s.size() < sizeof g_tmp_path) {
-    g_tmp_active = 0;
-    std::memcpy(g_tmp_path, tmp_s.c_str(), tmp_s.size() + 1);
-    g_tmp_active = 1;
-  }
   struct Clear {
     ~Clear() { g_tmp_active = 0; }
   } clear;
+  auto track = [&] {  // for the SIGINT/SIGTERM handler
+    const std::string tmp_s = tmp.string();
+    if (tmp_s.size() < sizeof g_tmp_path) {
+      g_tmp_active = 0;
+      std::memcpy(g_tmp_path, tmp_s.c_str(), tmp_s.size() + 1);
+      g_tmp_active = 1;
+    }
+  };
+  if (!unnamed) track();
+  auto fail = [&](const std::string& why) {
+    ::close(fd);
+    if (!tmp.empty()) fs::remove(tmp, ec);
+    throw IoError(path + ": " + why);
+  };
   const char* p = content.data();
   std::size_t left = content.size();
   while (left > 0) {
     const ssize_t n = ::write(fd, p, left);
     if (n < 0 && errno == EINTR) continue;
-    if (n <= 0) {
-      ::close(fd);
-      fs::remove(tmp, ec);
-      throw IoError(path + ": write failed (disk full?)");
-    }
+    if (n <= 0) fail("write failed (disk full?)");
     p += n;
     left -= static_cast<std::size_t>(n);
   }
   // On disk before the rename, so that a crash of the machine cannot leave an empty file behind a
   // complete name (a batch's finished-marker lists files written this way).
-  if (::fdatasync(fd) != 0 && errno != EINVAL && errno != EROFS) {
-    ::close(fd);
-    fs::remove(tmp, ec);
-    throw IoError(path + ": write failed (" + std::strerror(errno) + ")");
+  if (::fdatasync(fd) != 0 && errno != EINVAL && errno != EROFS) fail(std::string("write failed (") + std::strerror(errno) + ")");
+  if (unnamed) {
+    const std::string self = "/proc/self/fd/" + std::to_string(fd);
+    for (int attempt = 0; attempt < 16; ++attempt) {
+      tmp = random_tmp_name();
+      if (::linkat(AT_FDCWD, self.c_str(), AT_FDCWD, tmp.c_str(), AT_SYMLINK_FOLLOW) == 0) break;
+      if (errno != EEXIST) {
+        tmp.clear();
+        fail(std::string("cannot name the temporary file (") + std::strerror(errno) + ")");
+      }
+      tmp.clear();
+    }
+    if (tmp.empty()) fail("cannot name the temporary file beside it");
+    track();
   }
   if (::close(fd) != 0) {
     fs::remove(tmp, ec);

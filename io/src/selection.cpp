@@ -9,17 +9,12 @@
 
 #include "uvbrush/errors.h"
 #include "uvbrush/io/json.h"
+#include "uvbrush/io/mesh_io.h"
 
 namespace uvbrush::io {
 namespace {
 
-std::string slurp(const std::string& path) {
-  std::ifstream in(path, std::ios::binary);
-  if (!in) throw IoError(path + ": cannot open file");
-  std::ostringstream ss;
-  ss << in.rdbuf();
-  return ss.str();
-}
+std::string slurp(const std::string& path) { return read_input_file(path); }
 
 std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std::string& name) {
   if (!j.is_array()) throw IoError(name + ": \"" + key + "\" must be an array of face ids");
@@ -28,6 +23,8 @@ std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std:
   for (size_t i = 0; i < j.size(); ++i) {
     const auto& x = j[i];
     if (!x.is_number_integer()) throw IoError(name + ": \"" + key + "\"[" + std::to_string(i) + "] is not an integer face id");
+    if (x.is_number_unsigned() && x.get<unsigned long long>() > 2147483647ULL)  // 2^64 - 1 is not "-1"
+      throw InvalidInput("selection: " + key + " face id " + std::to_string(x.get<unsigned long long>()) + " out of range");
     const auto v = x.get<long long>();
     if (v < 0 || v > 2147483647LL)
       throw InvalidInput("selection: " + key + " face id " + std::to_string(v) + " out of range");

@@ -1,6 +1,8 @@
 #include "uvbrush/server/http.h"
 
 #include <httplib.h>
+#include <arpa/inet.h>
+#include <netinet/in.h>
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -22,8 +24,28 @@
 namespace uvbrush::server {
 
 bool is_loopback(const std::string& host) {
-  return host == "localhost" || host == "::1" || host.rfind("127.", 0) == 0;
+  // The parsed address, not its spelling ("127.evil.example" is a host name, not 127/8).
+  if (host == "localhost") return true;
+  in_addr v4{};
+  if (::inet_pton(AF_INET, host.c_str(), &v4) == 1) return (ntohl(v4.s_addr) >> 24) == 127;
+  in6_addr v6{};
+  if (::inet_pton(AF_INET6, host.c_str(), &v6) == 1)
+    return IN6_IS_ADDR_LOOPBACK(&v6) || (IN6_IS_ADDR_V4MAPPED(&v6) && v6.s6_addr[12] == 127);
+  return false;
 }
+
+namespace {
+
+// A download's file name as the Content-Disposition header carries it: the upload's ?name= is
+// the user's, so only [A-Za-z0-9._-] survive (no quote, semicolon or filename*= can be injected).
+std::string safe_filename(const std::string& name) {
+  std::string out;
+  for (unsigned char c : name) out += std::isalnum(c) || c == '.' || c == '_' || c == '-' ? static_cast<char>(c) : '_';
+  if (out.empty() || out[0] == '.') out.insert(0, "mesh");
+  return out;
+}
+
+}  // namespace
 
 namespace {
 
@@ -162,6 +184,8 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     std::string te = req.get_header_value("Transfer-Encoding");
     std::transform(te.begin(), te.end(), te.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (te.find("chunked") != std::string::npos) return refuse(411, "chunked bodies are not accepted: send a Content-Length");
+    if (req.get_header_value("Content-Type").rfind("multipart/", 0) == 0)
+      return refuse(415, "multipart bodies are not accepted: send the file's bytes as the body (application/octet-stream)");
     if (req.has_header("Content-Length")) {
       const std::string len = req.get_header_value("Content-Length");
       char* end = nullptr;
@@ -192,7 +216,7 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     a.body = req.body;
     const ApiResponse r = api.handle(a);
     res.status = r.status;
-    if (!r.filename.empty()) res.set_header("Content-Disposition", "attachment; filename=\"" + r.filename + "\"");
+    if (!r.filename.empty()) res.set_header("Content-Disposition", "attachment; filename=\"" + safe_filename(r.filename) + "\"");
     res.set_header("Cache-Control", "no-store");
     res.set_content(r.body, r.content_type.c_str());
   };
@@ -224,9 +248,11 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     res.set_content(it->second.body, it->second.content_type.c_str());
   });
   // httplib's own 4xx/5xx (payload too large, bad request line) as JSON the UI can show.
-  svr.set_error_handler(httplib::Server::HandlerWithResponse([](const httplib::Request&, httplib::Response& res) {
+  svr.set_error_handler(httplib::Server::HandlerWithResponse([max_body](const httplib::Request& req, httplib::Response& res) {
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
-    const std::string msg = res.status == 413   ? "request too large (form-encoded bodies stop at 8 KiB: send application/json or application/octet-stream)"
+    const bool form = req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0;
+    const std::string msg = res.status == 413   ? form ? "request too large (form-encoded bodies stop at 8 KiB: send application/json or application/octet-stream)"
+                                                       : "request too large (at most " + std::to_string(max_body) + " bytes)"
                             : res.status == 404 ? "not found"
                             : res.status == 400 ? "malformed HTTP request (a POST needs a Content-Length)"
                                                 : "HTTP error " + std::to_string(res.status);

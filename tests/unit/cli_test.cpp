@@ -12,6 +12,7 @@ namespace uvbrush {
 namespace {
 
 using ::testing::HasSubstr;
+using ::testing::Not;
 
 std::string cli() { return test::cli_path(); }
 
@@ -137,6 +138,38 @@ TEST(Cli, InterruptedRunLeavesNoPartialFile) {
       EXPECT_NO_THROW(io::load_mesh(e.path().string())) << name;
     }
   }
+}
+
+
+TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
+  // Issue 19 item 10.
+  const std::string dir = test::temp_dir("cli10");
+  ASSERT_EQ(test::run(cli() + " generate cube --n 3 -o " + dir + "/c.obj 2>/dev/null"), 0);
+  std::ofstream(dir + "/file") << "mine";
+  std::string err;
+  // `run --out FILE`: exit 4 naming it (was exit 5 from a filesystem exception).
+  EXPECT_EQ(test::run(cli() + " run " + dir + "/c.obj --out " + dir + "/file 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("--out exists and is not a folder"));
+  // A bad input creates no --out folder.
+  EXPECT_EQ(test::run(cli() + " run " + dir + "/absent.obj --out " + dir + "/made 2>&1 >/dev/null", &err), 4);
+  EXPECT_FALSE(std::filesystem::exists(dir + "/made"));
+  // Coordinates of 1e+150 are not "zero-area faces".
+  const TriMesh cube = io::load_mesh(dir + "/c.obj").mesh;
+  for (double scale : {1e150, 1e-150}) {
+    TriMesh m = cube;
+    m.V *= scale;
+    io::write_obj(dir + "/s.obj", m);
+    EXPECT_EQ(test::run(cli() + " param " + dir + "/s.obj -o " + dir + "/o.obj 2>&1 >/dev/null", &err), 3);
+    EXPECT_THAT(err, HasSubstr("units across"));
+    EXPECT_THAT(err, Not(HasSubstr("zero-area")));
+  }
+  // A face id of 2^64 - 1 is reported as itself, not as -1.
+  std::ofstream(dir + "/sel.json") << R"({"adjust": [18446744073709551615]})";
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --selection " + dir + "/sel.json -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("18446744073709551615"));
+  // --host is parsed as an address: "127.evil.example" is a name, not loopback.
+  EXPECT_EQ(test::run(cli() + " serve --host 127.evil.example --port 0 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("needs --allow-remote"));
 }
 
 }  // namespace

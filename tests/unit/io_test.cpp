@@ -2,6 +2,9 @@
 #include <gtest/gtest.h>
 
 #include <sys/stat.h>
+#include <sys/wait.h>
+#include <csignal>
+#include <chrono>
 #include <unistd.h>
 
 #include <filesystem>
@@ -373,6 +376,65 @@ TEST(Io, ObjBomCommentsContinuationsAndUnknownStatements) {
               testing::ThrowsMessage<IoError>(testing::HasSubstr("deeper than 64")));
   EXPECT_THAT([&] { io::parse_obj(tri + std::string("f\0 1 2 3\n", 9), "nul.obj"); },
               testing::ThrowsMessage<IoError>(testing::HasSubstr("nul.obj:4: unknown statement")));
+}
+
+
+TEST(Io, InputsThatAreNotRegularFilesAreRefusedByName) {
+  // Issue 19 item 10: a FIFO blocked forever, /dev/zero was read until memory ran out, a link loop
+  // said "file not found".
+  namespace fs = std::filesystem;
+  const std::string dir = test::temp_dir("inputs");
+  const std::string fifo = dir + "/pipe.obj";
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  auto refused = [](const std::string& path, const std::string& why) {
+    EXPECT_THAT([&] { io::load_mesh(path); }, testing::ThrowsMessage<IoError>(testing::HasSubstr(why))) << path;
+  };
+  refused(fifo, "not a regular file (a FIFO)");
+  EXPECT_THAT([&] { io::read_input_file("/dev/zero"); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("a device")));
+  fs::create_symlink(dir + "/b.obj", dir + "/a.obj");
+  fs::create_symlink(dir + "/a.obj", dir + "/b.obj");
+  refused(dir + "/a.obj", "symbolic link loop");
+  fs::create_symlink(dir + "/nowhere.obj", dir + "/dangling.obj");
+  refused(dir + "/dangling.obj", "dangling symbolic link");
+  refused(dir + "/absent.obj", "file not found");
+  EXPECT_THAT([&] { io::read_input_file(dir); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("is a directory")));
+  EXPECT_THAT([&] { io::read_selection(fifo + ".json"); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("file not found")));
+  ASSERT_EQ(::mkfifo((dir + "/sel.json").c_str(), 0600), 0);
+  EXPECT_THAT([&] { io::read_selection(dir + "/sel.json"); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("a FIFO")));
+}
+
+TEST(Io, AWriteKilledMidwayLeavesNoTemporaryFile) {
+  // Issue 19 item 10: SIGKILL left `.NAME.tmp.*` behind. The content now goes to an unnamed
+  // O_TMPFILE file that gets a name only when complete.
+  namespace fs = std::filesystem;
+  const std::string dir = test::temp_dir("killed");
+  const std::string out = dir + "/big.bin";
+  bool caught_midway = false;
+  for (std::size_t mb = 64; mb <= 512 && !caught_midway; mb *= 2) {
+    const pid_t child = ::fork();
+    ASSERT_GE(child, 0);
+    if (child == 0) {
+      const std::string content(mb << 20, 'x');
+      io::write_file_atomic(out, content);
+      ::_exit(0);
+    }
+    // Kill it while its unnamed file is open (/proc/PID/fd shows "DIR/#N (deleted)").
+    const auto t0 = std::chrono::steady_clock::now();
+    while (!caught_midway && std::chrono::steady_clock::now() - t0 < std::chrono::seconds(20)) {
+      std::error_code ec;
+      for (const auto& e : fs::directory_iterator("/proc/" + std::to_string(child) + "/fd", ec)) {
+        const std::string to = fs::read_symlink(e.path(), ec).string();
+        if (to.rfind(dir + "/#", 0) == 0) caught_midway = true;
+      }
+      if (ec) break;  // the child is gone
+    }
+    ::kill(child, SIGKILL);
+    int status = 0;
+    ::waitpid(child, &status, 0);
+    fs::remove(out);
+  }
+  ASSERT_TRUE(caught_midway) << "the writer never had its temporary file open";
+  EXPECT_TRUE(fs::is_empty(dir)) << "a killed write left a file behind";
 }
 
 }  // namespace

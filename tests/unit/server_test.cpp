@@ -528,4 +528,51 @@ TEST(Server, EveryApiCallNeedsThePagesToken) {
   EXPECT_FALSE(r->has_header("Set-Cookie"));
 }
 
+
+TEST(Server, UploadNamesMultipartAnd413SayWhatHappened) {
+  // Issue 19 item 10: ?name= reached the download's file name, a multipart upload said "file is
+  // empty", the 413 for a binary upload spoke of form-encoded bodies; --host was a string test.
+  EXPECT_TRUE(uvbrush::server::is_loopback("127.0.0.1"));
+  EXPECT_TRUE(uvbrush::server::is_loopback("127.255.0.9"));
+  EXPECT_TRUE(uvbrush::server::is_loopback("::1"));
+  EXPECT_TRUE(uvbrush::server::is_loopback("::ffff:127.0.0.1"));
+  EXPECT_TRUE(uvbrush::server::is_loopback("localhost"));
+  EXPECT_FALSE(uvbrush::server::is_loopback("127.evil.example"));
+  EXPECT_FALSE(uvbrush::server::is_loopback("127.0.0.1.nip.io"));
+  EXPECT_FALSE(uvbrush::server::is_loopback("0.0.0.0"));
+  EXPECT_FALSE(uvbrush::server::is_loopback("::"));
+
+  uvbrush::server::ApiOptions o;
+  o.max_upload_bytes = 4096;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  const std::string evil = "x.obj\"; filename*=UTF-8''evil.html; a=\".obj";
+  auto r = c.Post(("/api/load" + q + "&name=" + httplib::detail::encode_query_param(evil)).c_str(), cube_obj(2), kBin);
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  ASSERT_EQ(c.Post(("/api/jobs/param" + q).c_str(), "{}", kJson)->status, 202);
+  ASSERT_EQ(wait_job(c, s)["state"], "done");
+  r = c.Get(("/api/export" + q + "&what=obj").c_str());
+  ASSERT_TRUE(r);
+  ASSERT_EQ(r->status, 200) << r->body;
+  const std::string cd = r->get_header_value("Content-Disposition");
+  EXPECT_EQ(std::count(cd.begin(), cd.end(), '"'), 2) << cd;
+  EXPECT_EQ(cd.find(';', cd.find('"')), std::string::npos) << cd;
+  EXPECT_EQ(cd.find("filename*"), std::string::npos) << cd;
+  // multipart: 415 with what to send instead, not "file is empty"
+  httplib::MultipartFormDataItems items{{"file", cube_obj(2), "c.obj", "application/octet-stream"}};
+  r = c.Post(("/api/load" + q + "&name=c.obj").c_str(), items);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 415) << r->body;
+  EXPECT_NE(r->body.find("multipart"), std::string::npos) << r->body;
+  // an oversized binary upload: the limit in bytes, no word of form encoding
+  r = c.Post(("/api/load" + q + "&name=c.obj").c_str(), std::string(64 << 10, 'v'), kBin);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_EQ(r->body.find("form"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("bytes"), std::string::npos) << r->body;
+}
+
 }  // namespace

@@ -1,5 +1,7 @@
 #include "uvbrush/mesh/validate.h"
 
+#include <sstream>
+
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
@@ -130,7 +132,21 @@ MeshReport validate(const TriMesh& mesh) {
     return r;
   }
 
-  const Eigen::VectorXd A = face_areas(m);
+  // Areas of the mesh scaled to a unit box: the test is scale-free, and coordinates of 1e+150 or
+  // 1e-150 (whose squares overflow or underflow) are not taken for zero-area faces.
+  TriMesh unit = m;
+  {
+    const Eigen::RowVector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
+    const double extent = (hi - lo).cwiseAbs().maxCoeff();
+    if (extent > 0 && std::isfinite(extent)) unit.V = (m.V.rowwise() - lo) / extent;
+    if (extent > 0 && !(extent >= kMinExtent && extent <= kMaxExtent)) {
+      std::ostringstream msg;
+      msg << "the mesh is " << extent << " units across, outside [" << kMinExtent << ", " << kMaxExtent
+          << "] where double precision holds its squared lengths: scale it";
+      add(ProblemKind::Scale, true, 1, msg.str());
+    }
+  }
+  const Eigen::VectorXd A = face_areas(unit);
   const double mean_area = A.mean();
   int n_zero = 0, first_zero = -1;
   for (int f = 0; f < m.n_faces(); ++f)

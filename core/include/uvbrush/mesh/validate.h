@@ -11,10 +11,16 @@ namespace uvbrush {
 /// The largest mesh (faces) the server and `uvbrush batch` take by default.
 inline constexpr int kDefaultMaxFaces = 4'000'000;
 
+/// The sizes (largest bounding-box side) the pipeline computes in double precision: squared
+/// lengths of coordinates beyond them overflow or underflow. Measured: fandisk maps identically
+/// scaled from 1e-60 to 1e+60 and fails at 1e+-100.
+inline constexpr double kMinExtent = 1e-50, kMaxExtent = 1e50;
+
 /// Classes of mesh problems that validate() recognises.
 enum class ProblemKind {
   Empty,                ///< no faces
   NonFinite,            ///< NaN or Inf coordinate
+  Scale,                ///< the bounding box is beyond [kMinExtent, kMaxExtent] (refused)
   IndexOutOfRange,      ///< face index outside [0, #V)
   RepeatedVertex,       ///< a face uses one vertex twice (repaired: face dropped)
   ZeroArea,             ///< A3 <= 1e-14 * mean A3 (refused)

@@ -44,6 +44,11 @@ LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, c
 /// Shortest round-trip decimal form of a double (std::to_chars).
 std::string format_double(double x);
 
+/// The bytes of a user's input file. Throws IoError, naming the problem, for a missing file, a
+/// dangling link, a link loop, a directory, and anything that is not a regular file (a FIFO would
+/// block forever, /dev/zero never ends).
+std::string read_input_file(const std::string& path);
+
 /// Writes `content` to `path` through a temporary file in the same folder and a rename, so the
 /// destination is never half-written. Throws IoError.
 void write_file_atomic(const std::string& path, const std::string& content);

@@ -1,7 +1,7 @@
 # uvbrush-bench: a table-printing benchmark (not a test). CGAL is linked here only, for the
 # side-by-side comparison of parameterizers on the same square border.
 find_package(CGAL QUIET)
-add_executable(uvbrush-bench bench_main.cpp param_bench.cpp assist_bench.cpp scale_bench.cpp)
+add_executable(uvbrush-bench bench_main.cpp param_bench.cpp assist_bench.cpp scale_bench.cpp io_bench.cpp)
 target_link_libraries(uvbrush-bench PRIVATE uvbrush_io)
 target_compile_definitions(uvbrush-bench PRIVATE UVBRUSH_MESH_DIR="${UVBRUSH_MESH_DIR}")
 if(CGAL_FOUND)

@@ -18,4 +18,9 @@ int assist_bench(const std::vector<std::string>& meshes, int repeats);
 /// `uvbrush-bench scale [--sizes 10k,100k,1M] [--family torus|armadillo]`: the pipeline stage by stage.
 int scale_bench(const std::vector<std::string>& args);
 
+/// `uvbrush-bench io [--faces N]`: each mesh reader's peak memory per input face (default 1M faces).
+int io_bench(const std::vector<std::string>& args);
+/// The child of io_bench: reads one file, prints "peak-KB seconds faces".
+int io_read(const std::string& file);
+
 }  // namespace uvbrush::bench

@@ -1,6 +1,7 @@
 // uvbrush-bench: prints tables of timings and quality. Usage:
 //   uvbrush-bench param [--repeats N] [mesh files...]   (default: camelhead, face, lilium)
 //   uvbrush-bench assist [--repeats N] [mesh files...]  (default: fandisk)
+//   uvbrush-bench io [--faces N]                        (readers' peak memory per face)
 #include <algorithm>
 #include <cstring>
 #include <filesystem>
@@ -13,11 +14,20 @@
 #include "uvbrush/process_tuning.h"
 
 int main(int argc, char** argv) {
+  if (argc == 3 && std::strcmp(argv[1], "io-read") == 0) {  // before any process tuning
+    try {
+      return uvbrush::bench::io_read(argv[2]);
+    } catch (const std::exception& e) {
+      std::cerr << "uvbrush-bench: " << e.what() << "\n";
+      return 1;
+    }
+  }
   uvbrush::reexec_with_transparent_huge_pages(argv);
   uvbrush::tune_allocator_for_factorizations();
-  if (argc >= 2 && std::strcmp(argv[1], "scale") == 0) {
+  if (argc >= 2 && (std::strcmp(argv[1], "scale") == 0 || std::strcmp(argv[1], "io") == 0)) {
     try {
-      return uvbrush::bench::scale_bench(std::vector<std::string>(argv + 2, argv + argc));
+      const std::vector<std::string> rest(argv + 2, argv + argc);
+      return std::strcmp(argv[1], "io") == 0 ? uvbrush::bench::io_bench(rest) : uvbrush::bench::scale_bench(rest);
     } catch (const std::exception& e) {
       std::cerr << "uvbrush-bench: " << e.what() << "\n";
       return 1;
@@ -26,7 +36,7 @@ int main(int argc, char** argv) {
   const bool param = argc >= 2 && std::strcmp(argv[1], "param") == 0;
   const bool assist = argc >= 2 && std::strcmp(argv[1], "assist") == 0;
   if (!param && !assist) {
-    std::cerr << "usage: uvbrush-bench param|assist [--repeats N] [MESH...] | scale [--sizes 10k,100k,1M]\n";
+    std::cerr << "usage: uvbrush-bench param|assist [--repeats N] [MESH...] | scale [--sizes 10k,100k,1M] | io [--faces N]\n";
     return 2;
   }
   int repeats = 3;

@@ -14,6 +14,7 @@ void add_serve(CLI::App& app, Action& action) {
   struct Args {
     std::string mesh, host = "127.0.0.1", web_dir;
     int port = 8080, threads = 64, max_sessions = 64, max_jobs = 2, max_faces = kDefaultMaxFaces;
+    double memory_budget_mb = 0;
     double max_upload_mb = 512, job_time_limit = 900;
     bool open = false, allow_remote = false;
   };
@@ -27,6 +28,9 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_option("--max-upload-mb", a->max_upload_mb, "largest mesh upload")->check(CLI::Range(0.001, 16384.0));
   cmd->add_option("--max-faces", a->max_faces, "largest mesh (faces) a tab may load")->check(CLI::Range(1, 100'000'000));
   cmd->add_option("--max-sessions", a->max_sessions, "browser tabs kept at once")->check(CLI::Range(1, 100000));
+  cmd->add_option("--memory-budget-mb", a->memory_budget_mb,
+                  "estimated peak memory of all requests, tabs and jobs at once (beyond it: 429 or 413); 0 = half the RAM")
+      ->check(CLI::Range(0.0, 1e9));
   cmd->add_option("--max-jobs", a->max_jobs, "jobs running at once (more get 429)")->check(CLI::Range(1, 256));
   cmd->add_option("--job-time-limit", a->job_time_limit, "seconds after which a job is cancelled")->check(CLI::Range(0.1, 1e6));
   cmd->add_option("--threads", a->threads, "HTTP request threads")->check(CLI::Range(2, 1024));
@@ -53,6 +57,7 @@ void add_serve(CLI::App& app, Action& action) {
       o.max_upload_bytes = static_cast<std::size_t>(a->max_upload_mb * 1024 * 1024);
       o.max_faces = a->max_faces;
       o.max_sessions = a->max_sessions;
+      o.memory_budget_bytes = static_cast<std::size_t>(a->memory_budget_mb * 1048576.0);
       o.max_jobs = a->max_jobs;
       o.job_time_limit_s = a->job_time_limit;
       server::serve(h, o, [&](int port) {

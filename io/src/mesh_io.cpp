@@ -310,69 +310,72 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
   return out;
 }
 
+namespace {
+
+// A cursor over an OFF text yielding whitespace-separated tokens as views, skipping # comments,
+// and the line of each: the reader's memory is the mesh it builds, not a copy of the file as
+// tokens (a vector of strings was ~10x the file).
+struct OffLexer {
+  std::string_view text;
+  size_t pos = 0, line = 1, token_line = 1;
+  static bool space(char c) { return c == ' ' || c == '\t' || c == '\r' || c == '\n'; }
+  bool next(std::string_view& tok) {
+    while (pos < text.size()) {
+      const char c = text[pos];
+      if (c == '\n') ++line, ++pos;
+      else if (space(c)) ++pos;
+      else if (c == '#') { while (pos < text.size() && text[pos] != '\n') ++pos; }
+      else break;
+    }
+    if (pos >= text.size()) return false;
+    const size_t b = pos;
+    while (pos < text.size() && !space(text[pos]) && text[pos] != '#') ++pos;
+    tok = text.substr(b, pos - b);
+    token_line = line;
+    return true;
+  }
+  // The rest of line `l` when the cursor is still on it (optional colours after a vertex or face).
+  void skip_rest_of(size_t l) {
+    if (line == l)
+      while (pos < text.size() && text[pos] != '\n') ++pos;
+  }
+};
+
+}  // namespace
+
 LoadedMesh parse_off(const std::string& text, const std::string& name) {
   LoadedMesh out;
   out.format = "off";
-  // Tokenise, dropping comments.
-  std::vector<std::string> tok;
-  std::vector<size_t> tok_line;
-  {
-    size_t line = 1;
-    std::string cur;
-    bool comment = false;
-    for (char c : text) {
-      if (c == '\n') {
-        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
-        comment = false;
-        ++line;
-      } else if (comment) {
-      } else if (c == '#') {
-        comment = true;
-        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
-      } else if (c == ' ' || c == '\t' || c == '\r') {
-        if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line), cur.clear();
-      } else {
-        cur += c;
-      }
-    }
-    if (!cur.empty()) tok.push_back(cur), tok_line.push_back(line);
-  }
-  size_t t = 0;
-  auto err = [&](const std::string& what) {
-    const size_t line = t < tok_line.size() ? tok_line[t] : (tok_line.empty() ? 1 : tok_line.back());
-    return IoError(name + ":" + std::to_string(line) + ": " + what);
-  };
-  if (tok.empty()) throw IoError(name + ": file is empty");
-  const std::string head = tok[0];
+  OffLexer lex{text};
+  std::string_view tok;
+  auto err = [&](const std::string& what) { return IoError(name + ":" + std::to_string(lex.token_line) + ": " + what); };
+  if (!lex.next(tok)) throw IoError(name + ": file is empty");
+  const std::string head(tok);
   if (head.size() < 3 || head.compare(head.size() - 3, 3, "OFF") != 0) throw err("missing OFF header");
   if (head != "OFF" && head != "COFF" && head != "NOFF" && head != "CNOFF")
     throw err("unsupported OFF variant '" + head + "'");
-  ++t;
   auto next_long = [&](const char* what) {
-    if (t >= tok.size()) throw err(std::string("file ends early, expected ") + what);
+    if (!lex.next(tok)) throw err(std::string("file ends early, expected ") + what);
     long x = 0;
-    const std::string& s = tok[t];
-    auto [r, ec] = std::from_chars(s.data(), s.data() + s.size(), x);
-    if (ec != std::errc() || r != s.data() + s.size()) throw err(std::string("expected ") + what + ", got '" + s + "'");
-    ++t;
+    auto [r, ec] = std::from_chars(tok.data(), tok.data() + tok.size(), x);
+    if (ec != std::errc() || r != tok.data() + tok.size()) throw err(std::string("expected ") + what + ", got '" + std::string(tok) + "'");
     return x;
   };
   auto next_double = [&](const char* what) {
-    if (t >= tok.size()) throw err(std::string("file ends early, expected ") + what);
-    const std::string& s = tok[t];
-    const char* p = s.data();
+    if (!lex.next(tok)) throw err(std::string("file ends early, expected ") + what);
+    const char* p = tok.data();
     double x;
-    if (!parse_number(p, s.data() + s.size(), &x) || p != s.data() + s.size())
-      throw err(std::string("expected ") + what + ", got '" + s + "'");
-    ++t;
+    if (!parse_number(p, tok.data() + tok.size(), &x) || p != tok.data() + tok.size())
+      throw err(std::string("expected ") + what + ", got '" + std::string(tok) + "'");
     return x;
   };
   const long nv = next_long("vertex count"), nf = next_long("face count");
   next_long("edge count");
   if (nv < 0 || nf < 0) throw err("negative counts");
-  // Each vertex needs at least 3 tokens and each face 4: counts beyond that are a truncated
-  // or corrupt file, refused before allocating anything.
-  if (static_cast<size_t>(nv) * 3 + static_cast<size_t>(nf) * 4 > tok.size())
+  // Each vertex needs at least 3 tokens and each face 4, each token a byte and a separator:
+  // counts beyond the bytes left are a truncated or corrupt file, refused before allocating.
+  const double tokens = 3.0 * static_cast<double>(nv) + 4.0 * static_cast<double>(nf);
+  if (2 * tokens - 1 > static_cast<double>(text.size() - lex.pos))
     throw err("header promises " + std::to_string(nv) + " vertices and " + std::to_string(nf) +
               " faces but the file is too short (truncated?)");
   const bool color = head.find('C') != std::string::npos, normal = head.find('N') != std::string::npos;
@@ -381,18 +384,14 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
   for (long v = 0; v < nv; ++v) {
     for (int k = 0; k < 3; ++k) pos.push_back(next_double("vertex coordinate"));
     if (normal) for (int k = 0; k < 3; ++k) next_double("normal");
-    if (color) {
-      // colours may be 3 or 4 values; skip until the next line start (token on a new line)
-      const size_t line = tok_line[t - 1];
-      while (t < tok.size() && tok_line[t] == line) ++t;
-    }
+    if (color) lex.skip_rest_of(lex.token_line);  // colours may be 3 or 4 values
   }
   std::vector<int> tri;
   tri.reserve(static_cast<size_t>(nf) * 3);
   std::vector<int> fv;
   for (long f = 0; f < nf; ++f) {
     const long n = next_long("face size");
-    const size_t line = tok_line[t - 1];
+    const size_t line = lex.token_line;
     if (n < 3) throw err("face " + std::to_string(f) + " with " + std::to_string(n) + " vertices (need at least 3)");
     if (n > 1000000) throw err("face " + std::to_string(f) + " claims " + std::to_string(n) + " vertices");
     fv.clear();
@@ -402,7 +401,7 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
                                       " out of range [0, " + std::to_string(nv) + ")");
       fv.push_back(static_cast<int>(i));
     }
-    while (t < tok.size() && tok_line[t] == line) ++t;  // optional face colour
+    lex.skip_rest_of(line);  // optional face colour
     if (n > 3) ++out.polygons_split;
     for (size_t k = 1; k + 1 < fv.size(); ++k) tri.insert(tri.end(), {fv[0], fv[k], fv[k + 1]});
   }
@@ -743,6 +742,46 @@ LoadedMesh load_mesh_bytes(const std::string& bytes, const std::string& name) {
   if (ext == "off") return parse_off(bytes, name);
   if (ext == "ply") return parse_ply(bytes, name);
   return load_with_assimp(name, ext, bytes);
+}
+
+long announced_faces(const std::string& bytes, const std::string& name) {
+  const std::string ext = lower_ext(name);
+  if (ext == "obj") {
+    long n = 0;
+    const char* p = bytes.data();
+    const char* end = p + bytes.size();
+    for (const char* line = p; line < end;) {
+      while (line < end && (*line == ' ' || *line == '\t')) ++line;
+      if (line + 1 < end && line[0] == 'f' && (line[1] == ' ' || line[1] == '\t')) ++n;
+      const void* nl = std::memchr(line, '\n', static_cast<size_t>(end - line));
+      line = nl ? static_cast<const char*>(nl) + 1 : end;
+    }
+    return n;
+  }
+  if (ext == "off") {
+    OffLexer lex{bytes};
+    std::string_view tok;
+    long nv = 0, nf = -1;
+    if (!lex.next(tok) || !lex.next(tok) || std::from_chars(tok.data(), tok.data() + tok.size(), nv).ec != std::errc()) return -1;
+    if (!lex.next(tok) || std::from_chars(tok.data(), tok.data() + tok.size(), nf).ec != std::errc()) return -1;
+    return nf;
+  }
+  if (ext == "ply") {
+    const size_t end = bytes.find("end_header");
+    if (end == std::string::npos) return -1;
+    const size_t at = bytes.rfind("element face ", end);
+    if (at == std::string::npos) return -1;
+    long nf = -1;
+    const char* b = bytes.data() + at + 13;
+    std::from_chars(b, bytes.data() + end, nf);
+    return nf;
+  }
+  if (ext == "stl" && bytes.size() >= 84 && bytes.compare(0, 5, "solid") != 0) {
+    std::uint32_t n = 0;
+    std::memcpy(&n, bytes.data() + 80, 4);
+    return static_cast<long>(n);
+  }
+  return -1;
 }
 
 std::string read_input_file(const std::string& path) {

@@ -27,11 +27,23 @@ Api::Impl::Impl(ApiOptions o) : options(std::move(o)) {
   }
 }
 
+MemoryBudget::Hold Api::Impl::reserve(std::size_t bytes, const std::string& what) {
+  int status = 0;
+  std::string why;
+  MemoryBudget::Hold h = budget.try_reserve(bytes, what, &status, &why);
+  if (!h.bytes() && bytes) throw HttpError(status, why);
+  return h;
+}
+
 std::shared_ptr<Api::Session> Api::Impl::create_session() {
   // The new tab's project is made outside the lock: copying a large mesh must not stall others.
   auto s = std::make_shared<Session>();
   s->id = random_id();
-  if (initial_model) s->reset_model(initial_model, initial_project->unmapped_copy());
+  if (initial_model) {
+    MemoryBudget::Hold h = reserve(static_cast<std::size_t>(initial_model->mesh.n_faces()) * kSessionBytesPerFace, "a tab with the startup mesh");
+    s->reset_model(initial_model, initial_project->unmapped_copy());
+    s->resident = std::move(h);
+  }
   std::lock_guard lock(mutex);
   const auto now = Clock::now();
   for (auto it = sessions.begin(); it != sessions.end();) {
@@ -100,9 +112,13 @@ int Api::sessions() const {
 }
 
 int Api::running_jobs() const { return impl_->running.load(); }
+MemoryBudget& Api::memory() { return impl_->budget; }
 
 ApiResponse Api::handle(const ApiRequest& req) {
   try {
+    // A JSON body's parse is reserved before it happens (64 MB of "[{},{}...]" would be ~2 GB).
+    MemoryBudget::Hold parse;
+    if (!req.body.empty() && req.path != "/api/load") parse = impl_->reserve(json_peak_bytes(req.body), "parsing this JSON body");
     return impl_->route(req);
   } catch (const HttpError& e) {
     return error_response(e.status, e.what());

@@ -21,6 +21,7 @@ namespace uvbrush::server {
 
 struct Api::Impl {
   ApiOptions options;
+  MemoryBudget budget{options.memory_budget_bytes};
   mutable std::mutex mutex;  // guards sessions
   std::map<std::string, std::shared_ptr<Session>> sessions;
   std::shared_ptr<const detail::Model> initial_model;
@@ -41,9 +42,13 @@ struct Api::Impl {
   // ---- jobs (jobs.cpp) ----
   /// Starts `work` on its own thread as the session's job. `work` gets a progress function
   /// (stage, fraction) that throws JobCancelled once the job is cancelled or over its time limit.
+  /// `hold` is the job's memory reservation, released when it ends (work may take from it what
+  /// its result keeps resident).
   detail::json start_job(
-      const std::shared_ptr<Session>& s, const std::string& kind,
-      std::function<detail::json(const std::function<void(const std::string&, double)>&)> work);
+      const std::shared_ptr<Session>& s, const std::string& kind, MemoryBudget::Hold hold,
+      std::function<detail::json(const std::function<void(const std::string&, double)>&, MemoryBudget::Hold&)> work);
+  /// Reserves or throws HttpError 413 / 429.
+  MemoryBudget::Hold reserve(std::size_t bytes, const std::string& what);
   static detail::json job_json(const detail::JobState& job);
   static detail::json initial_summary(const ParamResult& r, const ParamOptions& po);
   static detail::json assist_summary(const AssistResult& r, const ParamResult& initial,

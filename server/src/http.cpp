@@ -173,7 +173,13 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   // Refused before the body is read (httplib calls this ahead of reading content): a compressed
   // body would be inflated before any size check, a chunked one read whole before the 413.
   const std::size_t max_body = std::max(api_options.max_upload_bytes, api_options.max_json_bytes) + 1024;
-  svr.set_pre_routing_handler([max_body](const httplib::Request& req, httplib::Response& res) {
+  // A body is reserved in the memory budget from its Content-Length before httplib reads it, and
+  // held until its handler returns (the hold is per request thread: pre-routing, reading and
+  // handling run on one thread in turn).
+  static thread_local MemoryBudget::Hold body_hold;
+  svr.set_post_routing_handler([](const httplib::Request&, httplib::Response&) { body_hold.release(); });
+  svr.set_pre_routing_handler([max_body, &api](const httplib::Request& req, httplib::Response& res) {
+    body_hold.release();
     auto refuse = [&res](int status, const std::string& why) {
       res.status = status;
       res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
@@ -192,6 +198,10 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
       const unsigned long long n = std::strtoull(len.c_str(), &end, 10);
       if (len.empty() || *end != '\0' || n > max_body)
         return refuse(413, "request too large: " + len + " bytes (at most " + std::to_string(max_body) + ")");
+      int status = 0;
+      std::string why;
+      body_hold = api.memory().try_reserve(static_cast<std::size_t>(n), "this request's body", &status, &why);
+      if (n > 0 && !body_hold.bytes()) return refuse(status, why);
     }
     return httplib::Server::HandlerResponse::Unhandled;
   });

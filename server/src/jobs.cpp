@@ -20,8 +20,8 @@ namespace uvbrush::server {
 using namespace detail;
 
 json Api::Impl::start_job(
-    const std::shared_ptr<Session>& s, const std::string& kind,
-    std::function<json(const std::function<void(const std::string&, double)>&)> work) {
+    const std::shared_ptr<Session>& s, const std::string& kind, MemoryBudget::Hold hold,
+    std::function<json(const std::function<void(const std::string&, double)>&, MemoryBudget::Hold&)> work) {
   require_idle(*s);
   if (running.fetch_add(1) >= options.max_jobs) {
     running.fetch_sub(1);
@@ -50,11 +50,11 @@ json Api::Impl::start_job(
         sp->job.stage = stage, sp->job.progress = std::clamp(fraction, 0.0, 1.0);
     }
   };
-  std::thread([this, weak, work = std::move(work), progress, id] {
+  std::thread([this, weak, work = std::move(work), progress, id, hold = std::move(hold)]() mutable {
     std::string state = "done", error;
     json result;
     try {
-      result = work(progress);
+      result = work(progress, hold);
     } catch (const JobCancelled& e) {
       state = "cancelled", error = e.what();
     } catch (const InvalidInput& e) {
@@ -78,6 +78,7 @@ json Api::Impl::start_job(
         sp->job.elapsed_ms = ms_since(sp->job.start);
       }
     }
+    hold.release();
     // Notify under the lock: once it is released the destructor may free this Impl.
     std::lock_guard lock(jobs_mutex);
     running.fetch_sub(1);
@@ -119,7 +120,8 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
   ParamOptions po = options_from([&] { return io::param_options_from_json(body); });
   auto project = s->project;
   const std::weak_ptr<Session> weak = s;
-  return start_job(s, "param", [project, po, weak](const auto& progress) mutable {
+  MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * kMapJobBytesPerFace, "this map");
+  return start_job(s, "param", std::move(hold), [project, po, weak](const auto& progress, MemoryBudget::Hold&) mutable {
     const auto t0 = Clock::now();
     progress("cut", 0);
     po.cut.on_augment = [&](int step, double) {
@@ -183,7 +185,8 @@ json Api::Impl::assist_job(const std::shared_ptr<Session>& s, json body) {
     throw HttpError(400, "the selection is empty: paint R_a (or R_f) first");
   auto project = s->project;
   const std::weak_ptr<Session> weak = s;
-  return start_job(s, "assist", [project, sets, o, weak](const auto& progress) mutable {
+  MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * kAssistJobBytesPerFace, "this assisted map");
+  return start_job(s, "assist", std::move(hold), [project, sets, o, weak](const auto& progress, MemoryBudget::Hold&) mutable {
     progress(o.solver == AssistSolver::Descent ? "descent" : "spring", 0);
     const int sweeps = std::max(1, o.descent.max_sweeps);
     o.descent.on_sweep = [&](int pass, double) {
@@ -230,11 +233,18 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
                     "grid " + std::to_string(o.grid) +
                         " is too coarse for this cut: the smallest size this map supports is " +
                         std::to_string(support.min_grid));
+  // --max-faces bounds what a remesh makes, as it bounds what is uploaded (a 2049 grid of a
+  // 400-face sphere asked 4.3 GB for its 8.4M faces).
+  const std::size_t out_faces = 2 * static_cast<std::size_t>(o.grid - 1) * static_cast<std::size_t>(o.grid - 1);
+  if (out_faces > static_cast<std::size_t>(options.max_faces))
+    throw HttpError(413, "grid " + std::to_string(o.grid) + " makes " + std::to_string(out_faces) +
+                             " faces, more than this server's limit of " + std::to_string(options.max_faces));
+  MemoryBudget::Hold hold = reserve(out_faces * kRemeshJobBytesPerFace, "this remesh");
   auto project = s->project;
   const RegionSets sets = s->selection;
   const std::weak_ptr<Session> weak = s;
-  return start_job(s, "remesh",
-                   [project, sets, slot, which, o, weak](const auto& progress) mutable {
+  return start_job(s, "remesh", std::move(hold),
+                   [project, sets, slot, which, o, weak, out_faces](const auto& progress, MemoryBudget::Hold& hold) mutable {
                      o.on_progress = progress;
                      const auto r = project->remesh(slot, o, sets);
                      json j = io::to_json(*r);
@@ -244,6 +254,7 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
                        if (sp->project != project || (which == "assisted" && sp->assisted != slot))
                          throw JobCancelled("the map changed while this ran");
                        sp->remeshes[which] = j;
+                       sp->remesh_kept[which] = hold.take(out_faces * kRemeshKeptBytesPerFace);  // the session keeps it
                      }
                      return j;
                    });

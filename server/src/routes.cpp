@@ -147,7 +147,10 @@ const std::vector<Route>& route_table() {
                                {"sessions", api.sessions.size()},
                                {"jobs", api.running.load()},
                                {"rss_bytes", resident_bytes()},
-                               {"peak_rss_bytes", peak_resident_bytes()}});
+                               {"peak_rss_bytes", peak_resident_bytes()},
+                               {"memory_budget", {{"limit_bytes", api.budget.limit()},
+                                                  {"in_use_bytes", api.budget.in_use()},
+                                                  {"peak_bytes", api.budget.peak()}}}});
        }},
       {"POST", "/api/session", 0,
        [](I& api, const S&, const ApiRequest&) {
@@ -195,8 +198,16 @@ const std::vector<Route>& route_table() {
            name = name.substr(slash + 1);  // a name, never a path
          if (name.empty() || name.size() > 255)
            throw HttpError(400, "missing or too long ?name= (the file name gives the format)");
-         s->reset_model(
-             make_model(io::load_mesh_bytes(req.body, name), name, api.options.max_faces));
+         // The face count the file announces is checked before parsing (a 496 MB OBJ took 2.65 GB
+         // to parse before the limit refused it), and the parse is reserved in the memory budget.
+         if (const long faces = io::announced_faces(req.body, name); faces > api.options.max_faces)
+           throw HttpError(413, name + ": " + std::to_string(faces) + " faces, more than this server's limit of " +
+                                    std::to_string(api.options.max_faces));
+         MemoryBudget::Hold parse = api.reserve(req.body.size() * kParseBytesPerUploadByte, "reading this upload");
+         auto model = make_model(io::load_mesh_bytes(req.body, name), name, api.options.max_faces);
+         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(model->mesh.n_faces()) * kSessionBytesPerFace, "this mesh");
+         s->reset_model(std::move(model));
+         s->resident = std::move(resident);
          return json_response(api.state_json(*s));
        }},
       {"POST", "/api/generate", kSession | kIdle,
@@ -212,8 +223,10 @@ const std::vector<Route>& route_table() {
                   : shape == "torus" ? generate_torus(n)
                   : shape == "grid"  ? generate_grid(n)
                                      : generate_sphere(n);
+         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(m.mesh.n_faces()) * kSessionBytesPerFace, "this mesh");
          s->reset_model(make_model(std::move(m), shape + "_" + std::to_string(n) + ".obj",
                                    api.options.max_faces));
+         s->resident = std::move(resident);
          return json_response(api.state_json(*s));
        }},
       {"GET", "/api/geometry", kSession | kModel,

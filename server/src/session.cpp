@@ -43,6 +43,7 @@ void Api::Session::reset_model(std::shared_ptr<const Model> m, Project p) {
   assisted.reset();
   assisted_summary = nullptr;
   remeshes.clear();
+  remesh_kept.clear();
   selection = {};
 }
 

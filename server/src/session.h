@@ -53,6 +53,8 @@ struct Api::Session {
   std::map<std::string, json>
       remeshes;          // "initial" / "assisted" -> summary (the meshes live in the project)
   RegionSets selection;  // input-face ids, the last one the client sent
+  MemoryBudget::Hold resident;                           // the mesh, Project and maps (kSessionBytesPerFace)
+  std::map<std::string, MemoryBudget::Hold> remesh_kept;  // per kept remesh
   detail::JobState job;
   int next_job = 1;
 

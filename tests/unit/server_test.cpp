@@ -575,4 +575,61 @@ TEST(Server, UploadNamesMultipartAnd413SayWhatHappened) {
   EXPECT_NE(r->body.find("bytes"), std::string::npos) << r->body;
 }
 
+
+TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
+  // Issue 19 item 4: a 64 MB selection took 2.1 GB, a 496 MB OBJ was parsed before the face
+  // limit, a 2049 remesh of a small sphere asked 4.3 GB past --max-faces.
+  uvbrush::server::ApiOptions o;
+  o.memory_budget_bytes = std::size_t(100) << 20;
+  o.max_faces = 100000;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const std::string a = new_session(c), b = new_session(c), cs = new_session(c);
+  // A JSON body whose parse would take ~25x its size: refused from a counting pass, unparsed.
+  std::string objects = R"({"selection": {"adjust": [0], "meta": [)";
+  while (objects.size() < (std::size_t(24) << 20)) objects += "{},";
+  objects += "{}]}}";
+  const std::size_t peak0 = uvbrush::server::peak_resident_bytes();
+  auto r = c.Post(("/api/selection?session=" + a).c_str(), objects, kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_NE(r->body.find("memory budget"), std::string::npos) << r->body;
+  // The client's and the server's copies of the body stay (~4 x 24 MB); the parse (~25x) did not happen.
+  EXPECT_LT(uvbrush::server::peak_resident_bytes() - peak0, std::size_t(300) << 20) << "the body was parsed";
+  EXPECT_EQ(uvbrush::server::json_peak_bytes("[1, 2, 3]") > 48u, true);
+  // An upload announcing more faces than --max-faces: refused from its header or f lines.
+  std::string big = "OFF\n3 200000 0\n0 0 0\n1 0 0\n0 1 0\n";
+  r = c.Post(("/api/load?session=" + a + "&name=big.off").c_str(), big, kBin);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_NE(r->body.find("200000 faces"), std::string::npos) << r->body;
+  // Tabs hold their meshes' estimate: two 22.5k-face tori fit in 100 MB, a third does not (429),
+  // until a tab goes.
+  for (const std::string& s : {a, b}) {
+    r = c.Post(("/api/generate?session=" + s).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+    ASSERT_TRUE(r);
+    ASSERT_EQ(r->status, 200) << r->body;
+  }
+  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 429) << r->body;
+  EXPECT_NE(r->body.find("memory budget"), std::string::npos) << r->body;
+  const json h = body_json(c.Get("/api/health"));
+  EXPECT_EQ(h["memory_budget"]["limit_bytes"], std::size_t(100) << 20);
+  EXPECT_GE(h["memory_budget"]["in_use_bytes"].get<std::size_t>(), 2 * 22500 * uvbrush::server::kSessionBytesPerFace);
+  ASSERT_EQ(c.Delete(("/api/session?session=" + a).c_str())->status, 200);
+  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << r->body;
+  // A remesh whose output passes --max-faces: 413 before any work.
+  r = c.Post(("/api/generate?session=" + b).c_str(), R"({"shape": "sphere", "n": 4})", kJson);
+  ASSERT_EQ(r->status, 200) << r->body;
+  ASSERT_EQ(c.Post(("/api/jobs/param?session=" + b).c_str(), "{}", kJson)->status, 202);
+  ASSERT_EQ(wait_job(c, b)["state"], "done");
+  r = c.Post(("/api/jobs/remesh?session=" + b).c_str(), R"({"grid": 513})", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_NE(r->body.find("faces, more than this server's limit"), std::string::npos) << r->body;
+}
+
 }  // namespace

@@ -44,6 +44,11 @@ LoadedMesh parse_with_assimp(const std::string& bytes, const std::string& ext, c
 /// Shortest round-trip decimal form of a double (std::to_chars).
 std::string format_double(double x);
 
+/// The number of faces a mesh file's bytes announce, found without parsing it: OFF and PLY
+/// headers, a binary STL's count, OBJ `f` lines (a polygon counts once, so the triangles may be
+/// more). -1 when the format does not say (glTF, GLB, unreadable headers). Linear and allocation-free.
+long announced_faces(const std::string& bytes, const std::string& name);
+
 /// The bytes of a user's input file. Throws IoError, naming the problem, for a missing file, a
 /// dangling link, a link loop, a directory, and anything that is not a regular file (a FIFO would
 /// block forever, /dev/zero never ends).

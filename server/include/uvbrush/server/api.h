@@ -15,6 +15,7 @@
 #include <string>
 
 #include "uvbrush/mesh/validate.h"
+#include "uvbrush/server/budget.h"
 
 namespace uvbrush::server {
 
@@ -47,6 +48,7 @@ struct ApiOptions {
   double job_time_limit_s = 900; ///< a job is cancelled after this long
   double session_idle_s = 3600;  ///< a session unused this long is dropped
   std::string initial_mesh;      ///< mesh named on the command line: every new session starts with it
+  std::size_t memory_budget_bytes = 0;  ///< estimated peak memory of everything at once; 0 = half the RAM
 };
 
 class Api {
@@ -62,6 +64,8 @@ class Api {
   /// Sessions alive and jobs running (for /api/health and the load test).
   int sessions() const;
   int running_jobs() const;
+  /// The server's memory budget: the HTTP layer reserves request bodies in it.
+  MemoryBudget& memory();
 
   struct Session;  // per browser tab (server/src/session.h)
   struct Impl;     // sessions, jobs and routes (server/src/api_impl.h)

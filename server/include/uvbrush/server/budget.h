@@ -1,0 +1,66 @@
+#pragma once
+
+// The server's memory budget (README "Threat model"): request bodies, upload and JSON parsing,
+// resident session meshes and jobs each hold a reservation of their estimated peak memory while
+// they live. A reservation that does not fit is refused before the memory is spent: 413 when it
+// alone exceeds the budget, 429 while others hold the memory.
+
+#include <atomic>
+#include <cstddef>
+#include <string>
+
+namespace uvbrush::server {
+
+// Estimates of peak memory, measured on this project's code (README "Threat model" has the runs):
+inline constexpr std::size_t kParseBytesPerUploadByte = 5;   ///< readers: 2.8-4.8x the file (uvbrush-bench io), plus the request's copy
+inline constexpr std::size_t kSessionBytesPerFace = 1600;    ///< a tab's mesh, Project, maps and spring preview (250k faces: 1.5 KB/face)
+inline constexpr std::size_t kMapJobBytesPerFace = 2560;     ///< a map job over its session (250k faces: 2.4 KB/face)
+inline constexpr std::size_t kAssistJobBytesPerFace = 1024;  ///< an assist job (descent or spring)
+inline constexpr std::size_t kRemeshJobBytesPerFace = 1024;  ///< a remesh job per output face (513^2: 0.86 KB/face)
+inline constexpr std::size_t kRemeshKeptBytesPerFace = 640;  ///< a remesh kept by its session (513^2: 0.6 KB/face)
+
+class MemoryBudget {
+ public:
+  /// A reservation; releases its bytes when destroyed. Movable, not copyable.
+  class Hold {
+   public:
+    Hold() = default;
+    Hold(Hold&& o) noexcept : budget_(o.budget_), bytes_(o.bytes_) { o.budget_ = nullptr, o.bytes_ = 0; }
+    Hold& operator=(Hold&& o) noexcept;
+    Hold(const Hold&) = delete;
+    Hold& operator=(const Hold&) = delete;
+    ~Hold() { release(); }
+    std::size_t bytes() const { return bytes_; }
+    void release();
+    /// Moves `n` of this hold's bytes (at most all of them) into a new hold, without a check:
+    /// what a finished job leaves resident in its session.
+    Hold take(std::size_t n);
+
+   private:
+    friend class MemoryBudget;
+    MemoryBudget* budget_ = nullptr;
+    std::size_t bytes_ = 0;
+  };
+
+  /// limit 0 = half of the machine's physical memory.
+  explicit MemoryBudget(std::size_t limit);
+
+  /// Reserves `bytes` for `what`, or returns an empty hold and sets `status` (413: more than the
+  /// whole budget; 429: not now) and `why`.
+  Hold try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why);
+
+  std::size_t limit() const { return limit_; }
+  std::size_t in_use() const { return used_.load(); }
+  std::size_t peak() const { return peak_.load(); }
+
+ private:
+  std::size_t limit_;
+  std::atomic<std::size_t> used_{0}, peak_{0};
+};
+
+/// Peak memory nlohmann::json takes to hold `text` parsed (a counting SAX pass, no allocation
+/// per value): 16 bytes per value, more per object member, array and string. A malformed text
+/// returns its size (the parse that follows refuses it).
+std::size_t json_peak_bytes(const std::string& text);
+
+}  // namespace uvbrush::server

@@ -3,6 +3,7 @@
 #include <httplib.h>
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <sys/resource.h>
 #include <sys/socket.h>
 
 #include <algorithm>
@@ -19,6 +20,7 @@
 
 #include "uvbrush/errors.h"
 
+#include "front_door.h"
 #include "request.h"
 
 namespace uvbrush::server {
@@ -86,11 +88,33 @@ const char* kNoFrontEnd =
     "not built. Build it with <code>bash tools/setup.sh demo</code> (needs Node.js and npm) or pass "
     "<code>--web-dir</code>.</p>";
 
-// cpp-httplib 0.11 listens with a backlog of 5: a burst of new connections overflows it and the
-// kernel drops SYNs (1 s retransmits, occasional resets). listen() again raises the backlog.
+// cpp-httplib 0.11 serves a connection only from its own accept loop, which gives each one a
+// thread from its first byte (slowloris). The front door (front_door.h) accepts instead and hands
+// over connections whose head has arrived; httplib's per-connection entry point is private, so
+// its address is taken through an explicit instantiation, where access checks do not apply
+// ([temp.spec.general]/6). Our class does not override it: the call runs httplib's own.
+struct ProcessTag {
+  using type = bool (httplib::Server::*)(socket_t);
+  friend type process_member(ProcessTag);
+};
+template <typename Tag, typename Tag::type Member>
+struct ExposePrivate {
+  friend typename Tag::type process_member(Tag) { return Member; }
+};
+template struct ExposePrivate<ProcessTag, &httplib::Server::process_and_close_socket>;
+
 class Server : public httplib::Server {
  public:
+  // cpp-httplib listens with a backlog of 5: a burst of new connections overflows it and the
+  // kernel drops SYNs (1 s retransmits, occasional resets). listen() again raises the backlog.
   void raise_backlog(int n) { ::listen(svr_sock_.load(), n); }
+  int listening_socket() const { return svr_sock_.load(); }
+  /// Reads, routes and answers the requests of one accepted connection, then closes it.
+  void serve_connection(socket_t fd) { (this->*process_member(ProcessTag{}))(fd); }
+  void close_listening_socket() {
+    const socket_t s = svr_sock_.exchange(INVALID_SOCKET);  // ends the keep-alive loops too
+    if (s != INVALID_SOCKET) ::shutdown(s, SHUT_RDWR), ::close(s);
+  }
 };
 
 // What a page of another site could do to a server on this machine (README "Threat model"):
@@ -163,12 +187,12 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   Api api(api_options);
   Server svr;
   const int threads = std::max(2, http.threads);
-  svr.new_task_queue = [threads] { return new httplib::ThreadPool(static_cast<std::size_t>(threads)); };
   svr.set_payload_max_length(std::max(api_options.max_upload_bytes, api_options.max_json_bytes) + 1024);
   svr.set_read_timeout(http.read_timeout_s, 0);
   svr.set_write_timeout(http.read_timeout_s, 0);
-  svr.set_keep_alive_timeout(5);
-  svr.set_keep_alive_max_count(1000);
+  // One request per connection: every request passes the front door's head check (a kept-alive
+  // connection would read its next head in a request thread, slowly if the client is slow).
+  svr.set_keep_alive_max_count(1);
 
   // Refused before the body is read (httplib calls this ahead of reading content): a compressed
   // body would be inflated before any size check, a chunked one read whole before the 413.
@@ -289,17 +313,31 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   }
   token.cookie_name = "uvbrush_token_" + std::to_string(port);
   svr.raise_backlog(SOMAXCONN);
-  std::thread watcher;
-  std::atomic<bool> done{false};
-  if (stop_requested)
-    watcher = std::thread([&] {
-      while (!done && !stop_requested()) std::this_thread::sleep_for(std::chrono::milliseconds(100));
-      svr.stop();
-    });
+  {  // the front door holds up to max_pending sockets: as many descriptors as the hard limit allows
+    rlimit nofile{};
+    if (::getrlimit(RLIMIT_NOFILE, &nofile) == 0 && nofile.rlim_cur < nofile.rlim_max) {
+      nofile.rlim_cur = nofile.rlim_max;
+      ::setrlimit(RLIMIT_NOFILE, &nofile);
+    }
+  }
+  detail::FrontDoorOptions door;
+  door.head_timeout_s = http.head_timeout_s;
+  door.socket_timeout_s = http.read_timeout_s;
+  door.max_per_client = http.max_connections_per_client;
+  door.cap_loopback = http.cap_loopback_clients;
+  httplib::ThreadPool pool(static_cast<std::size_t>(threads));
   if (on_listening) on_listening(port);
-  svr.listen_after_bind();
-  done = true;
-  if (watcher.joinable()) watcher.join();
+  detail::run_front_door(
+      svr.listening_socket(), door,
+      [&svr, &pool](int fd, std::function<void()> finished) {
+        pool.enqueue([&svr, fd, finished = std::move(finished)] {
+          svr.serve_connection(fd);
+          finished();
+        });
+      },
+      [&stop_requested] { return stop_requested && stop_requested(); });
+  svr.close_listening_socket();
+  pool.shutdown();
 }
 
 }  // namespace uvbrush::server

@@ -34,11 +34,13 @@ const char* kJson = "application/json";
 
 class RunningServer {
  public:
-  explicit RunningServer(uvbrush::server::ApiOptions api = {}, int read_timeout_s = 2) {
+  explicit RunningServer(uvbrush::server::ApiOptions api = {}, int read_timeout_s = 2,
+                         std::function<void(uvbrush::server::HttpOptions&)> tune = {}) {
     uvbrush::server::HttpOptions h;
     h.port = 0;
     h.threads = 16;
     h.read_timeout_s = read_timeout_s;
+    if (tune) tune(h);
     std::promise<int> bound;
     auto f = bound.get_future();
     thread_ = std::thread([this, h, api, p = std::move(bound)]() mutable {
@@ -630,6 +632,60 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 413) << r->body;
   EXPECT_NE(r->body.find("faces, more than this server's limit"), std::string::npos) << r->body;
+}
+
+
+TEST(Server, SlowClientsCannotStarveOthers) {
+  // Issue 19 item 5: 70 connections sending a header line every 5 s held all 64 request threads
+  // for 40 s. Here 48 slow heads against 16 request threads, one line each every 0.25 s.
+  RunningServer srv({}, 2, [](uvbrush::server::HttpOptions& h) { h.head_timeout_s = 1.5; });
+  std::vector<int> slow;
+  for (int i = 0; i < 48; ++i) {
+    slow.push_back(send_raw(srv.port(), "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(srv.port()) + "\r\n"));
+    ASSERT_GE(slow.back(), 0);
+  }
+  auto c = srv.client();
+  const auto t0 = std::chrono::steady_clock::now();
+  for (int k = 0; k < 5; ++k) {
+    for (int fd : slow) ::send(fd, "X-Slow: 1\r\n", 11, MSG_NOSIGNAL);
+    const auto t = std::chrono::steady_clock::now();
+    const auto r = c.Get("/api/health");
+    ASSERT_TRUE(r) << "a well-behaved client got no answer";
+    EXPECT_EQ(r->status, 200);
+    EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t).count(), 0.5) << "starved";
+    std::this_thread::sleep_for(std::chrono::milliseconds(250));
+  }
+  // Past the head timeout every slow connection has its 408 and is closed.
+  std::this_thread::sleep_until(t0 + std::chrono::milliseconds(2500));
+  int answered = 0;
+  for (int fd : slow) {
+    char buf[512] = {0};
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    if (n > 0 && std::string(buf).find(" 408 ") != std::string::npos) ++answered;
+    ::close(fd);
+  }
+  EXPECT_EQ(answered, 48);
+}
+
+TEST(Server, ConnectionsPerClientAreCapped) {
+  RunningServer srv({}, 2, [](uvbrush::server::HttpOptions& h) {
+    h.max_connections_per_client = 8;
+    h.cap_loopback_clients = true;  // the test's clients are all on loopback
+  });
+  std::vector<int> held;
+  for (int i = 0; i < 8; ++i) held.push_back(send_raw(srv.port(), "GET / HTTP/1.1\r\n"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(200));
+  const int extra = send_raw(srv.port(), "GET /api/health HTTP/1.1\r\nHost: 127.0.0.1\r\n\r\n");
+  char buf[512] = {0};
+  ASSERT_GT(::recv(extra, buf, sizeof buf - 1, 0), 0);
+  EXPECT_NE(std::string(buf).find(" 429 "), std::string::npos) << buf;
+  ::close(extra);
+  for (int fd : held) ::close(fd);
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto c = srv.client();
+  const auto r = c.Get("/api/health");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200) << "the count goes down when connections close: " << r->body;
 }
 
 }  // namespace

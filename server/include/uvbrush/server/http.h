@@ -12,8 +12,11 @@ struct HttpOptions {
   std::string host = "127.0.0.1";
   int port = 8080;                 ///< 0 = any free port
   std::string web_dir;             ///< the built front end (index.html, assets/); empty = none
-  int threads = 64;                ///< request threads (each keep-alive connection holds one while open)
-  int read_timeout_s = 30;         ///< a client that stops sending mid-request is dropped after this
+  int threads = 64;                ///< request threads; a connection gets one once its request head is in
+  int read_timeout_s = 30;         ///< a client that stops sending mid-body is dropped after this
+  double head_timeout_s = 10;      ///< a request head (and a body up to 64 KiB) must arrive within this (408)
+  int max_connections_per_client = 128;  ///< per remote address at once (429 beyond)
+  bool cap_loopback_clients = false;     ///< apply that cap to loopback addresses too (the browser shares them)
 };
 
 /// True for 127.0.0.0/8, ::1 and "localhost".

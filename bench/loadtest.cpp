@@ -1,11 +1,21 @@
 // uvbrush-loadtest: a bounded load test of a running `uvbrush serve` on loopback.
-//   uvbrush-loadtest --port 8080 [--clients 32] [--requests 50] [--deadline 180] [--json]
+//   uvbrush-loadtest --port 8080 [--clients 32] [--requests 50] [--deadline 180]
+//                    [--slow-clients 0] [--cross-origin-clients 0] [--json]
 // Each client makes a session, then mixes uploads, map jobs, status polls, live previews,
 // geometry downloads and malformed requests; at the end it deletes its session. Prints requests,
 // errors (5xx, transport), 4xx by kind, latency p50/p99/max and the server's memory (RSS) before,
-// at its peak and after, from /api/health. Exit 1 when any 5xx or transport error occurred.
+// at its peak and after, from /api/health. Alongside them, optional attackers: slow clients
+// (slowloris: a request head sent one line every second, on a fresh connection whenever the
+// server closes one) and cross-origin clients (a foreign page's POSTs: Origin of another site, no
+// token); what they get is counted apart. Exit 1 when a well-behaved client saw a 5xx or a
+// transport error, or when an attacker's request was served.
 #include <CLI/CLI.hpp>
 #include <nlohmann/json.hpp>
+
+#include <arpa/inet.h>
+#include <netinet/in.h>
+#include <sys/socket.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <atomic>
@@ -27,8 +37,8 @@ using Clock = std::chrono::steady_clock;
 
 int main(int argc, char** argv) {
   CLI::App app{"uvbrush-loadtest: bounded load on a running uvbrush serve"};
-  int port = 8080, clients = 32, per_client = 50;
-  double deadline_s = 180;
+  int port = 8080, clients = 32, per_client = 50, slow_clients = 0, cross_clients = 0;
+  double deadline_s = 180, min_seconds = 0;
   std::string host = "127.0.0.1";
   bool as_json = false;
   app.add_option("--host", host);
@@ -36,6 +46,9 @@ int main(int argc, char** argv) {
   app.add_option("--clients", clients)->check(CLI::Range(1, 1024));
   app.add_option("--requests", per_client, "requests per client")->check(CLI::Range(1, 100000));
   app.add_option("--deadline", deadline_s, "hard stop in seconds");
+  app.add_option("--min-seconds", min_seconds, "clients go on past --requests until this long has passed (for the attackers to bite)");
+  app.add_option("--slow-clients", slow_clients, "slowloris connections held during the run")->check(CLI::Range(0, 4096));
+  app.add_option("--cross-origin-clients", cross_clients, "clients posting as a foreign page")->check(CLI::Range(0, 1024));
   app.add_flag("--json", as_json);
   CLI11_PARSE(app, argc, argv);
 
@@ -76,6 +89,51 @@ int main(int argc, char** argv) {
     }
   });
 
+  // Attackers. Slow clients: each keeps one connection trickling header lines (a new one when the
+  // server drops it); counted: connections opened and how the server ended them.
+  std::atomic<long> slow_opened{0}, slow_dropped{0}, cross_requests{0}, cross_served{0};
+  std::vector<std::thread> attackers;
+  for (int k = 0; k < slow_clients; ++k)
+    attackers.emplace_back([&] {
+      while (!stop) {
+        const int fd = ::socket(AF_INET, SOCK_STREAM, 0);
+        sockaddr_in a{};
+        a.sin_family = AF_INET;
+        a.sin_port = htons(static_cast<std::uint16_t>(port));
+        ::inet_pton(AF_INET, host.c_str(), &a.sin_addr);
+        if (::connect(fd, reinterpret_cast<sockaddr*>(&a), sizeof a) != 0) {
+          ::close(fd);
+          std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          continue;
+        }
+        ++slow_opened;
+        const std::string head = "GET /api/health HTTP/1.1\r\nHost: " + host + ":" + std::to_string(port) + "\r\n";
+        bool alive = ::send(fd, head.data(), head.size(), MSG_NOSIGNAL) > 0;
+        while (alive && !stop) {
+          for (int t = 0; t < 10 && !stop; ++t) std::this_thread::sleep_for(std::chrono::milliseconds(100));
+          alive = ::send(fd, "X-Slow: 1\r\n", 11, MSG_NOSIGNAL) > 0;
+          char b;
+          if (::recv(fd, &b, 1, MSG_DONTWAIT | MSG_PEEK) >= 0) alive = false;  // answered (408) or closed
+        }
+        if (!stop) ++slow_dropped;
+        ::close(fd);
+      }
+    });
+  for (int k = 0; k < cross_clients; ++k)
+    attackers.emplace_back([&] {
+      httplib::Client c(host, port);
+      c.set_read_timeout(60, 0);
+      const httplib::Headers foreign{{"Origin", "http://attacker.example"}, {"Sec-Fetch-Site", "cross-site"}};
+      while (!stop) {
+        for (const char* path : {"/api/session", "/api/generate?session=x", "/api/jobs/param?session=x"}) {
+          const auto r = c.Post(path, foreign, "{}", "text/plain");
+          ++cross_requests;
+          if (r && r->status < 400) ++cross_served;
+        }
+        std::this_thread::sleep_for(std::chrono::milliseconds(50));
+      }
+    });
+
   std::vector<std::thread> threads;
   for (int k = 0; k < clients; ++k)
     threads.emplace_back([&, k] {
@@ -95,7 +153,8 @@ int main(int argc, char** argv) {
       const auto sr = call([&] { return c.Post("/api/session", "", "application/json"); });
       if (!sr || sr->status != 200) return;
       const std::string q = "?session=" + json::parse(sr->body)["session"].get<std::string>();
-      for (int i = 1; i < per_client - 1 && Clock::now() < deadline; ++i) {
+      const auto busy_until = t0 + std::chrono::duration<double>(min_seconds);
+      for (int i = 1; (i < per_client - 1 || Clock::now() < busy_until) && Clock::now() < deadline; ++i) {
         switch ((i + k) % 10) {
           case 0: call([&] { return c.Post(("/api/load" + q + "&name=cube.obj").c_str(), small, "application/octet-stream"); }); break;
           case 1: call([&] { return c.Post(("/api/load" + q + "&name=torus.obj").c_str(), medium, "application/octet-stream"); }); break;
@@ -113,6 +172,7 @@ int main(int argc, char** argv) {
   const double wall = std::chrono::duration<double>(Clock::now() - t0).count();
   stop = true;
   sampler.join();
+  for (auto& t : attackers) t.join();
   std::this_thread::sleep_for(std::chrono::milliseconds(500));
   const json after = health();
 
@@ -135,7 +195,10 @@ int main(int argc, char** argv) {
                  {"server_rss_mb", {{"before", before.value("rss_bytes", 0L) / 1048576.0},
                                     {"peak", peak_rss.load() / 1048576.0},
                                     {"after", after.value("rss_bytes", 0L) / 1048576.0}}},
-                 {"sessions_after", after.value("sessions", -1)}};
+                 {"sessions_after", after.value("sessions", -1)},
+                 {"slow_clients", {{"clients", slow_clients}, {"connections", slow_opened.load()}, {"dropped_by_server", slow_dropped.load()}}},
+                 {"cross_origin", {{"clients", cross_clients}, {"requests", cross_requests.load()}, {"served", cross_served.load()}}},
+                 {"memory_budget_peak_mb", after.contains("memory_budget") ? after["memory_budget"].value("peak_bytes", 0.0) / 1048576.0 : 0.0}};
   if (as_json) {
     std::cout << out.dump(2) << "\n";
   } else {
@@ -144,6 +207,10 @@ int main(int argc, char** argv) {
               << pct(50) << " ms, p99 " << pct(99) << " ms, max " << out["latency_ms"]["max"].get<double>() << " ms\nserver RSS "
               << out["server_rss_mb"]["before"].get<double>() << " MB before, " << out["server_rss_mb"]["peak"].get<double>() << " MB peak, "
               << out["server_rss_mb"]["after"].get<double>() << " MB after; sessions left " << out["sessions_after"] << "\n";
+    if (slow_clients > 0)
+      std::cout << "slow clients " << slow_clients << ": " << slow_opened.load() << " connections, " << slow_dropped.load() << " dropped by the server\n";
+    if (cross_clients > 0)
+      std::cout << "cross-origin clients " << cross_clients << ": " << cross_requests.load() << " requests, " << cross_served.load() << " served\n";
   }
-  return e5 == 0 && transport == 0 ? 0 : 1;
+  return e5 == 0 && transport == 0 && cross_served == 0 ? 0 : 1;
 }

@@ -14,7 +14,7 @@ void add_serve(CLI::App& app, Action& action) {
   struct Args {
     std::string mesh, host = "127.0.0.1", web_dir;
     int port = 8080, threads = 64, max_sessions = 64, max_jobs = 2, max_faces = kDefaultMaxFaces;
-    double memory_budget_mb = 0;
+    double memory_budget_mb = 0, head_timeout = 10;
     double max_upload_mb = 512, job_time_limit = 900;
     bool open = false, allow_remote = false;
   };
@@ -28,6 +28,8 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_option("--max-upload-mb", a->max_upload_mb, "largest mesh upload")->check(CLI::Range(0.001, 16384.0));
   cmd->add_option("--max-faces", a->max_faces, "largest mesh (faces) a tab may load")->check(CLI::Range(1, 100'000'000));
   cmd->add_option("--max-sessions", a->max_sessions, "browser tabs kept at once")->check(CLI::Range(1, 100000));
+  cmd->add_option("--head-timeout", a->head_timeout, "seconds a request head may take to arrive (slow clients get 408)")
+      ->check(CLI::Range(0.1, 3600.0));
   cmd->add_option("--memory-budget-mb", a->memory_budget_mb,
                   "estimated peak memory of all requests, tabs and jobs at once (beyond it: 429 or 413); 0 = half the RAM")
       ->check(CLI::Range(0.0, 1e9));
@@ -49,6 +51,7 @@ void add_serve(CLI::App& app, Action& action) {
       h.host = a->host;
       h.port = a->port;
       h.threads = a->threads;
+      h.head_timeout_s = a->head_timeout;
       h.web_dir = a->web_dir;
       if (h.web_dir.empty() && std::filesystem::exists(std::string(UVBRUSH_WEB_DIST) + "/index.html")) h.web_dir = UVBRUSH_WEB_DIST;
       if (h.web_dir.empty()) std::cerr << "uvbrush: the web front end is not built; serving the API only\n";

@@ -12,7 +12,7 @@ int main(int argc, char** argv) {
   namespace fs = std::filesystem;
   using namespace uvbrush;
   const fs::path root = argc > 1 ? argv[1] : "fuzz-corpus";
-  for (const char* d : {"obj", "off", "ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels", "server"})
+  for (const char* d : {"obj", "off", "ply", "assimp_stl", "assimp_glb", "selection", "uv_obj", "labels", "server", "http"})
     fs::create_directories(root / d);
   const TriMesh shapes[] = {generate_cube(1), generate_grid(2), generate_sphere(1), generate_torus(3)};
   int k = 0;
@@ -55,6 +55,21 @@ int main(int argc, char** argv) {
   }
   io::write_file_atomic((root / "selection" / "a.json").string(), io::selection_json({{1, 2, 3}, {7}}));
   io::write_file_atomic((root / "selection" / "b.json").string(), "{\"adjust\": [0]}\n");
+  // Issue 19 item 1: 100,000 levels of nesting overflowed the stack (fuzz_selection nests 0xFF inputs).
+  io::write_file_atomic((root / "selection" / "deep.json").string(),
+                        "{\"adjust\": " + std::string(100000, '[') + std::string(100000, ']') + "}");
+  io::write_file_atomic((root / "selection" / "deep_mode.bin").string(), std::string("\xff\x64[0]"));
+  // HTTP requests: method, path, two header bytes, body (fuzz_http.cpp).
+  for (const auto& [name, bytes] : std::initializer_list<std::pair<const char*, std::string>>{
+           {"health", std::string("\x00\x00\x00\x07")},
+           {"session_token", std::string("\x01\x01\x10\x00{}")},
+           {"session_cookie", std::string("\x01\x01\x20\x00{}")},
+           {"foreign_host", std::string("\x00\x02\x11\x00")},
+           {"foreign_origin", std::string("\x01\x01\x14\x00{}")},
+           {"generate", std::string("\x01\x03\x10\x00{\"shape\":\"torus\",\"n\":3}")},
+           {"gzip_chunked", std::string("\x01\x01\x10\x18{}")},
+           {"slow_head", std::string("\x00\x00\x10\x47")}})
+    io::write_file_atomic((root / "http" / name).string(), bytes);
   io::write_file_atomic((root / "labels" / "a.dmat").string(), "1 8\n-1\n0\n0\n1\n2\n-1\n0\n1\n");
   const TriMesh grid = generate_grid(3);
   const ParamResult p = parameterize_disk(grid);

@@ -20,7 +20,7 @@ corpus=$build/corpus
 status=0
 export LSAN_OPTIONS="suppressions=$root/fuzz/lsan.supp:print_suppressions=0"
 export UBSAN_OPTIONS="halt_on_error=1:print_stacktrace=1"
-for t in obj off ply assimp_stl assimp_glb selection uv_obj labels server; do
+for t in obj off ply assimp_stl assimp_glb selection uv_obj labels server http; do
   art=$root/fuzz-artifacts/$t; mkdir -p "$art" "$corpus/$t"
   log=$build/fuzz_$t.log
   if "$build/fuzz/fuzz_$t" "$corpus/$t" -max_total_time="$secs" -max_len=65536 -rss_limit_mb=2048 -timeout=20 \

@@ -140,8 +140,10 @@ void run_front_door(int listen_fd, const FrontDoorOptions& o,
   };
   std::vector<epoll_event> events(256);
   const auto timeout = std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o.head_timeout_s));
+  // Late heads are found at least four times per head timeout (and stop() polled every 100 ms).
+  const int tick_ms = std::clamp(static_cast<int>(o.head_timeout_s * 250), 5, 100);
   while (!stop()) {
-    const int n = ::epoll_wait(ep, events.data(), static_cast<int>(events.size()), 100);
+    const int n = ::epoll_wait(ep, events.data(), static_cast<int>(events.size()), tick_ms);
     if (n < 0 && errno != EINTR) break;
     const auto now = Clock::now();
     for (int i = 0; i < n; ++i) {

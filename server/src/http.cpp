@@ -214,6 +214,8 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     std::string te = req.get_header_value("Transfer-Encoding");
     std::transform(te.begin(), te.end(), te.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (te.find("chunked") != std::string::npos) return refuse(411, "chunked bodies are not accepted: send a Content-Length");
+    if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length"))
+      return refuse(411, "a " + req.method + " needs a Content-Length");  // else httplib reads until the read timeout
     if (req.get_header_value("Content-Type").rfind("multipart/", 0) == 0)
       return refuse(415, "multipart bodies are not accepted: send the file's bytes as the body (application/octet-stream)");
     if (req.has_header("Content-Length")) {

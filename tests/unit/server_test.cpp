@@ -393,6 +393,8 @@ TEST(Server, RefusesCompressedChunkedAndOversizedBodiesBeforeReadingThem) {
   EXPECT_THAT(reply_to(post + "Transfer-Encoding: chunked\r\n\r\n100000\r\n{"), testing::StartsWith("HTTP/1.1 411"));
   EXPECT_THAT(reply_to(post + "Content-Encoding: gzip\r\nContent-Length: 900000\r\n\r\n\x1f\x8b"), testing::StartsWith("HTTP/1.1 415"));
   EXPECT_THAT(reply_to(post + "Content-Length: 99999999999\r\n\r\n{"), testing::StartsWith("HTTP/1.1 413"));
+  // A POST without a length (fuzz_http: it held a request thread until the read timeout).
+  EXPECT_THAT(reply_to(post + "\r\n{}"), testing::StartsWith("HTTP/1.1 411"));
   auto c = srv.client();
   EXPECT_EQ(c.Post("/api/session", "{}", kJson)->status, 200);  // an ordinary request still works
 }

@@ -69,6 +69,7 @@ std::vector<Path> paths_of(const SquareChart& c) {
     const int q = c.mate[P.start];
     if (q >= 0) {
       P.mate = path_of_edge[q];
+      require(P.mate != static_cast<int>(k), "requantize", "a cut-path is its own mate (the chart is not from a uvbrush square map)");
       const Path& Q = paths[P.mate];
       // The mate path runs the same 3D edges backwards: its last edge mates our first.
       require(Q.edges == P.edges && (Q.start + Q.edges - 1) % m == q, "requantize",

@@ -78,17 +78,33 @@ struct Candidate {
 };
 
 void read_manifest(const std::string& path, std::vector<Candidate>& out) {
+  // A regular file or a pipe (`--manifest <(jq ...)`); a device (/dev/zero never ends) is refused,
+  // and a line is at most 1 MiB (a pipe of NULs would otherwise be read until memory runs out).
+  std::error_code ec;
+  const fs::file_status st = fs::status(path, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st) && !fs::is_fifo(st))
+    throw IoError(path + ": not a regular file or a pipe: a manifest is a JSON Lines file");
   std::ifstream in(path);
   if (!in) throw IoError(path + ": cannot open the manifest");
   const fs::path base = fs::path(path).parent_path();
+  constexpr std::size_t kMaxLine = std::size_t(1) << 20;
   std::string line;
-  for (int no = 1; std::getline(in, line); ++no) {
+  for (int no = 1;; ++no) {
+    line.clear();
+    bool more = false;
+    for (int ch; (ch = in.get()) != EOF;) {
+      more = true;
+      if (ch == '\n') break;
+      if (line.size() >= kMaxLine) throw IoError(path + ":" + std::to_string(no) + ": line longer than 1 MiB");
+      line += static_cast<char>(ch);
+    }
+    if (!more) break;
     if (line.find_first_not_of(" \t\r") == std::string::npos) continue;
     nlohmann::json j;
     try {
-      j = nlohmann::json::parse(line);
-    } catch (const std::exception&) {
-      throw IoError(path + ":" + std::to_string(no) + ": not a JSON object");
+      j = parse_json_limited(line, path + ":" + std::to_string(no));  // depth-limited: meta is echoed
+    } catch (const IoError& e) {
+      throw IoError(std::string(e.what()).find("deeper") != std::string::npos ? e.what() : path + ":" + std::to_string(no) + ": not a JSON object");
     }
     if (!j.is_object() || !j.contains("mesh") || !j["mesh"].is_string())
       throw IoError(path + ":" + std::to_string(no) + ": needs {\"mesh\": path, \"selection\": path?, \"id\": name?}");

@@ -4,6 +4,7 @@
 
 #include "test_meshes.h"
 #include "uvbrush/mesh/generate.h"
+#include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 
 namespace uvbrush {
@@ -106,6 +107,33 @@ TEST(Metrics, SharedMeshesWithUvs) {
     EXPECT_NEAR(r.l2_stretch, 1.1739, 1e-3);  // regression: a latitude-longitude map
     EXPECT_GT(r.linf_stretch, r.l2_stretch);
   }
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(Hausdorff, ProgressBetweenBlocksCanCancelALongMeasure) {
+  // Issue 19 item 8: a 20M-sample measure had no point where a job's time limit could stop it.
+  const TriMesh a = generate_sphere(6), b = generate_sphere(7);
+  HausdorffOptions o;
+  o.samples = 3'000'000;
+  std::vector<double> seen;
+  o.on_progress = [&](double f) { seen.push_back(f); };
+  const HausdorffResult full = hausdorff(a, b, o);
+  ASSERT_GE(seen.size(), 4u);
+  EXPECT_TRUE(std::is_sorted(seen.begin(), seen.end()));
+  EXPECT_LT(seen.back(), 1.0);
+  o.on_progress = {};
+  EXPECT_EQ(hausdorff(a, b, o).max, full.max) << "blocks do not change the figures";
+  int calls = 0;
+  o.on_progress = [&](double) {
+    if (++calls == 2) throw std::runtime_error("cancelled");
+  };
+  EXPECT_THROW(hausdorff(a, b, o), std::runtime_error);
+  EXPECT_EQ(calls, 2);
 }
 
 }  // namespace

@@ -94,13 +94,18 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
   return s;
 }
 
-OneSidedDistance measure(const Samples& s, const TriMesh& to) {
+OneSidedDistance measure(const Samples& s, const TriMesh& to, const std::function<void(double)>& progress,
+                         double from, double span) {
   const TriangleBvh bvh(to);
   std::vector<double> d(s.points.size());
   // Consecutive samples lie close together (same face, neighbouring faces): the previous closest
   // triangle is a good first bound and prunes most of the walk. The distance found does not
-  // depend on the hint, so the figures do not depend on the thread count or the blocks.
-  tbb::parallel_for(tbb::blocked_range<size_t>(0, s.points.size(), 4096), [&](const tbb::blocked_range<size_t>& r) {
+  // depend on the hint, so the figures do not depend on the thread count or the blocks. Blocks of
+  // 2^20 samples in turn, with progress (and a chance to cancel) between them.
+  constexpr size_t kBlock = size_t(1) << 20;
+  for (size_t b0 = 0; b0 < s.points.size(); b0 += kBlock) {
+  if (progress) progress(from + span * double(b0) / double(s.points.size()));
+  tbb::parallel_for(tbb::blocked_range<size_t>(b0, std::min(s.points.size(), b0 + kBlock), 4096), [&](const tbb::blocked_range<size_t>& r) {
     int hint = -1;
     constexpr size_t kBatch = 32;
     for (size_t i = r.begin(); i < r.end(); i += kBatch) {
@@ -109,6 +114,7 @@ OneSidedDistance measure(const Samples& s, const TriMesh& to) {
       for (int k = 0; k < n; ++k) d[i + static_cast<size_t>(k)] = std::sqrt(d[i + static_cast<size_t>(k)]);
     }
   });
+  }
   OneSidedDistance o;
   o.samples = static_cast<long>(d.size());
   double sum = 0, sum2 = 0;  // serial sums: deterministic
@@ -147,8 +153,8 @@ HausdorffResult hausdorff(const TriMesh& A, const TriMesh& B, const HausdorffOpt
     for (int f = 0; f < A.n_faces(); ++f) fa[f] = f;
   }
   for (int f = 0; f < B.n_faces(); ++f) fb[f] = f;
-  r.a_to_b = measure(sample_surface(A, fa, n, o.seed), B);
-  if (!restricted) r.b_to_a = measure(sample_surface(B, fb, n, o.seed + 1), A);
+  r.a_to_b = measure(sample_surface(A, fa, n, o.seed), B, o.on_progress, 0, restricted ? 1 : 0.5);
+  if (!restricted) r.b_to_a = measure(sample_surface(B, fb, n, o.seed + 1), A, o.on_progress, 0.5, 0.5);
   r.max = std::max(r.a_to_b.max, r.b_to_a.max);
   r.mean = std::max(r.a_to_b.mean, r.b_to_a.mean);
   r.rms = std::max(r.a_to_b.rms, r.b_to_a.rms);

@@ -510,13 +510,16 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   if (o.evaluate) {
     t1 = std::chrono::steady_clock::now();
     progress("Hausdorff distance", 0.3);
-    r->hausdorff = hausdorff(mesh(), r->remesh.stitched, o.hausdorff);
+    HausdorffOptions all = o.hausdorff;
+    all.on_progress = [&](double f) { progress("Hausdorff distance", 0.3 + 0.4 * f); };
+    r->hausdorff = hausdorff(mesh(), r->remesh.stitched, all);
     const RegionSets painted = prepared_regions(sets);
     r->adjust_faces = static_cast<int>(painted.adjust.size());
     if (!painted.adjust.empty()) {
       progress("Hausdorff distance on R_a", 0.7);
       HausdorffOptions ho = o.hausdorff;
       ho.faces_a = painted.adjust;
+      ho.on_progress = [&](double f) { progress("Hausdorff distance on R_a", 0.7 + 0.3 * f); };
       r->hausdorff_adjust = hausdorff(mesh(), r->remesh.stitched, ho);
     }
     r->time_ms["hausdorff"] = ms_since(t1);

@@ -3,6 +3,7 @@
 #include "uvbrush/mesh/tri_mesh.h"
 
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 namespace uvbrush {
@@ -13,6 +14,9 @@ struct HausdorffOptions {
   std::uint64_t seed = 1;      ///< sampling RNG seed (results are identical for any thread count)
   /// When non-empty: sample A only on these faces and measure A -> B only (error on a region).
   std::vector<int> faces_a = {};
+  /// Called on the calling thread between blocks of 2^20 samples with the fraction done; throw
+  /// from it to cancel (a job's time limit reaches a 20M-sample measure). Optional.
+  std::function<void(double)> on_progress = {};
 };
 
 /// One-sided distances from the samples of one surface to the other.

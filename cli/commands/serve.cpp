@@ -15,6 +15,7 @@ void add_serve(CLI::App& app, Action& action) {
     std::string mesh, host = "127.0.0.1", web_dir;
     int port = 8080, threads = 64, max_sessions = 64, max_jobs = 2, max_faces = kDefaultMaxFaces;
     double memory_budget_mb = 0, head_timeout = 10;
+    std::vector<std::string> allow_hosts;
     double max_upload_mb = 512, job_time_limit = 900;
     bool open = false, allow_remote = false;
   };
@@ -28,6 +29,8 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_option("--max-upload-mb", a->max_upload_mb, "largest mesh upload")->check(CLI::Range(0.001, 16384.0));
   cmd->add_option("--max-faces", a->max_faces, "largest mesh (faces) a tab may load")->check(CLI::Range(1, 100'000'000));
   cmd->add_option("--max-sessions", a->max_sessions, "browser tabs kept at once")->check(CLI::Range(1, 100000));
+  cmd->add_option("--allow-host", a->allow_hosts,
+                  "with --allow-remote: a name the server may be reached by (besides IP addresses and --host); repeatable");
   cmd->add_option("--head-timeout", a->head_timeout, "seconds a request head may take to arrive (slow clients get 408)")
       ->check(CLI::Range(0.1, 3600.0));
   cmd->add_option("--memory-budget-mb", a->memory_budget_mb,
@@ -52,6 +55,7 @@ void add_serve(CLI::App& app, Action& action) {
       h.port = a->port;
       h.threads = a->threads;
       h.head_timeout_s = a->head_timeout;
+      h.allowed_hosts = a->allow_hosts;
       h.web_dir = a->web_dir;
       if (h.web_dir.empty() && std::filesystem::exists(std::string(UVBRUSH_WEB_DIST) + "/index.html")) h.web_dir = UVBRUSH_WEB_DIST;
       if (h.web_dir.empty()) std::cerr << "uvbrush: the web front end is not built; serving the API only\n";

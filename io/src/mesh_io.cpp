@@ -891,7 +891,8 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   // written leaves nothing behind. It gets a name only once complete and on disk, for the rename.
   // Where the file system has no O_TMPFILE, a named file created exclusively (O_EXCL|O_NOFOLLOW).
   fs::path tmp;
-  int fd = ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666);  // umask applies
+  // (Its name comes through /proc/self/fd: without /proc, the named file.)
+  int fd = ::access("/proc/self/fd", X_OK) == 0 ? ::open(dir.c_str(), O_TMPFILE | O_WRONLY | O_CLOEXEC, 0666) : -1;  // umask applies
   const bool unnamed = fd >= 0;
   for (int attempt = 0; attempt < 16 && fd < 0; ++attempt) {
     tmp = random_tmp_name();

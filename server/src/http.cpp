@@ -120,17 +120,29 @@ class Server : public httplib::Server {
 // What a page of another site could do to a server on this machine (README "Threat model"):
 // DNS rebinding (a foreign Host), cross-origin writes (a foreign Origin or Sec-Fetch-Site), and
 // "simple" cross-origin POSTs that skip the CORS preflight (JSON as text/plain). Empty = allowed.
-std::string refuse_foreign(const httplib::Request& req, const std::string& bound_host, int port) {
+std::string refuse_foreign(const httplib::Request& req, const HttpOptions& http, int port) {
   const std::string p = std::to_string(port);
   std::string host = req.get_header_value("Host");
   for (char& c : host) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  // A loopback server answers only to loopback names (DNS rebinding); one bound for remote use
-  // (--allow-remote) is reached by whatever name the network gives it, so only Origin is checked.
-  if (is_loopback(bound_host)) {
+  if (is_loopback(http.host)) {
+    // A loopback server answers only to loopback names.
     bool host_ok = false;
-    for (const std::string& name : {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), bound_host})
+    for (const std::string& name : {std::string("127.0.0.1"), std::string("localhost"), std::string("[::1]"), http.host})
       host_ok = host_ok || host == name + ":" + p || (port == 80 && host == name);
     if (!host_ok) return "Host '" + host + "' is not this server (only 127.0.0.1:" + p + " or localhost:" + p + ")";
+  } else {
+    // One bound for remote use (--allow-remote) answers to IP addresses, its bound name and the
+    // names given with --allow-host: any other name may be a rebinding attacker's.
+    std::string name = host;
+    if (const size_t colon = name.rfind(':'); colon != std::string::npos && name.find(']', colon) == std::string::npos)
+      name = name.substr(0, colon);
+    if (name.size() > 2 && name.front() == '[' && name.back() == ']') name = name.substr(1, name.size() - 2);
+    in_addr v4{};
+    in6_addr v6{};
+    const bool literal = ::inet_pton(AF_INET, name.c_str(), &v4) == 1 || ::inet_pton(AF_INET6, name.c_str(), &v6) == 1;
+    const bool allowed = literal || name == http.host ||
+                         std::find(http.allowed_hosts.begin(), http.allowed_hosts.end(), name) != http.allowed_hosts.end();
+    if (!allowed) return "Host '" + host + "' is not this server (an IP address, " + http.host + " or an --allow-host name)";
   }
   if (req.method == "GET" || req.method == "HEAD") return "";
   if (req.has_header("Origin") && req.get_header_value("Origin") != "http://" + host &&
@@ -140,7 +152,9 @@ std::string refuse_foreign(const httplib::Request& req, const std::string& bound
     const std::string site = req.get_header_value("Sec-Fetch-Site");
     if (site != "same-origin" && site != "none") return "cross-site request refused (Sec-Fetch-Site: " + site + ")";
   }
-  if (!req.body.empty() && req.path != "/api/load") {
+  // Judged from the headers (this runs before the body is read).
+  const std::string length = req.get_header_value("Content-Length");
+  if (!length.empty() && length != "0" && req.path != "/api/load") {
     const std::string type = req.get_header_value("Content-Type");
     if (type.rfind("application/json", 0) != 0) return "Content-Type must be application/json, got '" + type + "'";
   }
@@ -179,6 +193,13 @@ struct ApiToken {
   }
 };
 
+// The connection a request thread serves: body_finished() tells the front door its body is in
+// (the route handlers and httplib's error handler run only then), which ends the body's deadline.
+thread_local std::function<void()>* tl_body_read = nullptr;
+void body_finished() {
+  if (tl_body_read && *tl_body_read) (*tl_body_read)(), *tl_body_read = nullptr;
+}
+
 }  // namespace
 
 void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
@@ -202,13 +223,27 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   // handling run on one thread in turn).
   static thread_local MemoryBudget::Hold body_hold;
   svr.set_post_routing_handler([](const httplib::Request&, httplib::Response&) { body_hold.release(); });
-  svr.set_pre_routing_handler([max_body, &api](const httplib::Request& req, httplib::Response& res) {
+  int port = http.port;  // the bound port, known before the first request
+  ApiToken token;
+  svr.set_pre_routing_handler([max_body, &api, &http, &port, &token](const httplib::Request& req, httplib::Response& res) {
     body_hold.release();
     auto refuse = [&res](int status, const std::string& why) {
       res.status = status;
       res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
       return httplib::Server::HandlerResponse::Handled;
     };
+    // A foreign page's request, or an API call without the token, is refused before its body is
+    // read or reserved: it can neither fill the memory budget nor hold a request thread.
+    if (req.path.rfind("/api/", 0) == 0) {
+      std::string why = refuse_foreign(req, http, port);
+      if (why.empty() && req.path != "/api/health" && !token.presented_by(req))
+        why = "missing or wrong API token: open the app at this server's address (its page carries the token), or send the "
+              "X-Uvbrush-Token header that GET / returns";
+      if (!why.empty()) {
+        const bool host = why.rfind("Host", 0) == 0, type = why.rfind("Content-Type", 0) == 0;
+        return refuse(host ? 421 : type ? 415 : 403, why);
+      }
+    }
     const std::string enc = req.get_header_value("Content-Encoding");
     if (!enc.empty() && enc != "identity") return refuse(415, "Content-Encoding '" + enc + "' is not accepted: send the body uncompressed");
     std::string te = req.get_header_value("Transfer-Encoding");
@@ -232,19 +267,8 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     return httplib::Server::HandlerResponse::Unhandled;
   });
 
-  int port = http.port;  // the bound port, known before the first request
-  ApiToken token;
-  auto to_api = [&api, &port, &http, &token](const httplib::Request& req, httplib::Response& res) {
-    std::string why = refuse_foreign(req, http.host, port);
-    if (why.empty() && req.path != "/api/health" && !token.presented_by(req))
-      why = "missing or wrong API token: open the app at this server's address (its page carries the token), or send the "
-            "X-Uvbrush-Token header that GET / returns";
-    if (!why.empty()) {
-      const bool host = why.rfind("Host", 0) == 0, type = why.rfind("Content-Type", 0) == 0;
-      res.status = host ? 421 : type ? 415 : 403;
-      res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
-      return;
-    }
+  auto to_api = [&api](const httplib::Request& req, httplib::Response& res) {  // admitted in pre-routing
+    body_finished();
     ApiRequest a;
     a.method = req.method;
     a.path = req.path;
@@ -264,10 +288,11 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     svr.Patch(route, to_api);
   }
   svr.Get(R"(/.*)", [&files, &token, &http, &port](const httplib::Request& req, httplib::Response& res) {
+    body_finished();
     const std::string path = req.path == "/" ? "/index.html" : req.path;
     if (path == "/index.html") {
       // The token goes only to a page of this server's own name (not to a rebound one).
-      if (const std::string why = refuse_foreign(req, http.host, port); !why.empty()) {
+      if (const std::string why = refuse_foreign(req, http, port); !why.empty()) {
         res.status = 421;
         return res.set_content(why, "text/plain");
       }
@@ -285,12 +310,13 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   });
   // httplib's own 4xx/5xx (payload too large, bad request line) as JSON the UI can show.
   svr.set_error_handler(httplib::Server::HandlerWithResponse([max_body](const httplib::Request& req, httplib::Response& res) {
+    body_finished();
     if (!res.body.empty()) return httplib::Server::HandlerResponse::Unhandled;
     const bool form = req.get_header_value("Content-Type").rfind("application/x-www-form-urlencoded", 0) == 0;
     const std::string msg = res.status == 413   ? form ? "request too large (form-encoded bodies stop at 8 KiB: send application/json or application/octet-stream)"
                                                        : "request too large (at most " + std::to_string(max_body) + " bytes)"
                             : res.status == 404 ? "not found"
-                            : res.status == 400 ? "malformed HTTP request (a POST needs a Content-Length)"
+                            : res.status == 400 ? "malformed HTTP request"
                                                 : "HTTP error " + std::to_string(res.status);
     res.set_content(nlohmann::json{{"error", msg}}.dump(), "application/json");
     return httplib::Server::HandlerResponse::Handled;
@@ -327,19 +353,30 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   door.socket_timeout_s = http.read_timeout_s;
   door.max_per_client = http.max_connections_per_client;
   door.cap_loopback = http.cap_loopback_clients;
+  door.min_body_rate = http.min_body_rate;
+  door.max_large_bodies = std::max(2, threads / 4);
   httplib::ThreadPool pool(static_cast<std::size_t>(threads));
+  struct Shutdown {  // on every way out: no request thread outlives the server
+    Server& svr;
+    httplib::ThreadPool& pool;
+    ~Shutdown() {
+      svr.close_listening_socket();
+      pool.shutdown();
+    }
+  } shutdown{svr, pool};
   if (on_listening) on_listening(port);
   detail::run_front_door(
       svr.listening_socket(), door,
-      [&svr, &pool](int fd, std::function<void()> finished) {
-        pool.enqueue([&svr, fd, finished = std::move(finished)] {
-          svr.serve_connection(fd);
-          finished();
+      [&svr, &pool](detail::Connection c) {
+        pool.enqueue([&svr, c = std::move(c)]() mutable {
+          tl_body_read = &c.body_read;
+          svr.serve_connection(c.fd);  // closes c.fd
+          tl_body_read = nullptr;
+          c.finished();
         });
       },
       [&stop_requested] { return stop_requested && stop_requested(); });
-  svr.close_listening_socket();
-  pool.shutdown();
+
 }
 
 }  // namespace uvbrush::server

@@ -389,7 +389,7 @@ TEST(Server, RefusesCompressedChunkedAndOversizedBodiesBeforeReadingThem) {
     return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("(no reply)");
   };
   const std::string post = "POST /api/session HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(srv.port()) +
-                           "\r\nContent-Type: application/json\r\n";
+                           "\r\nX-Uvbrush-Token: " + srv.token() + "\r\nContent-Type: application/json\r\n";
   EXPECT_THAT(reply_to(post + "Transfer-Encoding: chunked\r\n\r\n100000\r\n{"), testing::StartsWith("HTTP/1.1 411"));
   EXPECT_THAT(reply_to(post + "Content-Encoding: gzip\r\nContent-Length: 900000\r\n\r\n\x1f\x8b"), testing::StartsWith("HTTP/1.1 415"));
   EXPECT_THAT(reply_to(post + "Content-Length: 99999999999\r\n\r\n{"), testing::StartsWith("HTTP/1.1 413"));
@@ -600,7 +600,9 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   EXPECT_NE(r->body.find("memory budget"), std::string::npos) << r->body;
   // The client's and the server's copies of the body stay (~4 x 24 MB); the parse (~25x) did not happen.
   EXPECT_LT(uvbrush::server::peak_resident_bytes() - peak0, std::size_t(300) << 20) << "the body was parsed";
-  EXPECT_EQ(uvbrush::server::json_peak_bytes("[1, 2, 3]") > 48u, true);
+  // The budget never held the parse: its peak is the body's own reservation, not ~25x it.
+  EXPECT_LT(body_json(c.Get("/api/health"))["memory_budget"]["peak_bytes"].get<std::size_t>(), std::size_t(64) << 20);
+  EXPECT_GT(uvbrush::server::json_peak_bytes(objects), 10 * objects.size()) << "the estimate sees the objects";
   // An upload announcing more faces than --max-faces: refused from its header or f lines.
   std::string big = "OFF\n3 200000 0\n0 0 0\n1 0 0\n0 1 0\n";
   r = c.Post(("/api/load?session=" + a + "&name=big.off").c_str(), big, kBin);
@@ -688,6 +690,82 @@ TEST(Server, ConnectionsPerClientAreCapped) {
   const auto r = c.Get("/api/health");
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200) << "the count goes down when connections close: " << r->body;
+}
+
+
+TEST(Server, SlowBodiesExpectContinueAndTokenlessUploads) {
+  // Review of issue 19: a body over 64 KiB sent at 1 byte/s held a request thread for ever; a
+  // token-less or foreign upload reserved its Content-Length and had its body read before the 403;
+  // an `Expect: 100-continue` request waited for a body its client held back (408).
+  RunningServer srv({}, 30, [](uvbrush::server::HttpOptions& h) {
+    h.head_timeout_s = 1;
+    h.min_body_rate = 1 << 20;  // a 1 MB body has 1 s + 1 s
+  });
+  const std::string host = "Host: 127.0.0.1:" + std::to_string(srv.port()) + "\r\n";
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string token = "X-Uvbrush-Token: " + srv.token() + "\r\n";
+  // 4 slow 1 MB uploads (the 16-thread server reads 4 large bodies at once), then a fifth: 429.
+  std::vector<int> slow;
+  for (int i = 0; i < 4; ++i)
+    slow.push_back(send_raw(srv.port(), "POST /api/load?session=" + s + "&name=a.obj HTTP/1.1\r\n" + host + token +
+                                            "Content-Type: application/octet-stream\r\nContent-Length: 1000000\r\n\r\nv"));
+  std::this_thread::sleep_for(std::chrono::milliseconds(300));
+  auto reply = [](int fd) {
+    char buf[1024] = {0};
+    timeval tv{10, 0};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string();
+  };
+  const int fifth = send_raw(srv.port(), "POST /api/load?session=" + s + "&name=a.obj HTTP/1.1\r\n" + host + token +
+                                             "Content-Type: application/octet-stream\r\nContent-Length: 1000000\r\n\r\nv");
+  EXPECT_THAT(reply(fifth), testing::HasSubstr(" 429 "));
+  ::close(fifth);
+  const auto t0 = std::chrono::steady_clock::now();
+  EXPECT_EQ(c.Get("/api/health")->status, 200) << "others are served meanwhile";
+  // The slow ones are cut at their deadline (1 s + 1 MB at 1 MB/s): the read ends, no answer.
+  for (int fd : slow) {
+    EXPECT_EQ(reply(fd).find(" 200 "), std::string::npos);
+    ::close(fd);
+  }
+  EXPECT_LT(std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count(), 5.0);
+  // Without the token: 403 at once, nothing reserved, the body never read.
+  const int tokenless = send_raw(srv.port(), "POST /api/load?session=" + s + "&name=a.obj HTTP/1.1\r\n" + host +
+                                                 "Content-Type: application/octet-stream\r\nContent-Length: 400000000\r\n\r\nv");
+  EXPECT_THAT(reply(tokenless), testing::HasSubstr(" 403 "));
+  EXPECT_LT(body_json(c.Get("/api/health"))["memory_budget"]["in_use_bytes"].get<std::size_t>(), std::size_t(100) << 20);
+  ::close(tokenless);
+  // Expect: 100-continue: the head is served at once, the body follows the 100.
+  const std::string json_body = R"({"shape": "cube", "n": 2})";
+  const int expect = send_raw(srv.port(), "POST /api/generate?session=" + s + " HTTP/1.1\r\n" + host + token +
+                                              "Content-Type: application/json\r\nExpect: 100-continue\r\nContent-Length: " +
+                                              std::to_string(json_body.size()) + "\r\n\r\n");
+  EXPECT_THAT(reply(expect), testing::HasSubstr("100 Continue"));
+  ::send(expect, json_body.data(), json_body.size(), MSG_NOSIGNAL);
+  EXPECT_THAT(reply(expect), testing::HasSubstr(" 200 "));
+  ::close(expect);
+}
+
+TEST(Server, ARemoteServerAnswersOnlyItsOwnNames) {
+  // Review of issue 19: bound for remote use, the server handed its token to any Host (a DNS
+  // rebinding page on the LAN would get it).
+  RunningServer srv({}, 2, [](uvbrush::server::HttpOptions& h) {
+    h.host = "0.0.0.0";
+    h.allowed_hosts = {"workstation.lan"};
+  });
+  httplib::Client c("127.0.0.1", srv.port());
+  const std::string p = std::to_string(srv.port());
+  auto r = c.Get("/", {{"Host", "rebind.attacker.example:" + p}});
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 421);
+  EXPECT_FALSE(r->has_header("X-Uvbrush-Token"));
+  for (const std::string& host : {"127.0.0.1:" + p, "192.168.1.20:" + p, "workstation.lan:" + p, "[::1]:" + p}) {
+    r = c.Get("/", {{"Host", host}});
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200) << host;
+    EXPECT_TRUE(r->has_header("X-Uvbrush-Token")) << host;
+  }
 }
 
 }  // namespace

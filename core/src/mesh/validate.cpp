@@ -10,7 +10,6 @@
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
-#include "uvbrush/mesh/geometry.h"
 
 namespace uvbrush {
 namespace {
@@ -134,11 +133,16 @@ MeshReport validate(const TriMesh& mesh) {
 
   // Areas of the mesh scaled to a unit box: the test is scale-free, and coordinates of 1e+150 or
   // 1e-150 (whose squares overflow or underflow) are not taken for zero-area faces.
-  TriMesh unit = m;
+  Eigen::VectorXd A(m.n_faces());
   {
     const Eigen::RowVector3d lo = m.V.colwise().minCoeff(), hi = m.V.colwise().maxCoeff();
     const double extent = (hi - lo).cwiseAbs().maxCoeff();
-    if (extent > 0 && std::isfinite(extent)) unit.V = (m.V.rowwise() - lo) / extent;
+    const double unit = extent > 0 && std::isfinite(extent) ? 1 / extent : 1;
+    for (int f = 0; f < m.n_faces(); ++f) {
+      const Eigen::RowVector3d a = (m.V.row(m.F(f, 0)) - lo) * unit, b = (m.V.row(m.F(f, 1)) - lo) * unit,
+                               c = (m.V.row(m.F(f, 2)) - lo) * unit;
+      A(f) = 0.5 * (b - a).cross(c - a).norm();
+    }
     if (extent > 0 && !(extent >= kMinExtent && extent <= kMaxExtent)) {
       std::ostringstream msg;
       msg << "the mesh is " << extent << " units across, outside [" << kMinExtent << ", " << kMaxExtent
@@ -146,7 +150,6 @@ MeshReport validate(const TriMesh& mesh) {
       add(ProblemKind::Scale, true, 1, msg.str());
     }
   }
-  const Eigen::VectorXd A = face_areas(unit);
   const double mean_area = A.mean();
   int n_zero = 0, first_zero = -1;
   for (int f = 0; f < m.n_faces(); ++f)

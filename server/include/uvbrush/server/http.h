@@ -2,6 +2,7 @@
 
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "uvbrush/server/api.h"
 
@@ -17,6 +18,8 @@ struct HttpOptions {
   double head_timeout_s = 10;      ///< a request head (and a body up to 64 KiB) must arrive within this (408)
   int max_connections_per_client = 128;  ///< per remote address at once (429 beyond)
   bool cap_loopback_clients = false;     ///< apply that cap to loopback addresses too (the browser shares them)
+  double min_body_rate = 64 << 10;       ///< bytes/s a body over 64 KiB must keep up (after head_timeout_s); else dropped
+  std::vector<std::string> allowed_hosts;  ///< with a non-loopback host: names the Host header may carry (besides IPs and host)
 };
 
 /// True for 127.0.0.0/8, ::1 and "localhost".

@@ -347,6 +347,7 @@ LoadedMesh parse_off(const std::string& text, const std::string& name) {
   LoadedMesh out;
   out.format = "off";
   OffLexer lex{text};
+  if (text.compare(0, 3, "\xEF\xBB\xBF") == 0) lex.pos = 3;  // a UTF-8 byte-order mark, as in OBJ
   std::string_view tok;
   auto err = [&](const std::string& what) { return IoError(name + ":" + std::to_string(lex.token_line) + ": " + what); };
   if (!lex.next(tok)) throw IoError(name + ": file is empty");
@@ -505,8 +506,9 @@ class PlyReader {
 
 LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
   if (bytes.empty()) throw IoError(name + ": file is empty");
-  if (bytes.rfind("ply\n", 0) != 0 && bytes.rfind("ply\r\n", 0) != 0) throw IoError(name + ": not a PLY file (no 'ply' magic line)");
-  size_t pos = 0;
+  const size_t bom = bytes.compare(0, 3, "\xEF\xBB\xBF") == 0 ? 3 : 0;  // a UTF-8 byte-order mark, as in OBJ
+  if (bytes.compare(bom, 4, "ply\n") != 0 && bytes.compare(bom, 5, "ply\r\n") != 0) throw IoError(name + ": not a PLY file (no 'ply' magic line)");
+  size_t pos = bom;
   int line_no = 0, format = -1;
   std::vector<PlyElement> elements;
   bool ended = false;
@@ -784,9 +786,10 @@ long announced_faces(const std::string& bytes, const std::string& name) {
   return -1;
 }
 
-std::string read_input_file(const std::string& path) {
-  // stat() follows links: a loop is ELOOP, and a FIFO (blocks forever), a device (/dev/zero never
-  // ends) or a socket is refused before anything is read.
+namespace {
+// stat() follows links: a loop is ELOOP, and a FIFO (blocks forever), a device (/dev/zero never
+// ends) or a socket is refused before anything is read.
+void check_input_path(const std::string& path) {
   struct stat st{};
   if (::stat(path.c_str(), &st) != 0) {
     if (errno == ELOOP) throw IoError(path + ": symbolic link loop");
@@ -801,6 +804,12 @@ std::string read_input_file(const std::string& path) {
   if (!S_ISREG(st.st_mode))
     throw IoError(path + ": not a regular file (" + (S_ISFIFO(st.st_mode) ? "a FIFO" : S_ISSOCK(st.st_mode) ? "a socket" : "a device") +
                   "): uvbrush reads files");
+}
+}  // namespace
+
+std::string read_input_file(const std::string& path) {
+  check_input_path(path);
+  struct stat st{};
   const int fd = ::open(path.c_str(), O_RDONLY | O_CLOEXEC | O_NONBLOCK);
   if (fd < 0) throw IoError(path + ": cannot open file (" + std::strerror(errno) + ")");
   struct Closer {
@@ -822,6 +831,7 @@ std::string read_input_file(const std::string& path) {
 }
 
 LoadedMesh load_mesh(const std::string& path) {
+  check_input_path(path);  // a device or a FIFO is named as such, whatever its name
   const std::string ext = lower_ext(path);
   static const char* known[] = {"obj", "off", "ply", "stl", "gltf", "glb"};
   if (std::find(std::begin(known), std::end(known), ext) == std::end(known))
@@ -860,6 +870,9 @@ void require_output_folder(const std::string& path) {
   std::error_code ec;
   if (!fs::is_directory(dir, ec)) throw IoError(path + ": folder " + dir.string() + " does not exist");
   if (fs::is_directory(target, ec)) throw IoError(path + ": is a directory");
+  // What write_file_atomic() would refuse, said before a long computation (status follows links).
+  const fs::file_status st = fs::status(target, ec);
+  if (fs::exists(st) && !fs::is_regular_file(st)) throw IoError(path + ": not a regular file (refusing to replace it)");
 }
 
 void write_file_atomic(const std::string& path, const std::string& content) {

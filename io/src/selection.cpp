@@ -24,10 +24,11 @@ std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std:
     const auto& x = j[i];
     if (!x.is_number_integer()) throw IoError(name + ": \"" + key + "\"[" + std::to_string(i) + "] is not an integer face id");
     if (x.is_number_unsigned() && x.get<unsigned long long>() > 2147483647ULL)  // 2^64 - 1 is not "-1"
-      throw InvalidInput("selection: " + key + " face id " + std::to_string(x.get<unsigned long long>()) + " out of range");
+      throw InvalidInput("selection: " + key + " face id " + std::to_string(x.get<unsigned long long>()) +
+                         " out of range (face ids are below 2^31)");
     const auto v = x.get<long long>();
     if (v < 0 || v > 2147483647LL)
-      throw InvalidInput("selection: " + key + " face id " + std::to_string(v) + " out of range");
+      throw InvalidInput("selection: " + key + " face id " + std::to_string(v) + " out of range (face ids are in [0, 2^31))");
     out.push_back(static_cast<int>(v));
   }
   std::sort(out.begin(), out.end());

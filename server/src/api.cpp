@@ -2,6 +2,8 @@
 // preconditions routes check, and the mapping of exceptions to statuses.
 #include "uvbrush/server/api.h"
 
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 
@@ -27,10 +29,18 @@ Api::Impl::Impl(ApiOptions o) : options(std::move(o)) {
   }
 }
 
-MemoryBudget::Hold Api::Impl::reserve(std::size_t bytes, const std::string& what) {
+int Api::Impl::largest_remesh_grid() const {
+  // 2 (n - 1)^2 faces within --max-faces, and their job's reservation within the budget's room.
+  const double by_faces = 1 + std::floor(std::sqrt(options.max_faces / 2.0));
+  const double room = static_cast<double>(budget.limit() - std::min(budget.limit(), budget.resident()));
+  const double by_memory = 1 + std::floor(std::sqrt(room / (2.0 * kRemeshJobBytesPerFace)));
+  return static_cast<int>(std::min({by_faces, by_memory, static_cast<double>(options.max_grid)}));
+}
+
+MemoryBudget::Hold Api::Impl::reserve(std::size_t bytes, const std::string& what, bool resident) {
   int status = 0;
   std::string why;
-  MemoryBudget::Hold h = budget.try_reserve(bytes, what, &status, &why);
+  MemoryBudget::Hold h = budget.try_reserve(bytes, what, &status, &why, resident);
   if (!h.bytes() && bytes) throw HttpError(status, why);
   return h;
 }
@@ -40,7 +50,7 @@ std::shared_ptr<Api::Session> Api::Impl::create_session() {
   auto s = std::make_shared<Session>();
   s->id = random_id();
   if (initial_model) {
-    MemoryBudget::Hold h = reserve(static_cast<std::size_t>(initial_model->mesh.n_faces()) * kSessionBytesPerFace, "a tab with the startup mesh");
+    MemoryBudget::Hold h = reserve(static_cast<std::size_t>(initial_model->mesh.n_faces()) * kSessionBytesPerFace, "a tab with the startup mesh", true);
     s->reset_model(initial_model, initial_project->unmapped_copy());
     s->resident = std::move(h);
   }

@@ -48,7 +48,9 @@ struct Api::Impl {
       const std::shared_ptr<Session>& s, const std::string& kind, MemoryBudget::Hold hold,
       std::function<detail::json(const std::function<void(const std::string&, double)>&, MemoryBudget::Hold&)> work);
   /// Reserves or throws HttpError 413 / 429.
-  MemoryBudget::Hold reserve(std::size_t bytes, const std::string& what);
+  MemoryBudget::Hold reserve(std::size_t bytes, const std::string& what, bool resident = false);
+  /// The largest remesh size this server can make for a tab now (--max-faces, the budget).
+  int largest_remesh_grid() const;
   static detail::json job_json(const detail::JobState& job);
   static detail::json initial_summary(const ParamResult& r, const ParamOptions& po);
   static detail::json assist_summary(const AssistResult& r, const ParamResult& initial,

@@ -10,14 +10,17 @@ namespace uvbrush::server {
 MemoryBudget::Hold& MemoryBudget::Hold::operator=(Hold&& o) noexcept {
   if (this != &o) {
     release();
-    budget_ = o.budget_, bytes_ = o.bytes_;
+    budget_ = o.budget_, bytes_ = o.bytes_, resident_ = o.resident_;
     o.budget_ = nullptr, o.bytes_ = 0;
   }
   return *this;
 }
 
 void MemoryBudget::Hold::release() {
-  if (budget_ && bytes_) budget_->used_.fetch_sub(bytes_);
+  if (budget_ && bytes_) {
+    budget_->used_.fetch_sub(bytes_);
+    if (resident_) budget_->resident_.fetch_sub(bytes_);
+  }
   budget_ = nullptr, bytes_ = 0;
 }
 
@@ -26,7 +29,9 @@ MemoryBudget::Hold MemoryBudget::Hold::take(std::size_t n) {
   if (!budget_) return h;
   h.budget_ = budget_;
   h.bytes_ = std::min(n, bytes_);
+  h.resident_ = true;
   bytes_ -= h.bytes_;
+  if (!resident_) budget_->resident_.fetch_add(h.bytes_);
   return h;
 }
 
@@ -37,12 +42,19 @@ MemoryBudget::MemoryBudget(std::size_t limit) : limit_(limit) {
   }
 }
 
-MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why) {
+MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why,
+                                              bool resident) {
   auto mb = [](std::size_t b) { return std::to_string((b + (1u << 20) - 1) >> 20) + " MB"; };
   Hold h;
   if (bytes > limit_) {
     *status = 413;
     *why = what + " needs about " + mb(bytes) + ", more than the server's memory budget of " + mb(limit_);
+    return h;
+  }
+  if (const std::size_t kept = resident_.load(); bytes + kept > limit_) {  // waiting would not help
+    *status = 413;
+    *why = what + " needs about " + mb(bytes) + "; the open tabs keep " + mb(kept) + " of the " + mb(limit_) +
+           " memory budget: close a tab or give the server a larger budget";
     return h;
   }
   std::size_t used = used_.load();
@@ -59,6 +71,8 @@ MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::strin
   }
   h.budget_ = this;
   h.bytes_ = bytes;
+  h.resident_ = resident;
+  if (resident) resident_.fetch_add(bytes);
   return h;
 }
 

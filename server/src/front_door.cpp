@@ -65,7 +65,21 @@ std::string lower(std::string_view s) {
   return out;
 }
 
-enum class HeadState { Incomplete, HeadIn, Ready, TooLarge, Closed };
+enum class HeadState { Incomplete, HeadIn, Ready, TooLarge, LineTooLong, Closed };
+
+// cpp-httplib reads header lines of at most 8 KiB (CPPHTTPLIB_HEADER_MAX_LENGTH, compiled into
+// Debian's library) and answers a longer one with a bare 400: the front door says what it is.
+constexpr std::size_t kMaxHeaderLine = 8192 - 2;
+
+bool has_long_line(std::string_view head) {
+  for (size_t at = 0; at < head.size();) {
+    size_t nl = head.find('\n', at);
+    if (nl == std::string_view::npos) nl = head.size();
+    if (nl - at > kMaxHeaderLine) return true;
+    at = nl + 1;
+  }
+  return false;
+}
 
 // Peeks (the bytes stay for httplib to read) whether the request head, and a small body, are in.
 HeadState peek_head(int fd, const FrontDoorOptions& o, std::vector<char>& buf, std::size_t* body) {
@@ -75,11 +89,17 @@ HeadState peek_head(int fd, const FrontDoorOptions& o, std::vector<char>& buf, s
   if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? HeadState::Incomplete : HeadState::Closed;
   const std::string_view got(buf.data(), static_cast<size_t>(n));
   const size_t end = got.find("\r\n\r\n");
+  if (has_long_line(got.substr(0, end == std::string_view::npos ? got.size() : end))) return HeadState::LineTooLong;
   if (end == std::string_view::npos) return got.size() > o.max_head_bytes ? HeadState::TooLarge : HeadState::Incomplete;
   if (end + 4 > o.max_head_bytes) return HeadState::TooLarge;
   const std::string head = lower(got.substr(0, end + 2));
   const size_t at = head.find("\r\ncontent-length:");
-  *body = at == std::string::npos ? 0 : static_cast<std::size_t>(std::strtoull(head.c_str() + at + 17, nullptr, 10));
+  *body = 0;  // a length that is not a plain number is left to the HTTP layer's 400
+  if (at != std::string::npos) {
+    size_t b = head.find_first_not_of(" \t", at + 17), e = head.find("\r\n", at + 17);
+    const std::string len = head.substr(b, e - b);
+    if (!len.empty() && len.size() <= 15 && len.find_first_not_of("0123456789") == std::string::npos) *body = std::stoull(len);
+  }
   // A client that waits for "100 Continue" sends its body only after the head is answered.
   if (head.find("\r\nexpect: 100-continue") != std::string::npos) return HeadState::Ready;
   if (*body <= o.small_body_bytes && got.size() < end + 4 + *body) return HeadState::HeadIn;
@@ -148,6 +168,9 @@ void run_front_door(int listen_fd, const FrontDoorOptions& o, const std::functio
       case HeadState::Closed:
         drop(fd, 0, "", "");
         break;
+      case HeadState::LineTooLong:
+        drop(fd, 431, "Request Header Fields Too Large", "a header line is longer than 8 KiB");
+        break;
       case HeadState::TooLarge:
         drop(fd, 431, "Request Header Fields Too Large", "the request head is larger than " + std::to_string(o.max_head_bytes >> 10) + " KiB");
         break;
@@ -161,7 +184,8 @@ void run_front_door(int listen_fd, const FrontDoorOptions& o, const std::functio
                  "server busy: " + std::to_string(o.max_large_bodies) + " uploads are being received; try again shortly");
             break;
           }
-          until = Clock::now() + head_time + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(body / o.min_body_rate));
+          const double seconds = std::min(static_cast<double>(body) / o.min_body_rate, 1e6);  // (a length the HTTP layer refuses)
+          until = Clock::now() + head_time + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(seconds));
           watch->deadline[fd] = until;
         }
         ::epoll_ctl(ep, EPOLL_CTL_DEL, fd, nullptr);
@@ -202,10 +226,15 @@ void run_front_door(int listen_fd, const FrontDoorOptions& o, const std::functio
   std::vector<epoll_event> events(256);
   // Late heads are found at least four times per head timeout (and stop() polled every 100 ms).
   const int tick_ms = std::clamp(static_cast<int>(o.head_timeout_s * 250), 5, 100);
+  auto last_second = Clock::now();
   while (!stop()) {
     const int n = ::epoll_wait(ep, events.data(), static_cast<int>(events.size()), tick_ms);
     if (n < 0 && errno != EINTR) throw std::runtime_error(std::string("epoll_wait: ") + std::strerror(errno));
     const auto now = Clock::now();
+    if (o.every_second && now - last_second >= std::chrono::seconds(1)) {
+      last_second = now;
+      o.every_second();
+    }
     for (int i = 0; i < n; ++i) {
       if (events[i].data.u64 == kListen) {
         for (;;) {

@@ -23,6 +23,7 @@ struct FrontDoorOptions {
   int max_per_client = 128;                 ///< connections at once per remote address
   bool cap_loopback = false;                ///< loopback addresses too (else exempt: the user's browser is one)
   int socket_timeout_s = 30;                ///< SO_RCVTIMEO / SO_SNDTIMEO of handed-over sockets
+  std::function<void()> every_second = {};  ///< called on the front door's thread about once a second
 };
 
 /// What a request thread gets with a connection: its own descriptor of the socket (a dup: the

@@ -3,6 +3,7 @@
 #include <httplib.h>
 #include <arpa/inet.h>
 #include <netinet/in.h>
+#include <malloc.h>
 #include <sys/resource.h>
 #include <sys/socket.h>
 
@@ -44,6 +45,17 @@ std::string safe_filename(const std::string& name) {
   std::string out;
   for (unsigned char c : name) out += std::isalnum(c) || c == '.' || c == '_' || c == '-' ? static_cast<char>(c) : '_';
   if (out.empty() || out[0] == '.') out.insert(0, "mesh");
+  return out;
+}
+
+// RFC 5987: the UTF-8 name with everything but unreserved characters percent-encoded, so a
+// non-ASCII name survives (filename*=) and nothing can be injected.
+std::string percent_encoded(const std::string& name) {
+  static const char* hex = "0123456789ABCDEF";
+  std::string out;
+  for (unsigned char c : name)
+    if (std::isalnum(c) || c == '.' || c == '_' || c == '-' || c == '~') out += static_cast<char>(c);
+    else out += '%', out += hex[c >> 4], out += hex[c & 15];
   return out;
 }
 
@@ -155,8 +167,10 @@ std::string refuse_foreign(const httplib::Request& req, const HttpOptions& http,
   // Judged from the headers (this runs before the body is read).
   const std::string length = req.get_header_value("Content-Length");
   if (!length.empty() && length != "0" && req.path != "/api/load") {
-    const std::string type = req.get_header_value("Content-Type");
-    if (type.rfind("application/json", 0) != 0) return "Content-Type must be application/json, got '" + type + "'";
+    std::string type = req.get_header_value("Content-Type");
+    for (char& c : type) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (type.rfind("application/json", 0) != 0)
+      return "Content-Type must be application/json, got '" + req.get_header_value("Content-Type") + "'";
   }
   return "";
 }
@@ -232,17 +246,29 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
       res.set_content(nlohmann::json{{"error", why}, {"type", "request"}}.dump(), "application/json");
       return httplib::Server::HandlerResponse::Handled;
     };
+    // One Host, one Content-Length, and that a plain decimal number (a request smuggled past a
+    // proxy, or a length httplib and the front door would read differently, is refused).
+    if (req.get_header_value_count("Host") > 1) return refuse(400, "more than one Host header");
+    if (req.get_header_value_count("Content-Length") > 1) return refuse(400, "more than one Content-Length header");
+    if (req.has_header("Content-Length")) {
+      const std::string len = req.get_header_value("Content-Length");
+      if (len.empty() || len.size() > 19 || len.find_first_not_of("0123456789") != std::string::npos)
+        return refuse(400, "Content-Length must be a decimal number of bytes, got '" + len + "'");
+    }
     // A foreign page's request, or an API call without the token, is refused before its body is
-    // read or reserved: it can neither fill the memory budget nor hold a request thread.
-    if (req.path.rfind("/api/", 0) == 0) {
-      std::string why = refuse_foreign(req, http, port);
+    // read or reserved: it can neither fill the memory budget nor hold a request thread. The
+    // page's files take GET and HEAD only, without a body.
+    std::string why = refuse_foreign(req, http, port);
+    if (why.rfind("Host", 0) == 0) return refuse(421, why);
+    if (req.path.rfind("/api/", 0) != 0) {
+      if (req.method != "GET" && req.method != "HEAD") return refuse(405, req.method + " is not allowed on the page's files");
+      if (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0")
+        return refuse(413, "the page's files take no request body");
+    } else {
       if (why.empty() && req.path != "/api/health" && !token.presented_by(req))
         why = "missing or wrong API token: open the app at this server's address (its page carries the token), or send the "
               "X-Uvbrush-Token header that GET / returns";
-      if (!why.empty()) {
-        const bool host = why.rfind("Host", 0) == 0, type = why.rfind("Content-Type", 0) == 0;
-        return refuse(host ? 421 : type ? 415 : 403, why);
-      }
+      if (!why.empty()) return refuse(why.rfind("Content-Type", 0) == 0 ? 415 : 403, why);
     }
     const std::string enc = req.get_header_value("Content-Encoding");
     if (!enc.empty() && enc != "identity") return refuse(415, "Content-Encoding '" + enc + "' is not accepted: send the body uncompressed");
@@ -250,8 +276,10 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     std::transform(te.begin(), te.end(), te.begin(), [](unsigned char ch) { return std::tolower(ch); });
     if (te.find("chunked") != std::string::npos) return refuse(411, "chunked bodies are not accepted: send a Content-Length");
     if ((req.method == "POST" || req.method == "PUT" || req.method == "PATCH") && !req.has_header("Content-Length"))
-      return refuse(411, "a " + req.method + " needs a Content-Length");  // else httplib reads until the read timeout
-    if (req.get_header_value("Content-Type").rfind("multipart/", 0) == 0)
+      return refuse(411, "a " + req.method + " needs a Content-Length, 0 for no body (curl: -d '')");  // else httplib reads until its read timeout
+    std::string type = req.get_header_value("Content-Type");
+    for (char& c : type) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+    if (type.rfind("multipart/", 0) == 0)
       return refuse(415, "multipart bodies are not accepted: send the file's bytes as the body (application/octet-stream)");
     if (req.has_header("Content-Length")) {
       const std::string len = req.get_header_value("Content-Length");
@@ -270,13 +298,15 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   auto to_api = [&api](const httplib::Request& req, httplib::Response& res) {  // admitted in pre-routing
     body_finished();
     ApiRequest a;
-    a.method = req.method;
+    a.method = req.method == "HEAD" ? "GET" : req.method;  // httplib drops the body of a HEAD answer
     a.path = req.path;
     for (const auto& [k, v] : req.params) a.params[k] = v;
     a.body = req.body;
     const ApiResponse r = api.handle(a);
     res.status = r.status;
-    if (!r.filename.empty()) res.set_header("Content-Disposition", "attachment; filename=\"" + safe_filename(r.filename) + "\"");
+    if (!r.filename.empty())
+      res.set_header("Content-Disposition", "attachment; filename=\"" + safe_filename(r.filename) + "\"; filename*=UTF-8''" +
+                                                percent_encoded(r.filename));
     res.set_header("Cache-Control", "no-store");
     res.set_content(r.body, r.content_type.c_str());
   };
@@ -355,6 +385,9 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   door.cap_loopback = http.cap_loopback_clients;
   door.min_body_rate = http.min_body_rate;
   door.max_large_bodies = std::max(2, threads / 4);
+  // glibc keeps freed memory in its arenas (uvbrush tunes it to, for the factorisations), so the
+  // RSS of a server that parsed large bodies stays far above what it holds: give it back.
+  door.every_second = [] { ::malloc_trim(0); };
   httplib::ThreadPool pool(static_cast<std::size_t>(threads));
   struct Shutdown {  // on every way out: no request thread outlives the server
     Server& svr;

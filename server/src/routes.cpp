@@ -205,7 +205,8 @@ const std::vector<Route>& route_table() {
                                     std::to_string(api.options.max_faces));
          MemoryBudget::Hold parse = api.reserve(req.body.size() * kParseBytesPerUploadByte, "reading this upload");
          auto model = make_model(io::load_mesh_bytes(req.body, name), name, api.options.max_faces);
-         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(model->mesh.n_faces()) * kSessionBytesPerFace, "this mesh");
+         parse.release();  // the parse is over: its room goes to the mesh
+         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(model->mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true);
          s->reset_model(std::move(model));
          s->resident = std::move(resident);
          return json_response(api.state_json(*s));
@@ -223,7 +224,7 @@ const std::vector<Route>& route_table() {
                   : shape == "torus" ? generate_torus(n)
                   : shape == "grid"  ? generate_grid(n)
                                      : generate_sphere(n);
-         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(m.mesh.n_faces()) * kSessionBytesPerFace, "this mesh");
+         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(m.mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true);
          s->reset_model(make_model(std::move(m), shape + "_" + std::to_string(n) + ".obj",
                                    api.options.max_faces));
          s->resident = std::move(resident);
@@ -253,8 +254,9 @@ const std::vector<Route>& route_table() {
            throw HttpError(409, "geometry images need a square map");
          const GridSupport g = uvbrush::grid_support(initial->mesh, initial->uv);
          json j = io::to_json(g);
-         j["max_grid"] = std::min(g.max_grid, api.options.max_grid);
-         j["suggested"] = g.suggested(std::min(1025, api.options.max_grid));
+         const int largest = api.largest_remesh_grid();  // what --max-faces and the memory budget allow
+         j["max_grid"] = std::min(g.max_grid, largest);
+         j["suggested"] = g.suggested(std::min(1025, largest));
          if (const auto it = req.params.find("n"); it != req.params.end()) {
            int n = 0;
            std::size_t used = 0;
@@ -270,6 +272,7 @@ const std::vector<Route>& route_table() {
                                       std::to_string(api.options.max_grid) + "]");
            j["n"] = n;
            j["fit"] = to_string(g.fit(n));
+           j["allowed"] = n <= largest;  // this server makes it (--max-faces, memory budget)
          }
          return json_response(j);
        }},

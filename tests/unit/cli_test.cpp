@@ -167,6 +167,15 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
   std::ofstream(dir + "/sel.json") << R"({"adjust": [18446744073709551615]})";
   EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --selection " + dir + "/sel.json -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 3);
   EXPECT_THAT(err, HasSubstr("18446744073709551615"));
+  // A device is named whatever its extension, a byte-order mark is stripped from OFF too, and an
+  // output that is not a regular file is refused before the work.
+  EXPECT_EQ(test::run(cli() + " info /dev/zero 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("a device"));
+  std::ofstream(dir + "/bom.off") << "\xEF\xBB\xBFOFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n";
+  EXPECT_EQ(test::run(cli() + " info " + dir + "/bom.off > /dev/null 2>&1"), 0);
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/c.obj -o /dev/null 2>&1 >/dev/null", &err), 4);
+  EXPECT_THAT(err, HasSubstr("not a regular file"));
+  EXPECT_THAT(err, Not(HasSubstr("parameterize done")));
   // --host is parsed as an address: "127.evil.example" is a name, not loopback.
   EXPECT_EQ(test::run(cli() + " serve --host 127.evil.example --port 0 2>&1 >/dev/null", &err), 3);
   EXPECT_THAT(err, HasSubstr("needs --allow-remote"));

@@ -561,10 +561,25 @@ TEST(Server, UploadNamesMultipartAnd413SayWhatHappened) {
   r = c.Get(("/api/export" + q + "&what=obj").c_str());
   ASSERT_TRUE(r);
   ASSERT_EQ(r->status, 200) << r->body;
-  const std::string cd = r->get_header_value("Content-Disposition");
+  // Exactly our two parameters: a quoted ASCII name and the percent-encoded UTF-8 one (read raw:
+  // httplib's client percent-decodes header values).
+  std::string raw;
+  {
+    const int fd = send_raw(srv.port(), "GET /api/export" + q + "&what=obj HTTP/1.1\r\nHost: 127.0.0.1:" + std::to_string(srv.port()) +
+                                            "\r\nX-Uvbrush-Token: " + srv.token() + "\r\n\r\n");
+    char buf[4096];
+    for (ssize_t n; raw.find("\r\n\r\n") == std::string::npos && (n = ::recv(fd, buf, sizeof buf, 0)) > 0;) raw.append(buf, static_cast<size_t>(n));
+    ::close(fd);
+  }
+  const size_t at = raw.find("Content-Disposition: ");
+  ASSERT_NE(at, std::string::npos) << raw;
+  const std::string cd = raw.substr(at + 21, raw.find("\r\n", at) - at - 21);
   EXPECT_EQ(std::count(cd.begin(), cd.end(), '"'), 2) << cd;
-  EXPECT_EQ(cd.find(';', cd.find('"')), std::string::npos) << cd;
-  EXPECT_EQ(cd.find("filename*"), std::string::npos) << cd;
+  EXPECT_EQ(std::count(cd.begin(), cd.end(), ';'), 2) << cd;
+  const size_t star = cd.find("filename*=UTF-8''");
+  ASSERT_NE(star, std::string::npos) << cd;
+  EXPECT_EQ(cd.find("filename*", star + 1), std::string::npos) << cd;
+  EXPECT_EQ(cd.find_first_of("\"; '", star + 17), std::string::npos) << cd;
   // multipart: 415 with what to send instead, not "file is empty"
   httplib::MultipartFormDataItems items{{"file", cube_obj(2), "c.obj", "application/octet-stream"}};
   r = c.Post(("/api/load" + q + "&name=c.obj").c_str(), items);
@@ -609,17 +624,23 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 413) << r->body;
   EXPECT_NE(r->body.find("200000 faces"), std::string::npos) << r->body;
-  // Tabs hold their meshes' estimate: two 22.5k-face tori fit in 100 MB, a third does not (429),
-  // until a tab goes.
-  for (const std::string& s : {a, b}) {
-    r = c.Post(("/api/generate?session=" + s).c_str(), R"({"shape": "torus", "n": 150})", kJson);
-    ASSERT_TRUE(r);
-    ASSERT_EQ(r->status, 200) << r->body;
-  }
-  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  // Tabs hold their meshes' estimate (36 MB for a 22.5k-face torus). While a's map job holds its
+  // 58 MB, b's torus must wait (429); with two tori resident a third can never fit (413, not a
+  // 429 that would never clear) until a tab goes.
+  r = c.Post(("/api/generate?session=" + a).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  ASSERT_EQ(r->status, 200) << r->body;
+  ASSERT_EQ(c.Post(("/api/jobs/param?session=" + a).c_str(), "{}", kJson)->status, 202);
+  r = c.Post(("/api/generate?session=" + b).c_str(), R"({"shape": "torus", "n": 150})", kJson);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 429) << r->body;
-  EXPECT_NE(r->body.find("memory budget"), std::string::npos) << r->body;
+  EXPECT_NE(r->body.find("try again"), std::string::npos) << r->body;
+  ASSERT_EQ(wait_job(c, a)["state"], "done");
+  r = c.Post(("/api/generate?session=" + b).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  ASSERT_EQ(r->status, 200) << r->body;
+  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 413) << r->body;
+  EXPECT_NE(r->body.find("close a tab"), std::string::npos) << r->body;
   const json h = body_json(c.Get("/api/health"));
   EXPECT_EQ(h["memory_budget"]["limit_bytes"], std::size_t(100) << 20);
   EXPECT_GE(h["memory_budget"]["in_use_bytes"].get<std::size_t>(), 2 * 22500 * uvbrush::server::kSessionBytesPerFace);
@@ -766,6 +787,42 @@ TEST(Server, ARemoteServerAnswersOnlyItsOwnNames) {
     EXPECT_EQ(r->status, 200) << host;
     EXPECT_TRUE(r->has_header("X-Uvbrush-Token")) << host;
   }
+}
+
+
+TEST(Server, HeadLongLinesPageBodiesAndStrictLengths) {
+  // The user test of issue 19: HEAD on API routes was 405; an 8 KiB cookie line a bare 400; a
+  // POST to "/" reserved its Content-Length unchecked; "+12", "-1" and two lengths were taken.
+  RunningServer srv;
+  auto c = srv.client();
+  auto r = c.Head("/api/health");
+  ASSERT_TRUE(r);
+  EXPECT_EQ(r->status, 200);
+  const std::string host = "Host: 127.0.0.1:" + std::to_string(srv.port()) + "\r\n";
+  const std::string token = "X-Uvbrush-Token: " + srv.token() + "\r\n";
+  auto reply_to = [&](const std::string& head) {
+    const int fd = send_raw(srv.port(), head);
+    timeval tv{5, 0};
+    ::setsockopt(fd, SOL_SOCKET, SO_RCVTIMEO, &tv, sizeof tv);
+    char buf[2048] = {0};
+    const ssize_t n = ::recv(fd, buf, sizeof buf - 1, 0);
+    ::close(fd);
+    return n > 0 ? std::string(buf, static_cast<size_t>(n)) : std::string("(no reply)");
+  };
+  EXPECT_THAT(reply_to("GET /api/health HTTP/1.1\r\n" + host + "Cookie: a=" + std::string(9000, 'z') + "\r\n\r\n"),
+              testing::AllOf(testing::StartsWith("HTTP/1.1 431"), testing::HasSubstr("8 KiB")));
+  EXPECT_THAT(reply_to("POST / HTTP/1.1\r\nHost: evil.example\r\nContent-Length: 500000000\r\n\r\nx"), testing::StartsWith("HTTP/1.1 421"));
+  EXPECT_THAT(reply_to("POST / HTTP/1.1\r\n" + host + "Content-Length: 500000000\r\n\r\nx"), testing::StartsWith("HTTP/1.1 405"));
+  EXPECT_THAT(reply_to("GET /index.html HTTP/1.1\r\n" + host + "Content-Length: 500000000\r\n\r\nx"), testing::StartsWith("HTTP/1.1 413"));
+  EXPECT_LT(body_json(c.Get("/api/health"))["memory_budget"]["peak_bytes"].get<std::size_t>(), std::size_t(1) << 20);
+  for (const char* bad : {"Content-Length: +2\r\n", "Content-Length: -1\r\n", "Content-Length: 2\r\nContent-Length: 5\r\n"})
+    EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + token + "Content-Type: application/json\r\n" + std::string(bad) + "\r\n{}"),
+                testing::StartsWith("HTTP/1.1 400"))
+        << bad;
+  EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + host + token + "Content-Length: 0\r\n\r\n"), testing::StartsWith("HTTP/1.1 400"));
+  // Media types are case-insensitive.
+  EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + token + "Content-Type: Application/JSON\r\nContent-Length: 2\r\n\r\n{}"),
+              testing::StartsWith("HTTP/1.1 200"));
 }
 
 }  // namespace

@@ -74,7 +74,9 @@ std::vector<int> sharp_edges(const TriMesh& mesh, const Connectivity& conn, doub
 
 double bbox_diagonal(const TriMesh& mesh) {
   if (mesh.n_vertices() == 0) return 0;
-  return (mesh.V.colwise().maxCoeff() - mesh.V.colwise().minCoeff()).norm();
+  const Eigen::RowVector3d d = mesh.V.colwise().maxCoeff() - mesh.V.colwise().minCoeff();
+  const double s = d.cwiseAbs().maxCoeff();  // scaled: 1e+300 coordinates do not overflow the squares
+  return s > 0 && std::isfinite(s) ? s * (d / s).norm() : d.norm();
 }
 
 double total_edge_length(const TriMesh& mesh, const Connectivity& conn) {

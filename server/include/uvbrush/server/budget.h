@@ -32,30 +32,33 @@ class MemoryBudget {
     ~Hold() { release(); }
     std::size_t bytes() const { return bytes_; }
     void release();
-    /// Moves `n` of this hold's bytes (at most all of them) into a new hold, without a check:
-    /// what a finished job leaves resident in its session.
+    /// Moves `n` of this hold's bytes (at most all of them) into a new resident hold, without a
+    /// check: what a finished job leaves in its session.
     Hold take(std::size_t n);
 
    private:
     friend class MemoryBudget;
     MemoryBudget* budget_ = nullptr;
     std::size_t bytes_ = 0;
+    bool resident_ = false;
   };
 
   /// limit 0 = half of the machine's physical memory.
   explicit MemoryBudget(std::size_t limit);
 
-  /// Reserves `bytes` for `what`, or returns an empty hold and sets `status` (413: more than the
-  /// whole budget; 429: not now) and `why`.
-  Hold try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why);
+  /// Reserves `bytes` for `what`, or returns an empty hold and sets `status` and `why`: 413 when
+  /// it can never fit (more than the budget less what tabs keep resident), 429 while requests and
+  /// jobs hold the rest. `resident`: held by a tab for as long as it lives (its mesh, its remeshes).
+  Hold try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why, bool resident = false);
 
   std::size_t limit() const { return limit_; }
   std::size_t in_use() const { return used_.load(); }
+  std::size_t resident() const { return resident_.load(); }
   std::size_t peak() const { return peak_.load(); }
 
  private:
   std::size_t limit_;
-  std::atomic<std::size_t> used_{0}, peak_{0};
+  std::atomic<std::size_t> used_{0}, resident_{0}, peak_{0};
 };
 
 /// Peak memory nlohmann::json takes to hold `text` parsed (a counting SAX pass, no allocation

@@ -85,17 +85,19 @@ std::size_t json_peak_bytes(const std::string& text) {
   // (with its growth slack) per array; a heap string beyond the small-string buffer.
   struct Counter : nlohmann::json_sax<nlohmann::json> {
     std::size_t bytes = 0;
-    bool null() override { return bytes += kValue, true; }
-    bool boolean(bool) override { return bytes += kValue, true; }
-    bool number_integer(number_integer_t) override { return bytes += 2 * kValue, true; }  // vector slack
-    bool number_unsigned(number_unsigned_t) override { return bytes += 2 * kValue, true; }
-    bool number_float(number_float_t, const string_t&) override { return bytes += 2 * kValue, true; }
-    bool string(string_t& s) override { return bytes += 2 * kValue + 32 + s.size(), true; }
+    // Measured: a 2 MB selection of 1M ids took ~60 MB in the server (the DOM with its vector
+    // growth, the callback parser's stacks, the ids taken out): 4 values' worth per number.
+    bool null() override { return bytes += 4 * kValue, true; }
+    bool boolean(bool) override { return bytes += 4 * kValue, true; }
+    bool number_integer(number_integer_t) override { return bytes += 4 * kValue, true; }
+    bool number_unsigned(number_unsigned_t) override { return bytes += 4 * kValue, true; }
+    bool number_float(number_float_t, const string_t&) override { return bytes += 4 * kValue, true; }
+    bool string(string_t& s) override { return bytes += 4 * kValue + 32 + s.size(), true; }
     bool binary(binary_t& b) override { return bytes += kValue + kContainer + b.size(), true; }
-    bool start_object(std::size_t) override { return bytes += 2 * kValue + kContainer, true; }
+    bool start_object(std::size_t) override { return bytes += 4 * kValue + kContainer, true; }
     bool key(string_t& s) override { return bytes += kNode + 32 + s.size(), true; }
     bool end_object() override { return true; }
-    bool start_array(std::size_t) override { return bytes += 2 * kValue + kContainer, true; }
+    bool start_array(std::size_t) override { return bytes += 4 * kValue + kContainer, true; }
     bool end_array() override { return true; }
     bool parse_error(std::size_t, const std::string&, const nlohmann::detail::exception&) override { return false; }
   } counter;

@@ -218,6 +218,9 @@ void body_finished() {
 
 void serve(const HttpOptions& http, const ApiOptions& api_options, const std::function<void(int)>& on_listening,
            const std::function<bool()>& stop_requested) {
+  // Each request thread would get its own malloc arena, and glibc keeps what an arena freed: 6
+  // sequential 2 MB selections on 6 threads left 360 MB resident; 2 arenas, 53 MB.
+  ::mallopt(M_ARENA_MAX, 2);
   const std::map<std::string, StaticFile> files = read_web_dir(http.web_dir);
   Api api(api_options);
   Server svr;

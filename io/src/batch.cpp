@@ -204,7 +204,7 @@ std::set<std::string> rewrite_results(const fs::path& results, const std::set<st
     at = nl + 1;
     std::string id;
     try {
-      const nlohmann::json j = nlohmann::json::parse(line);
+      const nlohmann::json j = parse_json_limited(line, "results.jsonl");
       if (complete && j.is_object() && j.contains("id") && j["id"].is_string()) id = j["id"].get<std::string>();
     } catch (const std::exception&) {
     }

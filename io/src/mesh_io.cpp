@@ -32,6 +32,7 @@
 #include <vector>
 
 #include "uvbrush/errors.h"
+#include "uvbrush/io/json.h"
 
 namespace uvbrush::io {
 namespace {
@@ -662,12 +663,8 @@ void check_glb(const std::string& path, const std::string& bytes) {
   if (u32(8) != bytes.size()) throw IoError(path + ": GLB header length " + std::to_string(u32(8)) + " differs from the file size " + std::to_string(bytes.size()));
   const std::uint32_t json_len = u32(12);
   if (bytes.compare(16, 4, "JSON") != 0 || 20ull + json_len > bytes.size()) throw IoError(path + ": GLB has no valid JSON chunk");
-  nlohmann::json j;
-  try {
-    j = nlohmann::json::parse(bytes.substr(20, json_len));
-  } catch (const nlohmann::json::exception&) {
-    throw IoError(path + ": GLB JSON chunk is malformed");
-  }
+  // Depth-limited: Assimp's JSON reader recurses, so deep nesting never reaches it.
+  const nlohmann::json j = parse_json_limited(bytes.substr(20, json_len), path + ": GLB JSON chunk");
   // Every declared size must fit in the file: a corrupt count would otherwise be allocated.
   auto small = [&](const nlohmann::json& arr, const char* key) {
     if (!arr.is_array()) return;
@@ -838,7 +835,10 @@ LoadedMesh load_mesh(const std::string& path) {
     throw IoError(path + ": unknown mesh format '." + ext + "' (expected .obj, .off, .ply, .stl, .gltf or .glb)");
   const std::string bytes = read_input_file(path);
   if (bytes.empty()) throw IoError(path + ": file is empty");
-  if (ext == "gltf") return load_with_assimp(path, ext, bytes);
+  if (ext == "gltf") {
+    parse_json_limited(bytes, path);  // (Assimp's JSON reader recurses: deep nesting stops here)
+    return load_with_assimp(path, ext, bytes);
+  }
   return load_mesh_bytes(bytes, path);
 }
 

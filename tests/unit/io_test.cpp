@@ -437,5 +437,20 @@ TEST(Io, AWriteKilledMidwayLeavesNoTemporaryFile) {
   EXPECT_TRUE(fs::is_empty(dir)) << "a killed write left a file behind";
 }
 
+
+TEST(FuzzRegressions, DeepGltfJsonNeverReachesAssimp) {
+  // Assimp's JSON reader recurses: 100,000 levels of nesting are refused first (issue 19 item 1).
+  const std::string dir = test::temp_dir("deepgltf");
+  const std::string json = R"({"asset":{"version":"2.0"},"x":)" + std::string(100000, '[') + std::string(100000, ']') + "}";
+  std::ofstream(dir + "/deep.gltf") << json;
+  EXPECT_THAT([&] { io::load_mesh(dir + "/deep.gltf"); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("deeper than 64")));
+  std::string padded = json;
+  while (padded.size() % 4) padded += ' ';
+  auto u32 = [](std::uint32_t v) { return std::string(reinterpret_cast<const char*>(&v), 4); };
+  const std::string glb = "glTF" + u32(2) + u32(static_cast<std::uint32_t>(20 + padded.size())) +
+                          u32(static_cast<std::uint32_t>(padded.size())) + "JSON" + padded;
+  EXPECT_THAT([&] { io::load_mesh_bytes(glb, "deep.glb"); }, testing::ThrowsMessage<IoError>(testing::HasSubstr("deeper than 64")));
+}
+
 }  // namespace
 }  // namespace uvbrush

@@ -292,7 +292,8 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
         return refuse(413, "request too large: " + len + " bytes (at most " + std::to_string(max_body) + ")");
       int status = 0;
       std::string why;
-      body_hold = api.memory().try_reserve(static_cast<std::size_t>(n), "this request's body", &status, &why);
+      // The body, and the API request's copy of it.
+      body_hold = api.memory().try_reserve(2 * static_cast<std::size_t>(n), "this request's body", &status, &why);
       if (n > 0 && !body_hold.bytes()) return refuse(status, why);
     }
     return httplib::Server::HandlerResponse::Unhandled;

@@ -379,6 +379,24 @@ json parse_json_limited(const std::string& text, const std::string& name) {
   }
 }
 
+void check_json_depth(std::string_view text, const std::string& name) {
+  int depth = 0;
+  bool in_string = false;
+  for (size_t i = 0; i < text.size(); ++i) {
+    const char c = text[i];
+    if (in_string) {
+      if (c == '\\') ++i;
+      else if (c == '"') in_string = false;
+    } else if (c == '"') {
+      in_string = true;
+    } else if (c == '[' || c == '{') {
+      if (++depth > kMaxJsonDepth) throw IoError(name + ": JSON nested deeper than " + std::to_string(kMaxJsonDepth) + " levels");
+    } else if (c == ']' || c == '}') {
+      --depth;
+    }
+  }
+}
+
 const char* error_type(const std::exception& e) {
   if (dynamic_cast<const InvalidOption*>(&e)) return "usage";
   if (dynamic_cast<const InvalidInput*>(&e)) return "invalid_input";

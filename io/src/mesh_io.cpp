@@ -836,7 +836,7 @@ LoadedMesh load_mesh(const std::string& path) {
   const std::string bytes = read_input_file(path);
   if (bytes.empty()) throw IoError(path + ": file is empty");
   if (ext == "gltf") {
-    parse_json_limited(bytes, path);  // (Assimp's JSON reader recurses: deep nesting stops here)
+    check_json_depth(bytes, path);  // (Assimp's JSON reader recurses: deep nesting stops here)
     return load_with_assimp(path, ext, bytes);
   }
   return load_mesh_bytes(bytes, path);

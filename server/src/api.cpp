@@ -32,15 +32,16 @@ Api::Impl::Impl(ApiOptions o) : options(std::move(o)) {
 int Api::Impl::largest_remesh_grid() const {
   // 2 (n - 1)^2 faces within --max-faces, and their job's reservation within the budget's room.
   const double by_faces = 1 + std::floor(std::sqrt(options.max_faces / 2.0));
-  const double room = static_cast<double>(budget.limit() - std::min(budget.limit(), budget.resident()));
+  const std::size_t kept = budget.resident();
+  const double room = static_cast<double>(budget.limit() - std::min(budget.limit(), kept));
   const double by_memory = 1 + std::floor(std::sqrt(room / (2.0 * kRemeshJobBytesPerFace)));
   return static_cast<int>(std::min({by_faces, by_memory, static_cast<double>(options.max_grid)}));
 }
 
-MemoryBudget::Hold Api::Impl::reserve(std::size_t bytes, const std::string& what, bool resident) {
+MemoryBudget::Hold Api::Impl::reserve(std::size_t bytes, const std::string& what, bool resident, std::size_t replacing) {
   int status = 0;
   std::string why;
-  MemoryBudget::Hold h = budget.try_reserve(bytes, what, &status, &why, resident);
+  MemoryBudget::Hold h = budget.try_reserve(bytes, what, &status, &why, resident, replacing);
   if (!h.bytes() && bytes) throw HttpError(status, why);
   return h;
 }

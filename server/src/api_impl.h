@@ -48,7 +48,7 @@ struct Api::Impl {
       const std::shared_ptr<Session>& s, const std::string& kind, MemoryBudget::Hold hold,
       std::function<detail::json(const std::function<void(const std::string&, double)>&, MemoryBudget::Hold&)> work);
   /// Reserves or throws HttpError 413 / 429.
-  MemoryBudget::Hold reserve(std::size_t bytes, const std::string& what, bool resident = false);
+  MemoryBudget::Hold reserve(std::size_t bytes, const std::string& what, bool resident = false, std::size_t replacing = 0);
   /// The largest remesh size this server can make for a tab now (--max-faces, the budget).
   int largest_remesh_grid() const;
   static detail::json job_json(const detail::JobState& job);

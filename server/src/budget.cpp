@@ -18,8 +18,8 @@ MemoryBudget::Hold& MemoryBudget::Hold::operator=(Hold&& o) noexcept {
 
 void MemoryBudget::Hold::release() {
   if (budget_ && bytes_) {
+    if (resident_) budget_->resident_.fetch_sub(bytes_);  // first: never a false "can never fit"
     budget_->used_.fetch_sub(bytes_);
-    if (resident_) budget_->resident_.fetch_sub(bytes_);
   }
   budget_ = nullptr, bytes_ = 0;
 }
@@ -43,7 +43,7 @@ MemoryBudget::MemoryBudget(std::size_t limit) : limit_(limit) {
 }
 
 MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why,
-                                              bool resident) {
+                                              bool resident, std::size_t replacing) {
   auto mb = [](std::size_t b) { return std::to_string((b + (1u << 20) - 1) >> 20) + " MB"; };
   Hold h;
   if (bytes > limit_) {
@@ -51,7 +51,7 @@ MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::strin
     *why = what + " needs about " + mb(bytes) + ", more than the server's memory budget of " + mb(limit_);
     return h;
   }
-  if (const std::size_t kept = resident_.load(); bytes + kept > limit_) {  // waiting would not help
+  if (const std::size_t kept = resident_.load() - std::min(replacing, resident_.load()); bytes + kept > limit_) {  // waiting would not help
     *status = 413;
     *why = what + " needs about " + mb(bytes) + "; the open tabs keep " + mb(kept) + " of the " + mb(limit_) +
            " memory budget: close a tab or give the server a larger budget";
@@ -59,7 +59,7 @@ MemoryBudget::Hold MemoryBudget::try_reserve(std::size_t bytes, const std::strin
   }
   std::size_t used = used_.load();
   do {
-    if (used + bytes > limit_) {
+    if (used - std::min(used, replacing) + bytes > limit_) {
       *status = 429;
       *why = "server busy: " + what + " needs about " + mb(bytes) + " and " + mb(used) + " of the " + mb(limit_) +
              " memory budget are in use; try again shortly";

@@ -65,20 +65,21 @@ std::string lower(std::string_view s) {
   return out;
 }
 
-enum class HeadState { Incomplete, HeadIn, Ready, TooLarge, LineTooLong, Closed };
+enum class HeadState { Incomplete, HeadIn, Ready, TooLarge, LineTooLong, UriTooLong, BadLength, Closed };
 
 // cpp-httplib reads header lines of at most 8 KiB (CPPHTTPLIB_HEADER_MAX_LENGTH, compiled into
 // Debian's library) and answers a longer one with a bare 400: the front door says what it is.
 constexpr std::size_t kMaxHeaderLine = 8192 - 2;
 
-bool has_long_line(std::string_view head) {
+// 0 = every line fits; 1 = the request line is too long (414); 2 = a header line (431).
+int long_line(std::string_view head) {
   for (size_t at = 0; at < head.size();) {
     size_t nl = head.find('\n', at);
     if (nl == std::string_view::npos) nl = head.size();
-    if (nl - at > kMaxHeaderLine) return true;
+    if (nl - at > kMaxHeaderLine) return at == 0 ? 1 : 2;
     at = nl + 1;
   }
-  return false;
+  return 0;
 }
 
 // Peeks (the bytes stay for httplib to read) whether the request head, and a small body, are in.
@@ -89,16 +90,22 @@ HeadState peek_head(int fd, const FrontDoorOptions& o, std::vector<char>& buf, s
   if (n < 0) return errno == EAGAIN || errno == EWOULDBLOCK || errno == EINTR ? HeadState::Incomplete : HeadState::Closed;
   const std::string_view got(buf.data(), static_cast<size_t>(n));
   const size_t end = got.find("\r\n\r\n");
-  if (has_long_line(got.substr(0, end == std::string_view::npos ? got.size() : end))) return HeadState::LineTooLong;
+  if (const int l = long_line(got.substr(0, end == std::string_view::npos ? got.size() : end)); l)
+    return l == 1 ? HeadState::UriTooLong : HeadState::LineTooLong;
   if (end == std::string_view::npos) return got.size() > o.max_head_bytes ? HeadState::TooLarge : HeadState::Incomplete;
   if (end + 4 > o.max_head_bytes) return HeadState::TooLarge;
   const std::string head = lower(got.substr(0, end + 2));
   const size_t at = head.find("\r\ncontent-length:");
-  *body = 0;  // a length that is not a plain number is left to the HTTP layer's 400
+  *body = 0;
   if (at != std::string::npos) {
-    size_t b = head.find_first_not_of(" \t", at + 17), e = head.find("\r\n", at + 17);
-    const std::string len = head.substr(b, e - b);
-    if (!len.empty() && len.size() <= 15 && len.find_first_not_of("0123456789") == std::string::npos) *body = std::stoull(len);
+    // Read as httplib reads it (surrounding blanks trimmed) but strictly: anything but a plain
+    // number is answered here, so that no spelling gets past the body deadline below.
+    const size_t e = head.find("\r\n", at + 17);
+    std::string len = head.substr(at + 17, e - at - 17);
+    len.erase(0, len.find_first_not_of(" \t"));
+    len.erase(len.find_last_not_of(" \t") + 1);
+    if (len.empty() || len.size() > 15 || len.find_first_not_of("0123456789") != std::string::npos) return HeadState::BadLength;
+    *body = std::stoull(len);
   }
   // A client that waits for "100 Continue" sends its body only after the head is answered.
   if (head.find("\r\nexpect: 100-continue") != std::string::npos) return HeadState::Ready;
@@ -167,6 +174,12 @@ void run_front_door(int listen_fd, const FrontDoorOptions& o, const std::functio
         break;
       case HeadState::Closed:
         drop(fd, 0, "", "");
+        break;
+      case HeadState::UriTooLong:
+        drop(fd, 414, "URI Too Long", "the request line is longer than 8 KiB");
+        break;
+      case HeadState::BadLength:
+        drop(fd, 400, "Bad Request", "Content-Length must be a decimal number of bytes");
         break;
       case HeadState::LineTooLong:
         drop(fd, 431, "Request Header Fields Too Large", "a header line is longer than 8 KiB");

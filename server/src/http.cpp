@@ -265,7 +265,7 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
     if (why.rfind("Host", 0) == 0) return refuse(421, why);
     if (req.path.rfind("/api/", 0) != 0) {
       if (req.method != "GET" && req.method != "HEAD") return refuse(405, req.method + " is not allowed on the page's files");
-      if (req.has_header("Content-Length") && req.get_header_value("Content-Length") != "0")
+      if (req.has_header("Content-Length") && std::strtoull(req.get_header_value("Content-Length").c_str(), nullptr, 10) != 0)
         return refuse(413, "the page's files take no request body");
     } else {
       if (why.empty() && req.path != "/api/health" && !token.presented_by(req))
@@ -391,7 +391,10 @@ void serve(const HttpOptions& http, const ApiOptions& api_options, const std::fu
   door.max_large_bodies = std::max(2, threads / 4);
   // glibc keeps freed memory in its arenas (uvbrush tunes it to, for the factorisations), so the
   // RSS of a server that parsed large bodies stays far above what it holds: give it back.
-  door.every_second = [] { ::malloc_trim(0); };
+  // Only while no job runs: a factorisation wants its freed work arrays kept (process_tuning.h).
+  door.every_second = [&api] {
+    if (api.running_jobs() == 0) ::malloc_trim(0);
+  };
   httplib::ThreadPool pool(static_cast<std::size_t>(threads));
   struct Shutdown {  // on every way out: no request thread outlives the server
     Server& svr;

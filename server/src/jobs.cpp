@@ -239,6 +239,7 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
   if (out_faces > static_cast<std::size_t>(options.max_faces))
     throw HttpError(413, "grid " + std::to_string(o.grid) + " makes " + std::to_string(out_faces) +
                              " faces, more than this server's limit of " + std::to_string(options.max_faces));
+  // (The tab's kept remesh of this kind lives until this one replaces it: it still counts.)
   MemoryBudget::Hold hold = reserve(out_faces * kRemeshJobBytesPerFace, "this remesh");
   auto project = s->project;
   const RegionSets sets = s->selection;

@@ -206,7 +206,8 @@ const std::vector<Route>& route_table() {
          MemoryBudget::Hold parse = api.reserve(req.body.size() * kParseBytesPerUploadByte, "reading this upload");
          auto model = make_model(io::load_mesh_bytes(req.body, name), name, api.options.max_faces);
          parse.release();  // the parse is over: its room goes to the mesh
-         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(model->mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true);
+         MemoryBudget::Hold resident =
+             api.reserve(static_cast<std::size_t>(model->mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true, s->resident_bytes());
          s->reset_model(std::move(model));
          s->resident = std::move(resident);
          return json_response(api.state_json(*s));
@@ -224,7 +225,8 @@ const std::vector<Route>& route_table() {
                   : shape == "torus" ? generate_torus(n)
                   : shape == "grid"  ? generate_grid(n)
                                      : generate_sphere(n);
-         MemoryBudget::Hold resident = api.reserve(static_cast<std::size_t>(m.mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true);
+         MemoryBudget::Hold resident =
+             api.reserve(static_cast<std::size_t>(m.mesh.n_faces()) * kSessionBytesPerFace, "this mesh", true, s->resident_bytes());
          s->reset_model(make_model(std::move(m), shape + "_" + std::to_string(n) + ".obj",
                                    api.options.max_faces));
          s->resident = std::move(resident);

@@ -55,6 +55,12 @@ struct Api::Session {
   RegionSets selection;  // input-face ids, the last one the client sent
   MemoryBudget::Hold resident;                           // the mesh, Project and maps (kSessionBytesPerFace)
   std::map<std::string, MemoryBudget::Hold> remesh_kept;  // per kept remesh
+  /// What this tab keeps resident (its mesh and remeshes): released when it loads another mesh.
+  std::size_t resident_bytes() const {
+    std::size_t n = resident.bytes();
+    for (const auto& [k, h] : remesh_kept) n += h.bytes();
+    return n;
+  }
   detail::JobState job;
   int next_job = 1;
 

@@ -815,14 +815,62 @@ TEST(Server, HeadLongLinesPageBodiesAndStrictLengths) {
   EXPECT_THAT(reply_to("POST / HTTP/1.1\r\n" + host + "Content-Length: 500000000\r\n\r\nx"), testing::StartsWith("HTTP/1.1 405"));
   EXPECT_THAT(reply_to("GET /index.html HTTP/1.1\r\n" + host + "Content-Length: 500000000\r\n\r\nx"), testing::StartsWith("HTTP/1.1 413"));
   EXPECT_LT(body_json(c.Get("/api/health"))["memory_budget"]["peak_bytes"].get<std::size_t>(), std::size_t(1) << 20);
-  for (const char* bad : {"Content-Length: +2\r\n", "Content-Length: -1\r\n", "Content-Length: 2\r\nContent-Length: 5\r\n"})
+  for (const char* bad : {"Content-Length: +2\r\n", "Content-Length: -1\r\n", "Content-Length: 2\r\nContent-Length: 5\r\n",
+                          "Content-Length: 200000 \r\n", "Content-Length: %32\r\n"})
     EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + token + "Content-Type: application/json\r\n" + std::string(bad) + "\r\n{}"),
                 testing::StartsWith("HTTP/1.1 400"))
         << bad;
   EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + host + token + "Content-Length: 0\r\n\r\n"), testing::StartsWith("HTTP/1.1 400"));
+  EXPECT_THAT(reply_to("GET /" + std::string(9000, 'a') + " HTTP/1.1\r\n" + host + "\r\n"), testing::StartsWith("HTTP/1.1 414"));
+  EXPECT_THAT(reply_to("GET /index.html HTTP/1.1\r\n" + host + "Content-Length: 00\r\n\r\n"), testing::StartsWith("HTTP/1.1 200"));
   // Media types are case-insensitive.
   EXPECT_THAT(reply_to("POST /api/session HTTP/1.1\r\n" + host + token + "Content-Type: Application/JSON\r\nContent-Length: 2\r\n\r\n{}"),
               testing::StartsWith("HTTP/1.1 200"));
+}
+
+
+TEST(Server, ATabReplacesItsOwnMeshWithinTheBudget) {
+  // Review: the new mesh was reserved while the tab's old one still counted, so a tab holding
+  // more than half the budget could never load another (413 "close a tab").
+  uvbrush::server::ApiOptions o;
+  o.memory_budget_bytes = std::size_t(200) << 20;
+  RunningServer srv(o);
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  for (int i = 0; i < 3; ++i) {
+    const auto r = c.Post(("/api/generate?session=" + s).c_str(), R"({"shape": "torus", "n": 260})", kJson);  // 104 MB
+    ASSERT_TRUE(r);
+    EXPECT_EQ(r->status, 200) << i << ": " << r->body;
+  }
+  EXPECT_EQ(body_json(c.Get("/api/health"))["memory_budget"]["in_use_bytes"], std::size_t(260) * 260 * uvbrush::server::kSessionBytesPerFace);
+}
+
+TEST(MemoryBudget, HoldsMoveTakeAndReleaseTheirCategory) {
+  uvbrush::server::MemoryBudget b(1000);
+  int status = 0;
+  std::string why;
+  {
+    uvbrush::server::MemoryBudget::Hold r = b.try_reserve(100, "r", &status, &why, true);
+    uvbrush::server::MemoryBudget::Hold moved(std::move(r));
+    EXPECT_EQ(b.resident(), 100u);
+  }
+  EXPECT_EQ(b.resident(), 0u) << "a moved resident hold releases its category";
+  EXPECT_EQ(b.in_use(), 0u);
+  uvbrush::server::MemoryBudget::Hold job = b.try_reserve(600, "job", &status, &why);
+  uvbrush::server::MemoryBudget::Hold kept = job.take(200);
+  EXPECT_EQ(b.resident(), 200u);
+  EXPECT_EQ(b.in_use(), 600u);
+  EXPECT_FALSE(b.try_reserve(500, "x", &status, &why).bytes());
+  EXPECT_EQ(status, 429);
+  EXPECT_FALSE(b.try_reserve(900, "x", &status, &why).bytes());
+  EXPECT_EQ(status, 413) << why;
+  // 600 in use; 500 more only fit when the 200 resident bytes it replaces do not count.
+  EXPECT_EQ(b.try_reserve(500, "swap", &status, &why, true, 200).bytes(), 500u);
+  EXPECT_EQ(b.resident(), 200u) << "a hold that is released at once leaves the category as it was";
+  job.release();
+  kept.release();
+  EXPECT_EQ(b.in_use(), 0u);
+  EXPECT_EQ(b.resident(), 0u);
 }
 
 }  // namespace

@@ -2,6 +2,9 @@
 
 #include <nlohmann/json.hpp>
 
+#include <string>
+#include <string_view>
+
 #include "uvbrush/assist/reparam.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/validate.h"
@@ -66,6 +69,10 @@ inline constexpr int kMaxJsonDepth = 64;
 /// Parses `text`, refusing nesting deeper than kMaxJsonDepth before it is built (IoError naming
 /// `name`); malformed text is an IoError too.
 nlohmann::json parse_json_limited(const std::string& text, const std::string& name);
+
+/// Throws IoError when `text` nests arrays and objects deeper than kMaxJsonDepth, without parsing
+/// it (strings skipped, any encoding): for JSON another reader takes next (glTF for Assimp).
+void check_json_depth(std::string_view text, const std::string& name);
 
 /// The error type of an exception as the front ends report it: "usage" (InvalidOption),
 /// "invalid_input", "io_error", "solver_failure", "out_of_memory" or "internal".

@@ -12,7 +12,7 @@
 namespace uvbrush::server {
 
 // Estimates of peak memory, measured on this project's code (README "Threat model" has the runs):
-inline constexpr std::size_t kParseBytesPerUploadByte = 5;   ///< readers: 2.8-4.8x the file (uvbrush-bench io), plus the request's copy
+inline constexpr std::size_t kParseBytesPerUploadByte = 4;   ///< readers: 2.8-4.8x the file (uvbrush-bench io), the file (the body, reserved apart) included
 inline constexpr std::size_t kSessionBytesPerFace = 1600;    ///< a tab's mesh, Project, maps and spring preview (250k faces: 1.5 KB/face)
 inline constexpr std::size_t kMapJobBytesPerFace = 2560;     ///< a map job over its session (250k faces: 2.4 KB/face)
 inline constexpr std::size_t kAssistJobBytesPerFace = 1024;  ///< an assist job (descent or spring)
@@ -25,7 +25,7 @@ class MemoryBudget {
   class Hold {
    public:
     Hold() = default;
-    Hold(Hold&& o) noexcept : budget_(o.budget_), bytes_(o.bytes_) { o.budget_ = nullptr, o.bytes_ = 0; }
+    Hold(Hold&& o) noexcept : budget_(o.budget_), bytes_(o.bytes_), resident_(o.resident_) { o.budget_ = nullptr, o.bytes_ = 0; }
     Hold& operator=(Hold&& o) noexcept;
     Hold(const Hold&) = delete;
     Hold& operator=(const Hold&) = delete;
@@ -49,7 +49,10 @@ class MemoryBudget {
   /// Reserves `bytes` for `what`, or returns an empty hold and sets `status` and `why`: 413 when
   /// it can never fit (more than the budget less what tabs keep resident), 429 while requests and
   /// jobs hold the rest. `resident`: held by a tab for as long as it lives (its mesh, its remeshes).
-  Hold try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why, bool resident = false);
+  /// `replacing`: bytes of resident holds the caller is about to release in exchange (a tab's old
+  /// mesh when it loads another): they do not count against it.
+  Hold try_reserve(std::size_t bytes, const std::string& what, int* status, std::string* why, bool resident = false,
+                   std::size_t replacing = 0);
 
   std::size_t limit() const { return limit_; }
   std::size_t in_use() const { return used_.load(); }

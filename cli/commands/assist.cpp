@@ -21,6 +21,8 @@ void add_assist_flags(CLI::App* cmd, AssistFlags& f) {
   cmd->add_option("--spring-eta", o.spring.eta, "spring exponent: D_ij /= Lw(v_j)^eta")->capture_default_str();
   cmd->add_option("--direction", f.direction, "descent line-search direction: gradient (default) or random (the thesis's)");
   cmd->add_option("--sweeps", o.descent.max_sweeps, "descent passes at most")->capture_default_str();
+  cmd->add_option("--global-steps", o.descent.global_steps,
+                  "descent: preconditioned whole-map steps before the sweeps (0 = sweeps only)")->capture_default_str();
   cmd->add_option("--seed", o.descent.seed, "random seed of the descent directions")->capture_default_str();
   cmd->add_option("--adjust-ratio", o.adjust_ratio,
                   "target: R_a's texel density R times the rest's (the strength is searched; 0 = off)")->capture_default_str();
@@ -80,7 +82,7 @@ void add_assist(CLI::App& app, Action& action) {
       }
       static const bool tty = ::isatty(2);
       if (!a->json && tty)
-        o.descent.on_sweep = [](int pass, double E) { std::cerr << "\rdescent sweep " << pass << "  Ew " << E << "      " << std::flush; };
+        o.descent.on_sweep = [](int pass, double E) { std::cerr << "\rdescent step " << pass << "  Ew " << E << "      " << std::flush; };
       const auto r = project.assist(sets, o);
       if (!a->json && tty) std::cerr << "\n";
       for (const std::string& w : project.warnings()) std::cerr << "uvbrush: warning: " << w << "\n";

@@ -442,6 +442,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     }
     const DescentResult d = descent_reparameterize(disk, dconn, start, w, labels, o.descent);
     r.iterations = d.sweeps;
+    r.global_steps = d.global_steps;
     return std::make_pair(d.uv, w);
   };
 

@@ -33,6 +33,7 @@ nlohmann::json to_json(const RegionReport& r) {
 nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   nlohmann::json j = to_json(r.metrics);
   j["iterations"] = r.iterations;
+  j["global_steps"] = r.global_steps;
   j["initial"] = to_json(initial.metrics);
   j["weighted_L2_before"] = r.weighted_before;
   j["weighted_L2_after"] = r.weighted_after;
@@ -291,6 +292,7 @@ json to_json(const AssistOptions& o) {
   return {{"solver", o.solver == AssistSolver::Descent ? "descent" : "spring"},
           {"strength", o.strength},
           {"sweeps", o.descent.max_sweeps},
+          {"global_steps", o.descent.global_steps},
           {"direction", o.descent.gradient_direction ? "gradient" : "random"},
           {"seed", o.descent.seed},
           {"spring_eta", o.spring.eta},
@@ -299,7 +301,7 @@ json to_json(const AssistOptions& o) {
 }
 
 AssistOptions assist_options_from_json(const json& j, AssistOptions o) {
-  only_keys(j, {"solver", "strength", "sweeps", "direction", "seed", "spring_eta", "spring_iterations", "adjust_ratio"},
+  only_keys(j, {"solver", "strength", "sweeps", "global_steps", "direction", "seed", "spring_eta", "spring_iterations", "adjust_ratio"},
             "assist options");
   take(j, "adjust_ratio", o.adjust_ratio);
   std::string s;
@@ -311,6 +313,7 @@ AssistOptions assist_options_from_json(const json& j, AssistOptions o) {
   }
   take(j, "strength", o.strength);
   take(j, "sweeps", o.descent.max_sweeps);
+  take(j, "global_steps", o.descent.global_steps);
   take(j, "seed", o.descent.seed);
   take(j, "spring_eta", o.spring.eta);
   take(j, "spring_iterations", o.spring.max_iterations);

@@ -188,9 +188,9 @@ json Api::Impl::assist_job(const std::shared_ptr<Session>& s, json body) {
   MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * kAssistJobBytesPerFace, "this assisted map");
   return start_job(s, "assist", std::move(hold), [project, sets, o, weak](const auto& progress, MemoryBudget::Hold&) mutable {
     progress(o.solver == AssistSolver::Descent ? "descent" : "spring", 0);
-    const int sweeps = std::max(1, o.descent.max_sweeps);
+    const int sweeps = std::max(1, o.descent.global_steps + o.descent.max_sweeps);
     o.descent.on_sweep = [&](int pass, double) {
-      progress("descent sweep " + std::to_string(pass), double(pass) / sweeps);
+      progress("descent step " + std::to_string(pass), double(pass) / sweeps);
     };
     const auto initial = project->initial();
     const auto r = project->assist(sets, o);

@@ -121,6 +121,7 @@ struct AssistResult {
   RegionReport adjust, fixed;     ///< per region; fixed.max_uv_change is 0 for the descent
   double weighted_before = 0, weighted_after = 0;  ///< Lw(M)
   int iterations = 0;             ///< descent sweeps or spring re-solves
+  int global_steps = 0;           ///< the descent's whole-map steps before its sweeps
   std::vector<std::string> warnings;
   double time_ms = 0;
   AssistOptions options;          ///< what it ran with (callbacks dropped; a preview: spring, one iteration)

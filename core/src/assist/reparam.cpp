@@ -14,6 +14,7 @@
 
 #include "uvbrush/errors.h"
 #include "uvbrush/param/stretch.h"
+#include "solver/multifrontal_lu.h"
 
 namespace uvbrush {
 namespace {
@@ -36,6 +37,276 @@ inline bool face_l2sq(const Eigen::Vector3d& q1, const Eigen::Vector3d& q2, cons
 double area3(const TriMesh& m, int f) {
   const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
   return 0.5 * (b - a).cross(c - a).norm();
+}
+
+
+// The global phase of the descent: projected Newton steps on Ew over every movable wedge at once.
+// The vertex-by-vertex sweeps move information about one ring per pass, so a region that must grow
+// by pushing the whole map aside (a head on a 100k-face scan) barely moves in 20 of them (ALGORITHMS.md
+// 17.4, README "The descent"). Per face, Ew_f = c (s1^-2 + s2^-2), c = w^2 A3 / 2, with s1 >= s2 the
+// singular values of the UV-from-3D Jacobian: an isotropic energy, whose Hessian has the analytic
+// eigensystem of Smith, de Goes and Kim (2019). Its twist eigenvalue is always negative and is
+// dropped (the projection onto PSD of Teran et al. 2005); the scaling and flip ones are positive.
+// The projected Hessians are assembled on the 2n movable coordinates and factorised (SPD, so the
+// no-pivoting multifrontal LU is safe); the step is clipped strictly inside the flip-free set (the
+// first root of every triangle's signed UV area along it) and accepted by an Armijo test, so Ew
+// falls monotonically and no triangle flips. Frozen wedges (boundary, R_f) are not unknowns: they
+// never move. Every sum runs in a fixed order, so the result does not depend on the thread count.
+class NewtonPhase {
+ public:
+  NewtonPhase(const TriMesh& disk, const Eigen::VectorXd& wA, const Eigen::MatrixX3d& gram,
+              const std::vector<int>& start, const std::vector<int>& inc, const std::vector<char>& frozen, double eps)
+      : disk_(disk), wA_(wA), gram_(gram), start_(start), inc_(inc), eps_(eps), idx_(disk.n_vertices(), -1) {
+    for (int v = 0; v < disk.n_vertices(); ++v)
+      if (!frozen[v]) idx_[v] = n_++;
+  }
+  int unknowns() const { return n_; }
+
+  // Ew of P, +inf if a triangle is not strictly valid.
+  double energy(const Eigen::MatrixX2d& P) {
+    const int nf = disk_.n_faces();
+    face_value_.resize(nf);
+    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 4096), [&](const tbb::blocked_range<int>& rg) {
+      for (int f = rg.begin(); f != rg.end(); ++f) face_value_(f) = face_energy(P, f);
+    });
+    double E = 0;
+    for (int f = 0; f < nf; ++f) E += face_value_(f);
+    return E;
+  }
+
+  // The Newton direction at P (zero on frozen wedges) and grad . direction; false if the
+  // factorisation failed or the direction is no descent.
+  bool direction(const Eigen::MatrixX2d& P, Eigen::MatrixX2d& D, double* slope) {
+    if (!analysed_) analyse();
+    hessians_and_gradients(P);
+    double* val = H_.valuePtr();
+    const double* fh = face_h_.data();
+    tbb::parallel_for(tbb::blocked_range<int>(0, static_cast<int>(H_.nonZeros()), 8192), [&](const tbb::blocked_range<int>& rg) {
+      for (int k = rg.begin(); k != rg.end(); ++k) {
+        double v = 0;
+        for (int q = hstart_[static_cast<size_t>(k)]; q < hstart_[static_cast<size_t>(k) + 1]; ++q) v += fh[hsrc_[static_cast<size_t>(q)]];
+        val[k] = v;
+      }
+    });
+    // A relative floor keeps the matrix definite where every projected mode vanished.
+    double trace = 0;
+    for (int i = 0; i < 2 * n_; ++i) trace += std::abs(val[hdiag_[static_cast<size_t>(i)]]);
+    for (int i = 0; i < 2 * n_; ++i) val[hdiag_[static_cast<size_t>(i)]] += 1e-9 * trace / (2 * n_);
+    if (!lu_.factorize(H_)) return false;
+    const int nv = disk_.n_vertices();
+    Eigen::MatrixXd x(2 * n_, 1);
+    tbb::parallel_for(tbb::blocked_range<int>(0, nv, 4096), [&](const tbb::blocked_range<int>& rg) {
+      for (int v = rg.begin(); v != rg.end(); ++v) {
+        if (idx_[v] < 0) continue;
+        Eigen::Vector2d g = Eigen::Vector2d::Zero();
+        for (int s = start_[v]; s < start_[v + 1]; ++s) {
+          const int f = inc_[s];
+          const int c = disk_.F(f, 0) == v ? 0 : disk_.F(f, 1) == v ? 1 : 2;
+          g += face_g_.row(f).segment<2>(2 * c).transpose();
+        }
+        x(2 * idx_[v], 0) = -g.x(), x(2 * idx_[v] + 1, 0) = -g.y();
+      }
+    });
+    const Eigen::MatrixXd minus_g = x;
+    lu_.solve_in_place(x);
+    D.setZero(nv, 2);
+    double sl = 0;
+    for (int v = 0; v < nv; ++v)
+      if (const int i = idx_[v]; i >= 0) {
+        D(v, 0) = x(2 * i, 0), D(v, 1) = x(2 * i + 1, 0);
+        sl -= minus_g(2 * i, 0) * x(2 * i, 0) + minus_g(2 * i + 1, 0) * x(2 * i + 1, 0);
+      }
+    *slope = sl;
+    return D.allFinite() && sl < 0;
+  }
+
+  // The largest t with every triangle's signed area > 0 on [0, t) along D (+inf if none ends).
+  double max_step(const Eigen::MatrixX2d& P, const Eigen::MatrixX2d& D) {
+    const int nf = disk_.n_faces();
+    face_value_.resize(nf);
+    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 4096), [&](const tbb::blocked_range<int>& rg) {
+      for (int f = rg.begin(); f != rg.end(); ++f) {
+        const int i = disk_.F(f, 0), j = disk_.F(f, 1), k = disk_.F(f, 2);
+        const Eigen::Vector2d d1 = P.row(j) - P.row(i), d2 = P.row(k) - P.row(i);
+        const Eigen::Vector2d e1 = D.row(j) - D.row(i), e2 = D.row(k) - D.row(i);
+        auto cross = [](const Eigen::Vector2d& a, const Eigen::Vector2d& b) { return a.x() * b.y() - a.y() * b.x(); };
+        const double c = cross(d1, d2), b = cross(d1, e2) + cross(e1, d2), a = cross(e1, e2);
+        double t = kInf;  // smallest positive root of a t^2 + b t + c, c > 0
+        if (a == 0) {
+          if (b < 0) t = -c / b;
+        } else if (const double disc = b * b - 4 * a * c; disc >= 0) {
+          const double q = -0.5 * (b + (b >= 0 ? std::sqrt(disc) : -std::sqrt(disc)));
+          if (const double r1 = q / a; r1 > 0) t = std::min(t, r1);
+          if (q != 0)
+            if (const double r2 = c / q; r2 > 0) t = std::min(t, r2);
+        }
+        face_value_(f) = t;
+      }
+    });
+    return nf ? face_value_.minCoeff() : kInf;
+  }
+
+ private:
+  double face_energy(const Eigen::MatrixX2d& P, int f) const {
+    const Eigen::Vector2d pi = P.row(disk_.F(f, 0)), pj = P.row(disk_.F(f, 1)), pk = P.row(disk_.F(f, 2));
+    const double s1 = pj.x() - pi.x(), t1 = pj.y() - pi.y(), s2 = pk.x() - pi.x(), t2 = pk.y() - pi.y();
+    const double A2 = (s1 * t2 - s2 * t1) / 2;
+    if (!(A2 > eps_)) return kInf;
+    const double num = gram_(f, 0) * (t2 * t2 + s2 * s2) - 2 * gram_(f, 1) * (t1 * t2 + s1 * s2) + gram_(f, 2) * (t1 * t1 + s1 * s1);
+    return wA_(f) * num / (8 * A2 * A2);
+  }
+
+  // The pattern of the 2n x 2n system, each nonzero's face contributions (CSR), the analysis.
+  void analyse() {
+    const int nf = disk_.n_faces();
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<size_t>(36) * nf + 2 * n_);
+    for (int f = 0; f < nf; ++f)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
+          if (ia < 0 || ib < 0) continue;
+          for (int ca = 0; ca < 2; ++ca)
+            for (int cb = 0; cb < 2; ++cb) trip.emplace_back(2 * ia + ca, 2 * ib + cb, 1.0);
+        }
+    for (int i = 0; i < 2 * n_; ++i) trip.emplace_back(i, i, 1.0);
+    H_.resize(2 * n_, 2 * n_);
+    H_.setFromTriplets(trip.begin(), trip.end());
+    H_.makeCompressed();
+    auto slot = [&](int r, int c) {
+      const int* begin = H_.innerIndexPtr() + H_.outerIndexPtr()[c];
+      const int* end = H_.innerIndexPtr() + H_.outerIndexPtr()[c + 1];
+      return static_cast<int>(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
+    };
+    // Entry e = 12 a + 4 b + 2 ca + cb of face f's 6x6 block goes to one nonzero of H.
+    std::vector<int> target(static_cast<size_t>(36) * nf, -1);
+    hstart_.assign(static_cast<size_t>(H_.nonZeros()) + 1, 0);
+    for (int f = 0; f < nf; ++f)
+      for (int a = 0; a < 3; ++a)
+        for (int b = 0; b < 3; ++b) {
+          const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
+          if (ia < 0 || ib < 0) continue;
+          for (int ca = 0; ca < 2; ++ca)
+            for (int cb = 0; cb < 2; ++cb) {
+              const int k = slot(2 * ia + ca, 2 * ib + cb);
+              target[static_cast<size_t>(36 * f + 12 * a + 4 * b + 2 * ca + cb)] = k;
+              ++hstart_[static_cast<size_t>(k) + 1];
+            }
+        }
+    std::partial_sum(hstart_.begin(), hstart_.end(), hstart_.begin());
+    hsrc_.resize(static_cast<size_t>(hstart_.back()));
+    std::vector<int> fill(hstart_.begin(), hstart_.end() - 1);
+    for (size_t e = 0; e < target.size(); ++e)
+      if (target[e] >= 0) hsrc_[static_cast<size_t>(fill[static_cast<size_t>(target[e])]++)] = static_cast<int>(e);
+    hdiag_.resize(static_cast<size_t>(2 * n_));
+    for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i, i);
+    lu_.analyze(H_);
+    face_h_.resize(nf, 36);
+    face_g_.resize(nf, 6);
+    analysed_ = true;
+  }
+
+  // Per face: the projected 6x6 Hessian and the gradient over its corners (i, j, k).
+  void hessians_and_gradients(const Eigen::MatrixX2d& P) {
+    const int nf = disk_.n_faces();
+    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 1024), [&](const tbb::blocked_range<int>& rg) {
+      for (int f = rg.begin(); f != rg.end(); ++f) {
+        const Eigen::Vector2d pi = P.row(disk_.F(f, 0)), pj = P.row(disk_.F(f, 1)), pk = P.row(disk_.F(f, 2));
+        const double g11 = gram_(f, 0), g12 = gram_(f, 1), g22 = gram_(f, 2);
+        // The triangle's own frame: 3D edges (l1, 0) and (x2, y2); F = [pj - pi, pk - pi] Xi.
+        const double l1 = std::sqrt(g11), x2 = g12 / l1, y2 = std::sqrt(std::max(g11 * g22 - g12 * g12, 0.0)) / l1;
+        Eigen::Matrix2d Xi;
+        Xi << 1 / l1, -x2 / (l1 * y2), 0, 1 / y2;
+        Eigen::Matrix2d Ue;
+        Ue << pj - pi, pk - pi;
+        const Eigen::Matrix2d F = Ue * Xi;
+        // V and s from the symmetric F'F; u_i = F v_i / s_i (F is orientation-preserving).
+        const Eigen::Matrix2d FtF = F.transpose() * F;
+        const double tr = FtF.trace(), disc = std::sqrt(std::max(tr * tr / 4 - FtF.determinant(), 0.0));
+        const double e1 = tr / 2 + disc, e2 = std::max(tr / 2 - disc, 0.0);
+        Eigen::Vector2d v1 = std::abs(FtF(0, 1)) > 0 ? Eigen::Vector2d(e1 - FtF(1, 1), FtF(0, 1)).normalized()
+                             : FtF(0, 0) >= FtF(1, 1) ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+        const Eigen::Vector2d v2(-v1.y(), v1.x());
+        const double s1 = std::sqrt(e1), s2 = std::sqrt(e2);
+        const Eigen::Vector2d u1 = F * v1 / s1, u2 = F * v2 / s2;
+        const double c = wA_(f) / 2;
+        // Modes (as 2x2 matrices) and their eigenvalues: scaling u1 v1', u2 v2'; flip.
+        const Eigen::Matrix2d mode[3] = {u1 * v1.transpose(), u2 * v2.transpose(),
+                                         (u1 * v2.transpose() + u2 * v1.transpose()) / std::sqrt(2.0)};
+        const double lambda[3] = {6 / (e1 * e1), 6 / (e2 * e2), 2 * (e1 + s1 * s2 + e2) / (e1 * s1 * e2 * s2)};
+        // dF/dp_v = coef_v: F = sum_v p_v coef_v'.
+        const Eigen::Vector2d coef[3] = {-(Xi.row(0) + Xi.row(1)).transpose(), Xi.row(0).transpose(), Xi.row(1).transpose()};
+        Eigen::Matrix<double, 6, 6> h = Eigen::Matrix<double, 6, 6>::Zero();
+        for (int m = 0; m < 3; ++m) {
+          Eigen::Matrix<double, 6, 1> g;
+          for (int v = 0; v < 3; ++v) g.segment<2>(2 * v) = mode[m] * coef[v];
+          h.noalias() += (c * lambda[m]) * g * g.transpose();
+        }
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b)
+            for (int ca = 0; ca < 2; ++ca)
+              for (int cb = 0; cb < 2; ++cb) face_h_(f, 12 * a + 4 * b + 2 * ca + cb) = h(2 * a + ca, 2 * b + cb);
+        // dEw_f/dF = c (-2 s1^-3 u1 v1' - 2 s2^-3 u2 v2'); dEw_f/dp_v = (dEw_f/dF) coef_v.
+        const Eigen::Matrix2d dF = -2 * c * (mode[0] / (e1 * s1) + mode[1] / (e2 * s2));
+        for (int v = 0; v < 3; ++v) face_g_.row(f).segment<2>(2 * v) = (dF * coef[v]).transpose();
+      }
+    });
+  }
+
+  const TriMesh& disk_;
+  const Eigen::VectorXd& wA_;
+  const Eigen::MatrixX3d& gram_;
+  const std::vector<int>& start_;
+  const std::vector<int>& inc_;
+  double eps_;
+  std::vector<int> idx_;  // wedge -> unknown (-1: frozen)
+  int n_ = 0;
+  bool analysed_ = false;
+  Eigen::SparseMatrix<double> H_;
+  std::vector<int> hstart_, hsrc_, hdiag_;
+  detail::MultifrontalLu lu_;
+  Eigen::Matrix<double, Eigen::Dynamic, 36, Eigen::RowMajor> face_h_;
+  Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> face_g_;
+  Eigen::VectorXd face_value_;
+};
+
+// Runs up to `max_steps` Newton steps on U in place; returns the steps taken. `on_step(k, Ew)`
+// after each.
+int newton_descent(NewtonPhase& ph, int max_steps, double tolerance, Eigen::MatrixX2d& U,
+                   const std::function<void(int, double)>& on_step) {
+  if (ph.unknowns() == 0 || max_steps <= 0) return 0;
+  double E = ph.energy(U);
+  Eigen::MatrixX2d D, trial;
+  double t_guess = 1;
+  int steps = 0;
+  for (int it = 0; it < max_steps; ++it) {
+    double slope = 0;
+    if (!ph.direction(U, D, &slope)) break;
+    const double t_max = ph.max_step(U, D);
+    double t = std::min(t_guess, 0.95 * t_max);
+    bool accepted = false;
+    for (int tries = 0; tries < 40 && t > 0; ++tries, t *= 0.5) {
+      trial = U + t * D;
+      double Et = ph.energy(trial);
+      if (!(Et <= E + 1e-4 * t * slope)) continue;
+      // A first-try success: expand while doubling still lowers Ew (an energy costs far less
+      // than a factorisation); then start the next step from twice this one.
+      while (tries == 0 && 2 * t < 0.95 * t_max) {
+        Eigen::MatrixX2d wider = U + 2 * t * D;
+        const double Ew = ph.energy(wider);
+        if (!(Ew < Et)) break;
+        t *= 2, Et = Ew, trial = std::move(wider);
+      }
+      t_guess = tries == 0 ? 2 * t : t;
+      const bool small = E - Et < tolerance * E;
+      U = std::move(trial), E = Et, ++steps, accepted = true;
+      if (on_step) on_step(steps, E);
+      if (small) return steps;
+      break;
+    }
+    if (!accepted) break;
+  }
+  return steps;
 }
 
 }  // namespace
@@ -123,9 +394,13 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
     }
     return E;
   };
+  r.energy_before = weighted_stretch(disk, U, face_weight).energy;
+  if (o.global_steps > 0) {
+    NewtonPhase newton(disk, wA, gram, start, inc, frozen, eps);
+    r.global_steps = newton_descent(newton, o.global_steps, o.relative_tolerance, U, o.on_sweep);
+  }
   WeightedStretch ws = weighted_stretch(disk, U, face_weight);  // of the current U
   double E = ws.energy;
-  r.energy_before = E;
   std::vector<int> order;
   for (int v = 0; v < nv; ++v)
     if (!frozen[v]) order.push_back(v);
@@ -212,7 +487,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
     ws = weighted_stretch(disk, U, face_weight);
     const double E_new = ws.energy;
     r.sweeps = pass;
-    if (o.on_sweep) o.on_sweep(pass, E_new);
+    if (o.on_sweep) o.on_sweep(r.global_steps + pass, E_new);
     const bool small = E - E_new < o.relative_tolerance * E;
     E = E_new;
     if (small) break;

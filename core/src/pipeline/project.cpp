@@ -101,6 +101,7 @@ void check_options(const ParamOptions& o) {
 void check_options(const AssistOptions& o) {
   in_range(o.strength, 1e-6, 1e6, "strength");
   in_range(o.descent.max_sweeps, 0, 100000, "sweeps");
+  in_range(o.descent.global_steps, 0, 100000, "global_steps");
   in_range(o.descent.max_evaluations, 1, 1000, "max_evaluations");
   in_range(o.spring.eta, 1e-3, 1, "spring_eta");
   in_range(o.spring.max_iterations, 1, 1000, "spring_iterations");

@@ -24,7 +24,14 @@ WeightedStretch weighted_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv
 
 /// Settings of the random-descent re-parameterization (seed thesis 3.5, Sander et al. 2001).
 struct DescentOptions {
-  int max_sweeps = 20;              ///< passes over the movable wedges; >= 0
+  /// Projected Newton steps on Ew over all movable wedges at once, before the sweeps (reparam.cpp,
+  /// NewtonPhase). 8 by measurement: R_a density x2 or more on fandisk's creases, a head ball on
+  /// armadillo and the knight's labels, where 20 sweeps alone reach x0.83-x2.2 (README "The
+  /// descent"). 0 = the thesis's vertex sweeps only.
+  int global_steps = 8;
+  /// Vertex passes after the Newton steps (the thesis's descent). 0 by default: after the Newton
+  /// steps 5 passes raised R_a density by 0-3 % for 10-30 % more time (README).
+  int max_sweeps = 0;
   double relative_tolerance = 1e-5; ///< stop when a pass lowers Ew by less than this fraction
   std::uint64_t seed = 1;           ///< std::mt19937_64 seed of the random directions
   int max_evaluations = 24;         ///< golden-section evaluations per line search
@@ -32,7 +39,7 @@ struct DescentOptions {
   /// (central differences). Gradient is the default: measured on fandisk's creases it doubles
   /// R_a's density in fewer sweeps (README).
   bool gradient_direction = true;
-  /// Called after each pass (pass, Ew). Optional.
+  /// Called after each Newton step and each pass (their running count, Ew). Optional.
   std::function<void(int, double)> on_sweep = {};
 };
 
@@ -41,13 +48,15 @@ struct DescentResult {
   Eigen::MatrixX2d uv;            ///< per wedge; frozen wedges bit-identical to the input
   double energy_before = 0, energy_after = 0;
   int sweeps = 0;
+  int global_steps = 0;           ///< global steps taken before the sweeps
   int moved = 0;                  ///< accepted vertex moves over all sweeps
   int frozen = 0;                 ///< wedges never moved (boundary, or on a fixed face)
 };
 
-/// Minimises Ew vertex by vertex, highest Lw(v) first: a random direction, a golden-section line
-/// search up to the longest incident UV edge inside the region where no incident triangle
-/// flips. Frozen: every boundary wedge (the square and its geometry-image constraints stay) and
+/// Minimises Ew: first up to `global_steps` projected Newton steps over every movable wedge at once
+/// (each clipped to the flip-free set, Armijo-accepted), then up to `max_sweeps` vertex passes,
+/// highest Lw(v) first: a gradient or random direction, a golden-section line search up to the
+/// longest incident UV edge inside the region where no incident triangle flips. Frozen: every boundary wedge (the square and its geometry-image constraints stay) and
 /// every wedge of an R_f face. Deterministic for a seed. `labels` and `face_weight` are per face.
 /// Throws InvalidInput if the start map has a flipped or degenerate face.
 DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& disk_conn, const Eigen::MatrixX2d& uv,

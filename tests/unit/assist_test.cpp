@@ -5,9 +5,11 @@
 #include <filesystem>
 #include <fstream>
 #include <nlohmann/json.hpp>
+#include <tbb/global_control.h>
 
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
+#include "uvbrush/io/mesh_io.h"
 #include "uvbrush/io/selection.h"
 #include "uvbrush/pipeline/project.h"
 #include "uvbrush/mesh/connectivity.h"
@@ -215,6 +217,52 @@ TEST(Assist, SpringKeepsTheFixedRegionBitIdentical) {
   // A stroke that drops R_f re-analyses the preview's system: the same map as the spring without R_f.
   const auto free_preview = project.preview({s.adjust, {}});
   EXPECT_GT(free_preview->adjust.density_after, 2.0);
+}
+
+// The Newton steps reach a painted region that must push the whole map aside: the knight's labels
+// start at density 0.42, where the thesis's 20 vertex sweeps end at ~1.1 (README "The descent").
+TEST(Assist, NewtonStepsDoubleTheDensityWhereSweepsStall) {
+  UVBRUSH_LOAD_SHARED(in, "decimated-knight.off");
+  const std::vector<int> vl = io::read_vertex_labels(test::shared_mesh_path("decimated-knight-selection.dmat"), in.mesh.n_vertices());
+  const RegionSets s = io::sets_from_vertex_labels(in.mesh, vl, {0, 1, 2}, {});
+  ASSERT_GT(s.adjust.size(), 50u);
+  Project project(in.mesh);
+  const auto p = project.map();
+  std::vector<double> energies;
+  AssistOptions o;
+  o.descent.on_sweep = [&](int, double E) { energies.push_back(E); };
+  const auto newton = project.assist(s, o);
+  EXPECT_EQ(newton->global_steps, o.descent.global_steps);
+  ASSERT_EQ(energies.size(), static_cast<size_t>(newton->global_steps));
+  for (size_t i = 1; i < energies.size(); ++i) EXPECT_LT(energies[i], energies[i - 1]);  // Armijo: Ew falls
+  EXPECT_EQ(newton->metrics.flipped, 0);
+  EXPECT_EQ(newton->metrics.degenerate_uv, 0);
+  EXPECT_GE(newton->adjust.density_after, 2.0);
+  AssistOptions sweeps;
+  sweeps.descent.global_steps = 0;
+  sweeps.descent.max_sweeps = 20;
+  const auto old = project.assist(s, sweeps);
+  EXPECT_EQ(old->global_steps, 0);
+  EXPECT_LT(old->adjust.density_after, 1.5);  // what the thesis's descent alone reaches
+  EXPECT_LT(newton->weighted_after, old->weighted_after);  // a lower Ew, not just a denser region
+}
+
+// The Newton steps sum in a fixed order: one thread and all threads give the same bits.
+TEST(Assist, NewtonStepsDoNotDependOnTheThreadCount) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  const ParamResult p = parameterize(in.mesh);
+  const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+  RegionSets s;
+  s.adjust = faces_at_sharp_edges(in.mesh, conn, 30);
+  const std::vector<Region> labels = labels_for(p, s, in.mesh.n_faces());
+  const AssistResult all = assist(p, labels, in.mesh.n_vertices());
+  AssistResult one;
+  {
+    tbb::global_control c(tbb::global_control::max_allowed_parallelism, 1);
+    one = assist(p, labels, in.mesh.n_vertices());
+  }
+  EXPECT_GT(all.global_steps, 0);
+  EXPECT_TRUE(all.uv.uv == one.uv.uv);
 }
 
 }  // namespace

@@ -414,10 +414,16 @@ $('run-param').addEventListener('click', () =>
 
 $('run-assist').addEventListener('click', () =>
   guarded(async () => {
+    // Empty count fields leave the core's defaults in force (the front end holds none).
+    const counts: Record<string, number> = {};
+    for (const [id, key] of [['global-steps', 'global_steps'], ['sweeps', 'sweeps']] as const) {
+      const v = parseInt($<HTMLInputElement>(id).value);
+      if (Number.isFinite(v) && v >= 0) counts[key] = v;
+    }
     await runJob('/api/jobs/assist', {
       solver: $<HTMLSelectElement>('solver').value,
       strength: parseFloat($<HTMLInputElement>('strength').value) || 1,
-      sweeps: parseInt($<HTMLInputElement>('sweeps').value) || 20,
+      ...counts,
       selection: selectionJson(),
     });
     applyState(await api.get('/api/state'));

@@ -134,7 +134,7 @@ int scale_bench(const std::vector<std::string>& args) {
     }
   }
   const std::vector<std::string> names{"load",      "validate",  "cut",           "boundary",       "yoshizawa", "spring_first",
-                                       "descent10", "remesh512", "hausdorff",     "spring",         "spring_preview"};
+                                       "descent10", "newton8",   "remesh512",     "hausdorff",      "spring", "spring_preview"};
   // The pipeline: every stage once (the spring assist's first call included); "spring" and
   // "spring_preview" are the repeated calls of the live preview, not part of it.
   const std::vector<std::string> pipeline{"load", "validate", "cut", "boundary", "yoshizawa", "spring_first", "descent10", "remesh512", "hausdorff"};
@@ -217,7 +217,11 @@ int scale_bench(const std::vector<std::string>& args) {
         preview_density = region_report(p.mesh, p.uv.F_uv, p.disk_uv, uv, labels, Region::Adjust).density_after;
       }
       DescentResult d;
-      timed("descent10", [&] { d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.max_sweeps = 10, .relative_tolerance = 0}); });
+      timed("descent10", [&] {
+        d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.global_steps = 0, .max_sweeps = 10, .relative_tolerance = 0});
+      });
+      // The default descent: its Newton steps (not part of the pipeline sum, like the preview).
+      timed("newton8", [&] { d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.relative_tolerance = 0}); });
       RemeshResult rm;
       timed("remesh512", [&] { rm = remesh_geometry_image(p.mesh, p.uv, 513); });
       HausdorffResult h;

@@ -1,6 +1,7 @@
 #include "region_args.h"
 
 #include <algorithm>
+#include <cmath>
 #include <sstream>
 
 #include "uvbrush/errors.h"
@@ -20,6 +21,20 @@ Eigen::Vector4d parse_sphere(const std::string& s, const char* flag) {
   return v;
 }
 
+// NAME:RATIO:x,y,z,r (RATIO 0: no target).
+AdjustGroup parse_group_sphere(const std::string& s, Eigen::Vector4d* ball) {
+  const size_t a = s.find(':'), b = a == std::string::npos ? a : s.find(':', a + 1);
+  const auto bad = [&] { return InvalidInput("--group-sphere: expected NAME:RATIO:x,y,z,r, got '" + s + "'"); };
+  if (b == std::string::npos || a == 0) throw bad();
+  AdjustGroup g;
+  g.name = s.substr(0, a);
+  std::stringstream rs(s.substr(a + 1, b - a - 1));
+  char rest = 0;
+  if (!(rs >> g.adjust_ratio) || (rs >> rest) || !std::isfinite(g.adjust_ratio) || g.adjust_ratio < 0) throw bad();
+  *ball = parse_sphere(s.substr(b + 1), "--group-sphere");
+  return g;
+}
+
 }  // namespace
 
 void RegionArgs::add_to(CLI::App* cmd) {
@@ -31,6 +46,9 @@ void RegionArgs::add_to(CLI::App* cmd) {
       ->check(CLI::Range(0.0, 180.0));
   cmd->add_option("--adjust-sphere", adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
   cmd->add_option("--fixed-sphere", fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
+  cmd->add_option("--group-sphere", group_spheres,
+                  "a named part of R_a with its own target ratio: NAME:RATIO:x,y,z,r, the faces with centroid in the "
+                  "ball (RATIO 0: no target; repeatable)");
   cmd->add_option("--grow", grow, "grow R_a by K rings of faces")->check(CLI::Range(0, 1000));
   cmd->add_option("--seams", seams,
                   "seam JSON {\"seams\": [[v0, v1], ...], \"no_seam\": [face ids]}: edges (or shortest edge paths) the cut "
@@ -39,7 +57,8 @@ void RegionArgs::add_to(CLI::App* cmd) {
 }
 
 bool RegionArgs::given() const {
-  return !selection.empty() || !labels.empty() || adjust_sharp >= 0 || !adjust_spheres.empty() || !fixed_spheres.empty();
+  return !selection.empty() || !labels.empty() || adjust_sharp >= 0 || !adjust_spheres.empty() || !fixed_spheres.empty() ||
+         !group_spheres.empty();
 }
 
 RegionSets RegionArgs::resolve(const Project& project) const {
@@ -78,6 +97,15 @@ RegionSets RegionArgs::resolve(const Project& project) const {
     const Eigen::Vector4d b = parse_sphere(s, "--fixed-sphere");
     const std::vector<int> ids = project.sphere_faces(b.head<3>(), b(3));
     sets.fixed.insert(sets.fixed.end(), ids.begin(), ids.end());
+  }
+  for (const std::string& s : group_spheres) {
+    Eigen::Vector4d b;
+    AdjustGroup g = parse_group_sphere(s, &b);
+    g.faces = project.sphere_faces(b.head<3>(), b(3));
+    for (const AdjustGroup& other : sets.groups)
+      if (other.name == g.name) throw InvalidInput("--group-sphere: two groups are named '" + g.name + "'");
+    sets.adjust.insert(sets.adjust.end(), g.faces.begin(), g.faces.end());
+    sets.groups.push_back(std::move(g));
   }
   if (grow > 0) sets.adjust = project.grown_faces(sets.adjust, grow);
   if (!seams.empty()) {

@@ -13,13 +13,13 @@
 namespace uvbrush::cli {
 
 /// The region flags shared by `assist`, `run` and `render`: --selection, --labels,
-/// --adjust-labels, --fixed-labels, --adjust-sharp, --adjust-sphere, --fixed-sphere, --grow, and
-/// the seam controls --seams, --seams-avoid-adjust.
+/// --adjust-labels, --fixed-labels, --adjust-sharp, --adjust-sphere, --fixed-sphere,
+/// --group-sphere, --grow, and the seam controls --seams, --seams-avoid-adjust.
 struct RegionArgs {
   std::string selection, labels, seams;
   bool seams_avoid_adjust = false;
   std::vector<int> adjust_labels, fixed_labels;
-  std::vector<std::string> adjust_spheres, fixed_spheres;
+  std::vector<std::string> adjust_spheres, fixed_spheres, group_spheres;
   double adjust_sharp = -1;
   int grow = 0;
 

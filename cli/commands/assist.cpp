@@ -99,7 +99,12 @@ void add_assist(CLI::App& app, Action& action) {
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
                   << r->adjust.density_before << " -> " << r->adjust.density_after << " (x" << r->ratio.achieved
                   << " the rest's" << (r->ratio.requested > 0 ? ", asked " + io::format_double(r->ratio.requested) : std::string()) << ")\n  R_f: " << r->fixed.faces
-                  << " faces, max UV change " << r->fixed.max_uv_change << "\n  " << total << " ms\n";
+                  << " faces, max UV change " << r->fixed.max_uv_change << "\n";
+        for (const GroupRatioReport& g : r->ratio.groups)
+          std::cout << "  group " << g.name << ": " << g.faces << " faces, x" << g.achieved << " the rest's"
+                    << (g.requested > 0 ? ", asked " + io::format_double(g.requested) + (g.met ? " (met)" : " (not met)") : std::string())
+                    << ", strength " << g.strength << "\n";
+        std::cout << "  " << total << " ms\n";
       }
       return kOk;
     };

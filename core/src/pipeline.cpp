@@ -403,10 +403,90 @@ double density_ratio(double density_a, double area_share_a) {
   return rest > 0 ? density_a / rest : std::numeric_limits<double>::infinity();
 }
 
+// The (log) strengths around `best` (the solve closest to the goal) when every solve is below the
+// goal and the nearest ones on both sides of best gave lower ratios: the ratio peaks inside.
+std::optional<std::pair<double, double>> peak_interval(const std::vector<std::pair<double, double>>& tried, double best,
+                                                       double goal) {
+  double best_r = -std::numeric_limits<double>::infinity();
+  std::optional<double> left, right;
+  for (const auto& [ls, lr] : tried) {
+    if (lr >= goal) return std::nullopt;
+    if (ls == best) best_r = lr;
+  }
+  for (const auto& [ls, lr] : tried) {
+    if (ls < best && (!left || ls > *left) && lr < best_r) left = ls;
+    if (ls > best && (!right || ls < *right) && lr < best_r) right = ls;
+  }
+  // Only a neighbour that is itself lower counts: the nearest solve on each side.
+  for (const auto& [ls, lr] : tried) {
+    if (left && ls < best && ls > *left) return std::nullopt;
+    if (right && ls > best && ls < *right) return std::nullopt;
+  }
+  if (!left || !right) return std::nullopt;
+  return std::make_pair(*left, *right);
+}
+
+// The 1-D search of one target ratio on (log strength, log ratio): secant steps until the goal is
+// bracketed, then regula falsi inside the bracket (kept off its ends); when every solve is below
+// the goal and the ratio fell on both sides of the best one (the descent's step budget ends
+// further from the optimum at high strengths, so the ratio has a peak), it probes the wider side
+// of the peak until the peak is narrow.
+class RatioSearch {
+ public:
+  RatioSearch(double goal, double log_s, double log_r) : goal_(goal), s_now_(log_s), r_now_(log_r) {
+    best_err_ = std::abs(log_r - goal), best_s_ = log_s;
+    bracket(log_s, log_r);
+    tried_.emplace_back(log_s, log_r);
+  }
+  /// The next log strength to solve at; nullopt: nothing left to try.
+  std::optional<double> propose() const {
+    if (lo_ && hi_) {
+      const double t = std::clamp((goal_ - lo_->second) / (hi_->second - lo_->second), 0.1, 0.9);
+      return lo_->first + t * (hi_->first - lo_->first);
+    }
+    if (const auto peak = peak_interval(tried_, best_s_, goal_)) {
+      if (peak->second - peak->first < 0.02) return std::nullopt;  // its top is the largest ratio
+      return best_s_ - peak->first > peak->second - best_s_ ? (peak->first + best_s_) / 2 : (best_s_ + peak->second) / 2;
+    }
+    const double dir = goal_ > r_now_ ? 1.0 : -1.0;
+    double step = dir;
+    if (prev_ && s_now_ != prev_->first) {
+      const double slope = (r_now_ - prev_->second) / (s_now_ - prev_->first);
+      if (slope > 1e-3) step = std::clamp((goal_ - r_now_) / slope, -3.0, 3.0);
+      if (step * dir < 0.5) step = 0.5 * dir;
+    }
+    const double next = std::clamp(s_now_ + step, kMinLogStrength, kMaxLogStrength);
+    if (next == s_now_) return std::nullopt;  // at the end of the strength range
+    return next;
+  }
+  /// A solve at log strength `log_s` gave log ratio `log_r`; true when it is this search's best.
+  bool record(double log_s, double log_r) {
+    prev_ = {s_now_, r_now_};
+    s_now_ = log_s, r_now_ = log_r;
+    bracket(log_s, log_r);
+    tried_.emplace_back(log_s, log_r);
+    if (!(std::abs(log_r - goal_) < best_err_)) return false;
+    best_err_ = std::abs(log_r - goal_), best_s_ = log_s;
+    return true;
+  }
+  double best_error() const { return best_err_; }
+  double best_log_strength() const { return best_s_; }
+
+ private:
+  static constexpr double kMinLogStrength = -13.815510557964274, kMaxLogStrength = 13.815510557964274;  // 1e-6, 1e6
+  void bracket(double ls, double lr) {
+    if (lr < goal_ && (!lo_ || ls > lo_->first)) lo_ = {ls, lr};
+    if (lr >= goal_ && (!hi_ || ls < hi_->first)) hi_ = {ls, lr};
+  }
+  double goal_, s_now_, r_now_, best_err_, best_s_;
+  std::optional<std::pair<double, double>> lo_, hi_, prev_;
+  std::vector<std::pair<double, double>> tried_;
+};
+
 }  // namespace
 
 AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
-                    const AssistOptions& o) {
+                    const AssistOptions& o, const std::vector<RatioGroup>& groups) {
   const auto t0 = std::chrono::steady_clock::now();
   const TriMesh& mesh = initial.mesh;
   require(static_cast<int>(labels.size()) == mesh.n_faces(), "assist", "need one region label per face");
@@ -417,9 +497,8 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   const std::vector<int> fixed = fixed_wedges(disk, labels);
   std::unique_ptr<SpringReparameterizer> spring;  // built once, re-solved per strength
   bool spring_failed = false;
-  // One solve at `strength`, from `start`; sets r.iterations and the warnings of that solve.
-  auto solve = [&](double strength, const Eigen::MatrixX2d& start, std::vector<std::string>& warnings) {
-    const Eigen::VectorXd w = face_weights(mesh, conn, labels, strength, n_input_vertices);
+  // One solve with face weights `w`, from `start`; sets r.iterations and the warnings of that solve.
+  auto solve = [&](const Eigen::VectorXd& w, const Eigen::MatrixX2d& start, std::vector<std::string>& warnings) {
     if (o.solver == AssistSolver::Spring && !spring_failed) {
       // R_f's wedges are constrained like the boundary (ALGORITHMS.md 17.6), so they stay
       // bit-identical; should the constraint fold a triangle, the descent (which keeps R_f by never
@@ -433,7 +512,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
         if (spring->last_shortened_steps() > 0)
           warnings.push_back("R_f's constraints shortened " + std::to_string(spring->last_shortened_steps()) +
                              " spring step(s) to keep every triangle (less density than without R_f)");
-        return std::make_pair(uv, w);
+        return uv;
       } catch (const SolverFailure& e) {
         if (fixed.empty()) throw;
         spring_failed = true;
@@ -441,78 +520,175 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       }
     }
     const DescentResult d = descent_reparameterize(disk, dconn, start, w, labels, o.descent);
-    r.iterations = d.sweeps;
+    r.iterations = d.global_steps + d.sweeps;
     r.global_steps = d.global_steps;
-    return std::make_pair(d.uv, w);
+    if (d.newton_stopped)
+      warnings.push_back("the descent's Newton steps stopped after " + std::to_string(d.global_steps) + " of " +
+                         std::to_string(o.descent.global_steps) + " (no further descent step); " + std::to_string(d.sweeps) +
+                         " vertex sweeps continued");
+    return d.uv;
   };
 
-  double strength = o.strength;
-  std::vector<std::string> warnings;
-  auto [uv, w] = solve(strength, initial.disk_uv, warnings);
-  int solves = 1;
-  double area_share = 0;  // R_a's share of the 3D area
-  {
-    const Eigen::VectorXd A = face_areas(mesh);
-    double a = 0, t = 0;
-    for (int f = 0; f < mesh.n_faces(); ++f) {
-      t += A(f);
-      if (labels[f] == Region::Adjust) a += A(f);
+  // Parts of R_a, each with its strength: the named groups, then "adjust" (R_a in no group).
+  const int nf = mesh.n_faces();
+  std::vector<int> part(static_cast<size_t>(nf), -1);
+  std::vector<std::string> names;
+  std::vector<double> goals;  // target ratio per part, 0: none
+  for (const RatioGroup& g : groups) {
+    for (int f : g.faces) {
+      require(f >= 0 && f < nf, "assist", "group '" + g.name + "': face id " + std::to_string(f) + " out of range");
+      if (labels[static_cast<size_t>(f)] != Region::Adjust) continue;  // fixed wins; non-R_a faces are no part
+      if (part[static_cast<size_t>(f)] >= 0 && part[static_cast<size_t>(f)] != static_cast<int>(names.size()))
+        throw InvalidInput("selection: face " + std::to_string(f) + " is in groups '" + names[part[static_cast<size_t>(f)]] +
+                           "' and '" + g.name + "'");
+      part[static_cast<size_t>(f)] = static_cast<int>(names.size());
     }
-    area_share = t > 0 ? a / t : 0;
+    names.push_back(g.name);
+    goals.push_back(g.ratio);
   }
+  const int ungrouped = static_cast<int>(names.size());
+  names.emplace_back("adjust");
+  goals.push_back(o.adjust_ratio);
+  for (int f = 0; f < nf; ++f)
+    if (labels[static_cast<size_t>(f)] == Region::Adjust && part[static_cast<size_t>(f)] < 0) part[static_cast<size_t>(f)] = ungrouped;
+  const int np = static_cast<int>(names.size());
+
+  // 3D area per part and of the rest (faces outside R_a); a part's density ratio is its UV-area
+  // share over its 3D-area share, divided by the rest's.
+  const Eigen::VectorXd A = face_areas(mesh);
+  std::vector<double> area(static_cast<size_t>(np), 0.0), faces_of(static_cast<size_t>(np), 0.0);
+  double area_rest = 0, area_total = 0;
+  for (int f = 0; f < nf; ++f) {
+    area_total += A(f);
+    if (part[static_cast<size_t>(f)] >= 0) area[static_cast<size_t>(part[static_cast<size_t>(f)])] += A(f), ++faces_of[static_cast<size_t>(part[static_cast<size_t>(f)])];
+    else area_rest += A(f);
+  }
+  const double area_share = area_total > 0 ? (area_total - area_rest) / area_total : 0;  // R_a's share of the 3D area
   auto ratio_of = [&](const Eigen::MatrixX2d& m) {
     UvMap map{m, initial.uv.F_uv};
     const RegionReport a = region_report(mesh, map.F_uv, initial.uv.uv, m, labels, Region::Adjust);
     return density_ratio(a.density_after, area_share);
   };
-  if (o.adjust_ratio > 0 && area_share > 0 && area_share < 1) {
-    // Steps on (log strength, log ratio), every solve from the initial map (started from the last
-    // map, the descent would not come back down and the ratio would depend on the path): secant
-    // steps until the goal is bracketed, then regula falsi inside the bracket (kept off its ends).
-    const double goal = std::log(o.adjust_ratio);
-    double s_now = std::log(strength), r_now = std::log(ratio_of(uv));
-    Eigen::MatrixX2d best_uv = uv;
-    Eigen::VectorXd best_w = w;
-    double best_err = std::abs(r_now - goal), best_s = strength;
-    std::optional<std::pair<double, double>> lo, hi;  // (log s, log r) below / above the goal
-    auto bracket = [&](double ls, double lr) {
-      if (lr < goal && (!lo || ls > lo->first)) lo = {ls, lr};
-      if (lr >= goal && (!hi || ls < hi->first)) hi = {ls, lr};
-    };
-    bracket(s_now, r_now);
-    std::optional<std::pair<double, double>> prev;
-    const double s_min = std::log(1e-6), s_max = std::log(1e6);
-    while (solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
-      double next;
-      if (lo && hi) {
-        const double t = std::clamp((goal - lo->second) / (hi->second - lo->second), 0.1, 0.9);
-        next = lo->first + t * (hi->first - lo->first);
-      } else {
-        const double dir = goal > r_now ? 1.0 : -1.0;
-        double step = dir;
-        if (prev && s_now != prev->first) {
-          const double slope = (r_now - prev->second) / (s_now - prev->first);
-          if (slope > 1e-3) step = std::clamp((goal - r_now) / slope, -3.0, 3.0);
-          if (step * dir < 0.5) step = 0.5 * dir;
-        }
-        next = std::clamp(s_now + step, s_min, s_max);
-        if (next == s_now) break;  // at the end of the strength range
-      }
-      std::vector<std::string> wn;
-      auto [uv1, w1] = solve(std::exp(next), initial.disk_uv, wn);  // from the initial map: the ratio is a function of the strength
-      ++solves;
-      const double r1 = std::log(ratio_of(uv1));
-      if (std::abs(r1 - goal) < best_err) best_err = std::abs(r1 - goal), best_uv = uv1, best_w = w1, best_s = std::exp(next), warnings = wn;
-      prev = {s_now, r_now};
-      s_now = next, r_now = r1, uv = uv1;
-      bracket(s_now, r_now);
+  // Per part, its density over the rest's.
+  auto part_ratios = [&](const Eigen::MatrixX2d& m) {
+    std::vector<double> uv_area(static_cast<size_t>(np), 0.0);
+    double uv_rest = 0;
+    for (int f = 0; f < nf; ++f) {
+      const int i = initial.uv.F_uv(f, 0), j = initial.uv.F_uv(f, 1), k = initial.uv.F_uv(f, 2);
+      const double a2 = std::abs((m(j, 0) - m(i, 0)) * (m(k, 1) - m(i, 1)) - (m(k, 0) - m(i, 0)) * (m(j, 1) - m(i, 1))) / 2;
+      if (part[static_cast<size_t>(f)] >= 0) uv_area[static_cast<size_t>(part[static_cast<size_t>(f)])] += a2;
+      else uv_rest += a2;
     }
-    uv = best_uv, w = best_w, strength = best_s;
+    std::vector<double> out(static_cast<size_t>(np), 0.0);
+    for (int p = 0; p < np; ++p)
+      out[static_cast<size_t>(p)] = area[static_cast<size_t>(p)] > 0 && uv_rest > 0 && area_rest > 0
+                                        ? (uv_area[static_cast<size_t>(p)] / area[static_cast<size_t>(p)]) / (uv_rest / area_rest)
+                                        : 0;
+    return out;
+  };
+
+  std::vector<std::string> warnings;
+  Eigen::MatrixX2d uv;
+  Eigen::VectorXd w;
+  double strength = o.strength;
+  int solves = 1;
+  std::vector<double> part_strength(static_cast<size_t>(np), o.strength);
+  if (groups.empty()) {
+    w = face_weights(mesh, conn, labels, strength, n_input_vertices);
+    uv = solve(w, initial.disk_uv, warnings);
+    if (o.adjust_ratio > 0 && area_share > 0 && area_share < 1) {
+      // Every solve from the initial map: started from the last map, the descent would not come
+      // back down and the ratio would depend on the path.
+      const double goal = std::log(o.adjust_ratio);
+      RatioSearch search(goal, std::log(strength), std::log(ratio_of(uv)));
+      Eigen::MatrixX2d best_uv = uv;
+      Eigen::VectorXd best_w = w;
+      while (solves < o.ratio_solves && std::exp(search.best_error()) - 1 > o.ratio_tolerance) {
+        const std::optional<double> next = search.propose();
+        if (!next) break;
+        std::vector<std::string> wn;
+        Eigen::VectorXd w1 = face_weights(mesh, conn, labels, std::exp(*next), n_input_vertices);
+        Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
+        ++solves;
+        if (search.record(*next, std::log(ratio_of(uv1)))) best_uv = std::move(uv1), best_w = std::move(w1), warnings = wn;
+      }
+      uv = best_uv, w = best_w, strength = std::exp(search.best_log_strength());
+      r.ratio.requested = o.adjust_ratio;
+      r.ratio.met = std::exp(search.best_error()) - 1 <= o.ratio_tolerance;
+      if (!r.ratio.met)
+        warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
+                           std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength));
+    }
+  } else {
+    // Each part's weight is eq. 3.4's at strength 1 times its own strength; the parts with a
+    // target search jointly: each proposes its next strength from its own 1-D search, one solve
+    // serves them all, and the best solve is the one with the smallest largest error.
+    const Eigen::VectorXd base = face_weights(mesh, conn, labels, 1.0, n_input_vertices);
+    auto weights_of = [&](const std::vector<double>& s) {
+      Eigen::VectorXd out = base;
+      for (int f = 0; f < nf; ++f)
+        if (part[static_cast<size_t>(f)] >= 0) out(f) *= s[static_cast<size_t>(part[static_cast<size_t>(f)])];
+      return out;
+    };
+    w = weights_of(part_strength);
+    uv = solve(w, initial.disk_uv, warnings);
+    std::vector<double> ratios = part_ratios(uv);
+    std::vector<int> targets;
+    for (int p = 0; p < np; ++p)
+      if (goals[static_cast<size_t>(p)] > 0 && faces_of[static_cast<size_t>(p)] > 0 && area_rest > 0) targets.push_back(p);
+    auto error_of = [&](const std::vector<double>& rs, int p) {
+      return rs[static_cast<size_t>(p)] > 0 ? std::abs(std::log(rs[static_cast<size_t>(p)]) - std::log(goals[static_cast<size_t>(p)]))
+                                            : std::numeric_limits<double>::infinity();
+    };
+    auto worst = [&](const std::vector<double>& rs) {
+      double e = 0;
+      for (int p : targets) e = std::max(e, error_of(rs, p));
+      return e;
+    };
+    std::vector<RatioSearch> search;
+    for (int p : targets)
+      search.emplace_back(std::log(goals[static_cast<size_t>(p)]), std::log(part_strength[static_cast<size_t>(p)]),
+                          std::log(std::max(ratios[static_cast<size_t>(p)], 1e-300)));
+    double best_err = worst(ratios);
+    std::vector<double> best_strength = part_strength, best_ratios = ratios;
+    std::vector<double> now = part_strength;
+    while (!targets.empty() && solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
+      bool moved = false;
+      for (size_t t = 0; t < targets.size(); ++t) {
+        const int p = targets[t];
+        if (std::exp(error_of(ratios, p)) - 1 <= o.ratio_tolerance) continue;  // met at the last solve: stays
+        if (const std::optional<double> next = search[t].propose()) now[static_cast<size_t>(p)] = std::exp(*next), moved = true;
+        else now[static_cast<size_t>(p)] = std::exp(search[t].best_log_strength());
+      }
+      if (!moved) break;
+      std::vector<std::string> wn;
+      Eigen::VectorXd w1 = weights_of(now);
+      Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
+      ++solves;
+      ratios = part_ratios(uv1);
+      for (size_t t = 0; t < targets.size(); ++t)
+        search[t].record(std::log(now[static_cast<size_t>(targets[t])]), std::log(std::max(ratios[static_cast<size_t>(targets[t])], 1e-300)));
+      if (const double e = worst(ratios); e < best_err)
+        best_err = e, best_strength = now, best_ratios = ratios, uv = std::move(uv1), w = std::move(w1), warnings = wn;
+    }
+    part_strength = best_strength;
+    strength = part_strength[static_cast<size_t>(ungrouped)];
     r.ratio.requested = o.adjust_ratio;
     r.ratio.met = std::exp(best_err) - 1 <= o.ratio_tolerance;
-    if (!r.ratio.met)
-      warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
-                         std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength));
+    for (int p = 0; p < np; ++p) {
+      if (faces_of[static_cast<size_t>(p)] == 0 && p == ungrouped) continue;  // every R_a face is in a group
+      GroupRatioReport g;
+      g.name = names[static_cast<size_t>(p)];
+      g.faces = static_cast<int>(faces_of[static_cast<size_t>(p)]);
+      g.requested = goals[static_cast<size_t>(p)];
+      g.achieved = best_ratios[static_cast<size_t>(p)];
+      g.strength = part_strength[static_cast<size_t>(p)];
+      g.met = g.requested > 0 && g.faces > 0 && std::exp(error_of(best_ratios, p)) - 1 <= o.ratio_tolerance;
+      if (g.requested > 0 && !g.met)
+        warnings.push_back("group '" + g.name + "': adjust_ratio " + std::to_string(g.requested) + " not reached: the closest was " +
+                           std::to_string(g.achieved) + " at strength " + std::to_string(g.strength));
+      r.ratio.groups.push_back(std::move(g));
+    }
   }
   r.warnings = warnings;
   r.ratio.achieved = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;

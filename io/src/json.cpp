@@ -41,9 +41,17 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   j["fixed"] = to_json(r.fixed);
   j["max_fixed_uv_change"] = r.fixed.max_uv_change;
   j["density_ratio"] = r.ratio.achieved;  // R_a density / the rest's
-  if (r.ratio.requested > 0)
+  if (r.ratio.requested > 0 || !r.ratio.groups.empty()) {
     j["adjust_ratio"] = {{"requested", r.ratio.requested}, {"achieved", r.ratio.achieved}, {"strength", r.ratio.strength},
                          {"solves", r.ratio.solves}, {"met", r.ratio.met}};
+    if (!r.ratio.groups.empty()) {  // per named group, then "adjust" (R_a in no group)
+      nlohmann::json g = nlohmann::json::array();
+      for (const GroupRatioReport& x : r.ratio.groups)
+        g.push_back({{"name", x.name}, {"faces", x.faces}, {"requested", x.requested}, {"achieved", x.achieved},
+                     {"strength", x.strength}, {"met", x.met}});
+      j["adjust_ratio"]["groups"] = std::move(g);
+    }
+  }
   j["assist_ms"] = r.time_ms;
   return j;
 }

@@ -36,6 +36,41 @@ std::vector<int> ids(const nlohmann::json& j, const std::string& key, const std:
   return out;
 }
 
+// "groups": [{"name": "logo", "faces": [...], "adjust_ratio": 3}, ...]: named parts of R_a.
+std::vector<AdjustGroup> groups(const nlohmann::json& j, const std::string& name) {
+  if (!j.is_array()) throw IoError(name + ": \"groups\" must be an array of {\"name\", \"faces\", \"adjust_ratio\"} objects");
+  std::vector<AdjustGroup> out;
+  for (size_t i = 0; i < j.size(); ++i) {
+    const std::string at = "groups[" + std::to_string(i) + "]";
+    const auto& g = j[i];
+    if (!g.is_object()) throw IoError(name + ": " + at + " must be an object {\"name\", \"faces\", \"adjust_ratio\"}");
+    AdjustGroup a;
+    bool has_faces = false;
+    for (auto it = g.begin(); it != g.end(); ++it) {
+      if (it.key() == "name") {
+        if (!it.value().is_string() || it.value().get<std::string>().empty() || it.value().get<std::string>().size() > 200)
+          throw IoError(name + ": " + at + ".name must be a non-empty string of at most 200 characters");
+        a.name = it.value().get<std::string>();
+      } else if (it.key() == "faces") {
+        a.faces = ids(it.value(), at + ".faces", name);
+        has_faces = true;
+      } else if (it.key() == "adjust_ratio") {
+        if (!it.value().is_number() || !(it.value().get<double>() > 1))
+          throw IoError(name + ": " + at + ".adjust_ratio must be a number above 1");
+        a.adjust_ratio = it.value().get<double>();
+      } else {
+        throw IoError(name + ": unknown key \"" + it.key() + "\" in " + at + " (expected name, faces, adjust_ratio)");
+      }
+    }
+    if (!has_faces) throw IoError(name + ": " + at + " has no \"faces\"");
+    if (a.name.empty()) a.name = "group " + std::to_string(i);
+    for (const AdjustGroup& b : out)
+      if (b.name == a.name) throw IoError(name + ": two groups are named \"" + a.name + "\"");
+    out.push_back(std::move(a));
+  }
+  return out;
+}
+
 }  // namespace
 
 RegionSets parse_selection_json(const std::string& text, const std::string& name) {
@@ -68,12 +103,19 @@ RegionSets selection_from_json(const nlohmann::json& j, const std::string& name)
       if (!it.value().is_number() || !(it.value().get<double>() > 1))
         throw IoError(name + ": \"adjust_ratio\" must be a number above 1");
       s.adjust_ratio = it.value().get<double>();
+    } else if (it.key() == "groups") {
+      s.groups = groups(it.value(), name);
     } else if (it.key() == "seams_avoid_adjust") {
       if (!it.value().is_boolean()) throw IoError(name + ": \"seams_avoid_adjust\" must be true or false");
       s.seams_avoid_adjust = it.value().get<bool>();
     } else {
-      throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust, fixed, seams, no_seam, seams_avoid_adjust, adjust_ratio)");
+      throw IoError(name + ": unknown key \"" + it.key() + "\" (expected adjust, fixed, groups, seams, no_seam, seams_avoid_adjust, adjust_ratio)");
     }
+  }
+  if (!s.groups.empty()) {  // a group's faces are R_a faces: "adjust" lists every R_a face
+    for (const AdjustGroup& g : s.groups) s.adjust.insert(s.adjust.end(), g.faces.begin(), g.faces.end());
+    std::sort(s.adjust.begin(), s.adjust.end());
+    s.adjust.erase(std::unique(s.adjust.begin(), s.adjust.end()), s.adjust.end());
   }
   return s;
 }
@@ -86,6 +128,14 @@ std::string selection_json(const RegionSets& sets) {
   if (!sets.no_seam.empty()) j["no_seam"] = sets.no_seam;
   if (sets.seams_avoid_adjust) j["seams_avoid_adjust"] = true;
   if (sets.adjust_ratio > 0) j["adjust_ratio"] = sets.adjust_ratio;
+  if (!sets.groups.empty()) {
+    j["groups"] = nlohmann::json::array();
+    for (const AdjustGroup& g : sets.groups) {
+      nlohmann::json o{{"name", g.name}, {"faces", g.faces}};
+      if (g.adjust_ratio > 0) o["adjust_ratio"] = g.adjust_ratio;
+      j["groups"].push_back(std::move(o));
+    }
+  }
   return j.dump() + "\n";
 }
 

@@ -3,6 +3,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <array>
 #include <iostream>
 #include <set>
@@ -211,7 +212,9 @@ TEST(AdjustRatio, FandiskCreasesReachTheAskedRatio) {
   project.map();
   RegionSets sets;
   sets.adjust = project.sharp_faces(30);
-  for (double want : {2.0, 3.0}) {
+  // 4 lies past the peak of the ratio the descent's 8 Newton steps reach as the strength rises
+  // (3.95 at strength 1.5, 4.16 at 2, 3.58 at 3): the search must turn back, not wander on.
+  for (double want : {2.0, 3.0, 4.0}) {
     AssistOptions o;
     o.adjust_ratio = want;
     const auto r = project.assist(sets, o);
@@ -231,9 +234,65 @@ TEST(AdjustRatio, FandiskCreasesReachTheAskedRatio) {
   const auto r = project.assist(sets, hard);
   EXPECT_FALSE(r->ratio.met);
   EXPECT_THAT(r->warnings, testing::Contains(testing::HasSubstr("not reached")));
+  // Beyond the peak (about 4.2): the search turns towards it and reports the largest ratio it found.
+  AssistOptions beyond;
+  beyond.adjust_ratio = 6;
+  beyond.ratio_solves = 6;
+  sets.adjust_ratio = 0;
+  const auto top = project.assist(sets, beyond);
+  EXPECT_FALSE(top->ratio.met);
+  EXPECT_GT(top->ratio.achieved, 3.8);  // the 4th solve already passes 3.72, the best of a search that walks on
+  EXPECT_EQ(top->metrics.flipped, 0);
   AssistOptions bad;
   bad.adjust_ratio = 0.5;
   EXPECT_THROW(project.assist(sets, bad), InvalidOption);
+}
+
+// Two named groups of fandisk's creases (split at the median centroid x) with their own targets:
+// each reaches its ratio, the report names them, and the selection JSON carries them.
+TEST(AdjustRatio, NamedGroupsEachReachTheirRatio) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  Project project(in.mesh);
+  project.map();
+  const std::vector<int> sharp = project.sharp_faces(30);
+  const TriMesh& m = project.mesh();
+  std::vector<double> xs;
+  for (int f : sharp) xs.push_back((m.V(m.F(f, 0), 0) + m.V(m.F(f, 1), 0) + m.V(m.F(f, 2), 0)) / 3);
+  std::vector<double> sorted = xs;
+  std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+  const double median = sorted[sorted.size() / 2];
+  RegionSets sets;
+  sets.groups = {{"left", {}, 2.0}, {"right", {}, 3.5}};
+  for (size_t i = 0; i < sharp.size(); ++i) sets.groups[xs[i] < median ? 0 : 1].faces.push_back(sharp[i]);
+  const auto r = project.assist(sets);
+  ASSERT_EQ(r->ratio.groups.size(), 2u);  // every R_a face is in a group: no "adjust" entry
+  for (const auto& g : r->ratio.groups) {
+    EXPECT_TRUE(g.met) << g.name << " " << g.achieved;
+    EXPECT_NEAR(g.achieved / g.requested, 1.0, 0.05) << g.name;
+    std::cout << "[fandisk groups] " << g.name << " (" << g.faces << " faces): asked " << g.requested << ", got " << g.achieved
+              << " at strength " << g.strength << "\n";
+  }
+  EXPECT_TRUE(r->ratio.met);
+  EXPECT_GT(r->ratio.groups[1].strength, r->ratio.groups[0].strength);
+  EXPECT_EQ(r->metrics.flipped, 0);
+  EXPECT_EQ(r->adjust.faces, static_cast<int>(sharp.size()));
+  std::cout << "[fandisk groups] " << r->ratio.solves << " solves, " << r->time_ms << " ms, L2 " << r->metrics.l2_stretch << "\n";
+  // The selection JSON round-trips the groups; their faces are R_a ("adjust") faces.
+  const RegionSets back = io::parse_selection_json(io::selection_json(sets));
+  ASSERT_EQ(back.groups.size(), 2u);
+  EXPECT_EQ(back.groups[1].name, "right");
+  EXPECT_EQ(back.groups[1].adjust_ratio, 3.5);
+  EXPECT_EQ(back.adjust.size(), sharp.size());
+  // One face in two groups, a bad ratio, an unknown key: refused with the reason.
+  RegionSets twice = sets;
+  twice.groups[1].faces.push_back(twice.groups[0].faces[0]);
+  EXPECT_THROW(project.assist(twice), InvalidInput);
+  RegionSets low = sets;
+  low.groups[0].adjust_ratio = 0.5;
+  EXPECT_THROW(project.assist(low), InvalidOption);
+  EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a", "faces": [1], "ratio": 2}]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a"}]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a", "faces": [1]}, {"name": "a", "faces": [2]}]})"), IoError);
 }
 
 }  // namespace

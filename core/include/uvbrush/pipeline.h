@@ -105,13 +105,34 @@ struct AssistOptions {
   int ratio_solves = 10;          ///< solves of the search at most
 };
 
+/// A named part of R_a for assist(): faces of initial.mesh and its target ratio (0: none, the
+/// group runs at AssistOptions::strength).
+struct RatioGroup {
+  std::string name;
+  std::vector<int> faces;
+  double ratio = 0;
+};
+
+/// One group's density ratio (its density over the non-R_a faces').
+struct GroupRatioReport {
+  std::string name;
+  int faces = 0;         ///< its R_a faces (fixed ones do not count)
+  double requested = 0;  ///< 0: no target
+  double achieved = 0;
+  double strength = 0;   ///< its weight's strength in the returned map
+  bool met = false;      ///< within the tolerance (false without a target)
+};
+
 /// How the target density ratio was met (AssistOptions::adjust_ratio).
 struct RatioReport {
   double requested = 0;  ///< 0 when no ratio was asked
   double achieved = 0;   ///< R_a density / the rest's density, of the returned map
   double strength = 0;   ///< the strength that gave it
   int solves = 0;
-  bool met = false;      ///< within the tolerance
+  bool met = false;      ///< within the tolerance (with groups: every target, the groups' too)
+  /// Per named group (assist()'s `groups`), then "adjust" for the R_a faces in no group when
+  /// groups were given.
+  std::vector<GroupRatioReport> groups;
 };
 
 /// An assisted map and how it compares with the initial one.
@@ -120,8 +141,8 @@ struct AssistResult {
   UvMetrics metrics;              ///< of the assisted map
   RegionReport adjust, fixed;     ///< per region; fixed.max_uv_change is 0 for the descent
   double weighted_before = 0, weighted_after = 0;  ///< Lw(M)
-  int iterations = 0;             ///< descent sweeps or spring re-solves
-  int global_steps = 0;           ///< the descent's whole-map steps before its sweeps
+  int iterations = 0;             ///< descent: Newton steps + vertex sweeps; spring: re-solves
+  int global_steps = 0;           ///< the descent's Newton steps (before its sweeps)
   std::vector<std::string> warnings;
   double time_ms = 0;
   AssistOptions options;          ///< what it ran with (callbacks dropped; a preview: spring, one iteration)
@@ -135,7 +156,10 @@ AssistOptions without_callbacks(AssistOptions o);
 /// one entry per face of initial.mesh; `n_input_vertices` is |V| of the input mesh for eq. 3.4.
 /// Both solvers keep every R_f wedge bit-identical (the spring constrains them; if that folds a
 /// triangle the descent is used, with a warning); an empty R_a returns the initial map.
+/// `groups` (named parts of R_a, faces of initial.mesh, one group per face at most) get a strength
+/// each, searched jointly until every group's density ratio is within the tolerance of its target;
+/// the R_a faces in no group follow AssistOptions::adjust_ratio (or strength).
 AssistResult assist(const ParamResult& initial, const std::vector<Region>& labels, int n_input_vertices,
-                    const AssistOptions& options = {});
+                    const AssistOptions& options = {}, const std::vector<RatioGroup>& groups = {});
 
 }  // namespace uvbrush

@@ -18,6 +18,8 @@ std::vector<Region> region_labels(const RegionSets& sets, int n_faces, int* n_bo
                          std::to_string(n_faces) + ")");
   };
   for (int f : sets.adjust) check(f, "adjust"), labels[f] = Region::Adjust;
+  for (const AdjustGroup& g : sets.groups)
+    for (int f : g.faces) check(f, "group"), labels[f] = Region::Adjust;
   int both = 0;
   for (int f : sets.fixed) {
     check(f, "fixed");

@@ -20,6 +20,7 @@ namespace uvbrush {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int kFallbackSweeps = 20;  ///< vertex sweeps when the Newton steps stop early
 
 // (a + c) / 2 of face f = squared L2 stretch, with signed UV area; false when A2 <= eps.
 inline bool face_l2sq(const Eigen::Vector3d& q1, const Eigen::Vector3d& q2, const Eigen::Vector3d& q3,
@@ -56,9 +57,20 @@ class NewtonPhase {
  public:
   NewtonPhase(const TriMesh& disk, const Eigen::VectorXd& wA, const Eigen::MatrixX3d& gram,
               const std::vector<int>& start, const std::vector<int>& inc, const std::vector<char>& frozen, double eps)
-      : disk_(disk), wA_(wA), gram_(gram), start_(start), inc_(inc), eps_(eps), idx_(disk.n_vertices(), -1) {
+      : disk_(disk), wA_(wA), gram_(gram), start_(start), inc_(inc), eps_(eps), idx_(disk.n_vertices(), -1),
+        frame_(disk.n_faces(), 3) {
     for (int v = 0; v < disk.n_vertices(); ++v)
       if (!frozen[v]) idx_[v] = n_++;
+    // Each triangle in its own frame: 3D edges (l1, 0) and (x2, y2), y2 = |e1 x e2| / l1 from the
+    // cross product (not the Gram determinant, which cancels on thin faces); 0 marks a face
+    // without a frame (zero area or weight: it adds nothing to the Hessian).
+    for (int f = 0; f < disk.n_faces(); ++f) {
+      const Eigen::Vector3d q1 = disk.V.row(disk.F(f, 0)), e1 = Eigen::Vector3d(disk.V.row(disk.F(f, 1))) - q1,
+                            e2 = Eigen::Vector3d(disk.V.row(disk.F(f, 2))) - q1;
+      const double l1 = e1.norm(), y2 = l1 > 0 ? e1.cross(e2).norm() / l1 : 0.0;
+      if (l1 > 0 && y2 > 0 && wA(f) > 0 && std::isfinite(wA(f))) frame_.row(f) << l1, e1.dot(e2) / l1, y2;
+      else frame_.row(f).setZero();
+    }
   }
   int unknowns() const { return n_; }
 
@@ -88,11 +100,21 @@ class NewtonPhase {
         val[k] = v;
       }
     });
-    // A relative floor keeps the matrix definite where every projected mode vanished.
+    // Symmetric Jacobi scaling S H S, S = diag(H)^-1/2: entries grow like w^2 / s^4, so one squeezed
+    // triangle can spread the diagonal over 12 orders of magnitude, past the LU's relative pivot
+    // test; scaled, every diagonal entry is 1. A floor keeps rows whose modes all vanished definite.
     double trace = 0;
     for (int i = 0; i < 2 * n_; ++i) trace += std::abs(val[hdiag_[static_cast<size_t>(i)]]);
-    for (int i = 0; i < 2 * n_; ++i) val[hdiag_[static_cast<size_t>(i)]] += 1e-9 * trace / (2 * n_);
-    if (!lu_.factorize(H_)) return false;
+    const double floor = trace > 0 ? 1e-12 * trace / (2 * n_) : 1.0;
+    for (int i = 0; i < 2 * n_; ++i) {
+      double& h = val[hdiag_[static_cast<size_t>(i)]];
+      h = std::max(h, 0.0) + floor;
+      scale_[static_cast<size_t>(i)] = 1 / std::sqrt(h);
+    }
+    for (int j = 0; j < 2 * n_; ++j)
+      for (int k = H_.outerIndexPtr()[j]; k < H_.outerIndexPtr()[j + 1]; ++k)
+        val[k] *= scale_[static_cast<size_t>(H_.innerIndexPtr()[k])] * scale_[static_cast<size_t>(j)];
+    if (!std::isfinite(trace) || !lu_.factorize(H_)) return false;
     const int nv = disk_.n_vertices();
     Eigen::MatrixXd x(2 * n_, 1);
     tbb::parallel_for(tbb::blocked_range<int>(0, nv, 4096), [&](const tbb::blocked_range<int>& rg) {
@@ -108,7 +130,9 @@ class NewtonPhase {
       }
     });
     const Eigen::MatrixXd minus_g = x;
+    for (int i = 0; i < 2 * n_; ++i) x(i, 0) *= scale_[static_cast<size_t>(i)];
     lu_.solve_in_place(x);
+    for (int i = 0; i < 2 * n_; ++i) x(i, 0) *= scale_[static_cast<size_t>(i)];
     D.setZero(nv, 2);
     double sl = 0;
     for (int v = 0; v < nv; ++v)
@@ -201,6 +225,7 @@ class NewtonPhase {
     hdiag_.resize(static_cast<size_t>(2 * n_));
     for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i, i);
     lu_.analyze(H_);
+    scale_.resize(static_cast<size_t>(2 * n_));
     face_h_.resize(nf, 36);
     face_g_.resize(nf, 6);
     analysed_ = true;
@@ -212,9 +237,13 @@ class NewtonPhase {
     tbb::parallel_for(tbb::blocked_range<int>(0, nf, 1024), [&](const tbb::blocked_range<int>& rg) {
       for (int f = rg.begin(); f != rg.end(); ++f) {
         const Eigen::Vector2d pi = P.row(disk_.F(f, 0)), pj = P.row(disk_.F(f, 1)), pk = P.row(disk_.F(f, 2));
-        const double g11 = gram_(f, 0), g12 = gram_(f, 1), g22 = gram_(f, 2);
-        // The triangle's own frame: 3D edges (l1, 0) and (x2, y2); F = [pj - pi, pk - pi] Xi.
-        const double l1 = std::sqrt(g11), x2 = g12 / l1, y2 = std::sqrt(std::max(g11 * g22 - g12 * g12, 0.0)) / l1;
+        const double l1 = frame_(f, 0), x2 = frame_(f, 1), y2 = frame_(f, 2);
+        if (!(l1 > 0)) {
+          face_h_.row(f).setZero();
+          face_g_.row(f).setZero();
+          continue;
+        }
+        // F = [pj - pi, pk - pi] Xi, the UV-from-3D Jacobian in the triangle's frame.
         Eigen::Matrix2d Xi;
         Xi << 1 / l1, -x2 / (l1 * y2), 0, 1 / y2;
         Eigen::Matrix2d Ue;
@@ -222,10 +251,13 @@ class NewtonPhase {
         const Eigen::Matrix2d F = Ue * Xi;
         // V and s from the symmetric F'F; u_i = F v_i / s_i (F is orientation-preserving).
         const Eigen::Matrix2d FtF = F.transpose() * F;
-        const double tr = FtF.trace(), disc = std::sqrt(std::max(tr * tr / 4 - FtF.determinant(), 0.0));
-        const double e1 = tr / 2 + disc, e2 = std::max(tr / 2 - disc, 0.0);
-        Eigen::Vector2d v1 = std::abs(FtF(0, 1)) > 0 ? Eigen::Vector2d(e1 - FtF(1, 1), FtF(0, 1)).normalized()
-                             : FtF(0, 0) >= FtF(1, 1) ? Eigen::Vector2d(1, 0) : Eigen::Vector2d(0, 1);
+        const double a = FtF(0, 0), b = FtF(0, 1), d = FtF(1, 1), detF = F.determinant();
+        const double disc = std::hypot((a - d) / 2, b);
+        const double e1 = (a + d) / 2 + disc, e2 = detF * detF / e1;  // no cancellation on thin faces
+        // The eigenvector of e1 from the better conditioned of the two rows of F'F - e1 I.
+        const Eigen::Vector2d r1(e1 - d, b), r2(b, e1 - a);
+        Eigen::Vector2d v1 = r1.squaredNorm() >= r2.squaredNorm() ? r1 : r2;
+        v1 = v1.squaredNorm() > 0 ? v1.normalized() : Eigen::Vector2d(1, 0);  // e1 = e2: any basis
         const Eigen::Vector2d v2(-v1.y(), v1.x());
         const double s1 = std::sqrt(e1), s2 = std::sqrt(e2);
         const Eigen::Vector2d u1 = F * v1 / s1, u2 = F * v2 / s2;
@@ -264,6 +296,8 @@ class NewtonPhase {
   bool analysed_ = false;
   Eigen::SparseMatrix<double> H_;
   std::vector<int> hstart_, hsrc_, hdiag_;
+  std::vector<double> scale_;  // the Jacobi scaling of the last factorisation
+  Eigen::MatrixX3d frame_;     // per face (l1, x2, y2); zeros: no frame
   detail::MultifrontalLu lu_;
   Eigen::Matrix<double, Eigen::Dynamic, 36, Eigen::RowMajor> face_h_;
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> face_g_;
@@ -273,15 +307,23 @@ class NewtonPhase {
 // Runs up to `max_steps` Newton steps on U in place; returns the steps taken. `on_step(k, Ew)`
 // after each.
 int newton_descent(NewtonPhase& ph, int max_steps, double tolerance, Eigen::MatrixX2d& U,
-                   const std::function<void(int, double)>& on_step) {
+                   const std::function<void(int, double)>& on_step, bool* failed) {
+  *failed = false;
   if (ph.unknowns() == 0 || max_steps <= 0) return 0;
   double E = ph.energy(U);
+  if (!std::isfinite(E)) {  // a triangle at or below the validity margin: the sweeps only
+    *failed = true;
+    return 0;
+  }
   Eigen::MatrixX2d D, trial;
   double t_guess = 1;
   int steps = 0;
   for (int it = 0; it < max_steps; ++it) {
     double slope = 0;
-    if (!ph.direction(U, D, &slope)) break;
+    if (!ph.direction(U, D, &slope)) {
+      *failed = true;
+      break;
+    }
     const double t_max = ph.max_step(U, D);
     double t = std::min(t_guess, 0.95 * t_max);
     bool accepted = false;
@@ -304,7 +346,10 @@ int newton_descent(NewtonPhase& ph, int max_steps, double tolerance, Eigen::Matr
       if (small) return steps;
       break;
     }
-    if (!accepted) break;
+    if (!accepted) {
+      *failed = true;
+      break;
+    }
   }
   return steps;
 }
@@ -397,8 +442,11 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   r.energy_before = weighted_stretch(disk, U, face_weight).energy;
   if (o.global_steps > 0) {
     NewtonPhase newton(disk, wA, gram, start, inc, frozen, eps);
-    r.global_steps = newton_descent(newton, o.global_steps, o.relative_tolerance, U, o.on_sweep);
+    r.global_steps = newton_descent(newton, o.global_steps, o.relative_tolerance, U, o.on_sweep, &r.newton_stopped);
   }
+  // Newton steps that could not go on (a factorisation or line search failed) hand over to the
+  // thesis's sweeps, which need neither.
+  const int max_sweeps = r.newton_stopped && o.max_sweeps == 0 ? kFallbackSweeps : o.max_sweeps;
   WeightedStretch ws = weighted_stretch(disk, U, face_weight);  // of the current U
   double E = ws.energy;
   std::vector<int> order;
@@ -455,7 +503,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   std::vector<int> colour(nv, -1);
   std::vector<std::vector<int>> classes;
   std::vector<char> seen;
-  for (int pass = 1; pass <= o.max_sweeps; ++pass) {
+  for (int pass = 1; pass <= max_sweeps; ++pass) {
     const Eigen::VectorXd& lw = ws.vertex;
     std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return lw(a) > lw(b); });
     // Greedy colouring in that order: vertices of one colour share no face, so each class is

@@ -74,7 +74,7 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
   return parent;
 }
 
-void in_range(double v, double lo, double hi, const char* name) {
+void in_range(double v, double lo, double hi, const std::string& name) {
   if (!(v >= lo && v <= hi)) {
     std::ostringstream m;
     m << name << ": " << v << " is outside [" << lo << ", " << hi << "]";
@@ -242,6 +242,19 @@ void Project::check_regions(const RegionSets& sets) const {
       if (f < 0 || f >= n)
         throw InvalidInput("selection: " + std::string(list == &sets.adjust ? "adjust" : "fixed") + " face id " +
                            std::to_string(f) + " out of range [0, " + std::to_string(n) + ")");
+  std::vector<int> group_of;
+  for (size_t g = 0; g < sets.groups.size(); ++g)
+    for (int f : sets.groups[g].faces) {
+      if (f < 0 || f >= n)
+        throw InvalidInput("selection: group '" + sets.groups[g].name + "' face id " + std::to_string(f) + " out of range [0, " +
+                           std::to_string(n) + ")");
+      if (group_of.empty()) group_of.assign(static_cast<size_t>(n), -1);
+      int& of = group_of[static_cast<size_t>(f)];
+      if (of >= 0 && of != static_cast<int>(g))
+        throw InvalidInput("selection: face " + std::to_string(f) + " is in groups '" + sets.groups[static_cast<size_t>(of)].name +
+                           "' and '" + sets.groups[g].name + "'");
+      of = static_cast<int>(g);
+    }
 }
 
 std::vector<int> Project::input_faces_of(const std::vector<int>& prepared_faces) const {
@@ -300,7 +313,9 @@ std::vector<int> Project::prepared_faces_of(const std::vector<int>& input_faces)
 
 RegionSets Project::prepared_regions(const RegionSets& sets, int* n_both) const {
   check_regions(sets);
-  const std::vector<Region> labels = region_labels({prepared_faces_of(sets.adjust), prepared_faces_of(sets.fixed)},
+  std::vector<int> adjust = sets.adjust;  // a group's faces are R_a faces
+  for (const AdjustGroup& g : sets.groups) adjust.insert(adjust.end(), g.faces.begin(), g.faces.end());
+  const std::vector<Region> labels = region_labels({prepared_faces_of(adjust), prepared_faces_of(sets.fixed)},
                                                    mesh().n_faces(), n_both);
   RegionSets out;
   for (int f = 0; f < mesh().n_faces(); ++f) {
@@ -388,7 +403,18 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
   AssistOptions run = o;
   if (run.adjust_ratio == 0 && sets.adjust_ratio > 0) run.adjust_ratio = sets.adjust_ratio;  // the selection's target
   check_options(run);
-  auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), run);
+  std::vector<RatioGroup> groups;
+  for (const AdjustGroup& g : sets.groups) {
+    if (g.adjust_ratio != 0) in_range(g.adjust_ratio, 1.01, 100, "group '" + g.name + "' adjust_ratio");
+    // The group's faces on the map's mesh: the faces whose parent is one of its prepared faces.
+    std::vector<char> in(static_cast<size_t>(mesh().n_faces()), 0);
+    for (int f : prepared_faces_of(g.faces)) in[static_cast<size_t>(f)] = 1;
+    RatioGroup rg{g.name, {}, g.adjust_ratio};
+    for (int f = 0; f < init->mesh.n_faces(); ++f)
+      if (in[static_cast<size_t>(init->face_parent[f])]) rg.faces.push_back(f);
+    groups.push_back(std::move(rg));
+  }
+  auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), run, groups);
   ar.regions = sets;
   if (const int both = count_both(sets); both > 0)
     ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
@@ -434,7 +460,7 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
     r->warnings.push_back(std::string(e.what()) + "; the descent solver was used instead");
     const DescentResult d = descent_reparameterize(init->disk.mesh, *impl_->preview_conn, init->disk_uv, w, labels);
     r->uv.uv = d.uv;
-    r->iterations = d.sweeps;
+    r->iterations = d.global_steps + d.sweeps;
   }
   r->uv.F_uv = init->uv.F_uv;
   r->metrics = uv_metrics(m, r->uv);

@@ -4,6 +4,7 @@
 #include "uvbrush/mesh/tri_mesh.h"
 
 #include <array>
+#include <string>
 #include <vector>
 
 namespace uvbrush {
@@ -11,11 +12,21 @@ namespace uvbrush {
 /// Per-face region labels of the seed thesis: R_a ("adjust", more resolution) and R_f ("fixed").
 enum class Region : signed char { None = -1, Adjust = 0, Fixed = 1 };
 
+/// A named part of R_a with its own target density ratio (AssistOptions::adjust_ratio per group).
+struct AdjustGroup {
+  std::string name;
+  std::vector<int> faces;   ///< face ids; they are R_a faces whether or not `adjust` lists them
+  double adjust_ratio = 0;  ///< this group's density over the rest's (the non-R_a faces); 0: no target
+};
+
 /// Face sets as 0-based face ids; a face in both is fixed. The seam controls drawn with them
 /// shape the initial map's cut (Project::seam_options()), not the re-parameterization.
 struct RegionSets {
   std::vector<int> adjust;
   std::vector<int> fixed;
+  /// Named parts of R_a, each with its own target ratio (a face in one group at most). The global
+  /// adjust_ratio then applies to the R_a faces in no group.
+  std::vector<AdjustGroup> groups = {};
   std::vector<std::array<int, 2>> seams = {};  ///< vertex pairs the cut must contain (CutOptions::seams)
   std::vector<int> no_seam = {};               ///< faces no cut edge may touch where the topology allows
   bool seams_avoid_adjust = false;             ///< keep cut edges off the R_a faces too

@@ -48,7 +48,10 @@ struct DescentResult {
   Eigen::MatrixX2d uv;            ///< per wedge; frozen wedges bit-identical to the input
   double energy_before = 0, energy_after = 0;
   int sweeps = 0;
-  int global_steps = 0;           ///< global steps taken before the sweeps
+  int global_steps = 0;           ///< Newton steps taken before the sweeps
+  /// The Newton steps stopped before their budget or tolerance (a factorisation or line search
+  /// failed, or the start map sits at the validity margin); 20 sweeps then ran if none were asked.
+  bool newton_stopped = false;
   int moved = 0;                  ///< accepted vertex moves over all sweeps
   int frozen = 0;                 ///< wedges never moved (boundary, or on a fixed face)
 };

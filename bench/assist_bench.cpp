@@ -1,6 +1,6 @@
 // Speed of the two re-parameterizations on fandisk with its creases (> 30 degrees) as R_a:
-// the spring re-solve after the first call (the live-preview path), 10 descent sweeps alone (the
-// thesis's descent) and the default descent (8 Newton steps).
+// the spring re-solve after the first call (the live-preview path), 20 descent sweeps alone (the
+// thesis's descent and the default before the Newton steps) and the default descent (8 Newton steps).
 #include <algorithm>
 #include <iomanip>
 #include <filesystem>
@@ -16,7 +16,7 @@ namespace uvbrush::bench {
 int assist_bench(const std::vector<std::string>& meshes, int repeats) {
   std::cout << "uvbrush-bench assist: R_a = faces at edges sharper than 30 degrees; median of " << repeats << " runs\n";
   std::cout << std::left << std::setw(18) << "mesh" << std::right << std::setw(8) << "faces" << std::setw(8) << "R_a"
-            << std::setw(14) << "spring ms" << std::setw(16) << "spring 1st ms" << std::setw(16) << "descent10 ms"
+            << std::setw(14) << "spring ms" << std::setw(16) << "spring 1st ms" << std::setw(16) << "sweeps20 ms"
             << std::setw(12) << "newton8 ms" << std::setw(12) << "dens spring" << std::setw(13) << "dens sweeps" << std::setw(13)
             << "dens newton" << "\n";
   for (const std::string& path : meshes) {
@@ -43,7 +43,7 @@ int assist_bench(const std::vector<std::string>& meshes, int repeats) {
     std::vector<double> tn;
     for (int r = 0; r < repeats; ++r) {
       t0 = now_ms();
-      d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.global_steps = 0, .max_sweeps = 10, .relative_tolerance = 0});
+      d = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.global_steps = 0, .max_sweeps = 20, .relative_tolerance = 0});
       td.push_back(now_ms() - t0);
       t0 = now_ms();
       dn = descent_reparameterize(p.disk.mesh, dconn, p.disk_uv, w, labels, {.relative_tolerance = 0});

@@ -12,6 +12,9 @@
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/param/convex_map.h"
 #include "uvbrush/solver/sparse_lu.h"
+#include "solver/multifrontal_lu.h"
+
+#include <Eigen/SparseCholesky>
 
 using namespace uvbrush;
 
@@ -155,6 +158,46 @@ TEST(Solver, MultifrontalStashKeepsTheFactors) {
   ASSERT_TRUE(s.unstash(A));
   EXPECT_TRUE(s.solve(B) == X);
   EXPECT_FALSE(s.has_stash());
+}
+
+// The symmetric (L L') mode with the ordering on 2x2 vertex blocks, as the descent's Newton steps
+// use it: a 2-per-vertex SPD system on a mesh's vertex graph solves as Eigen's LDL' does, and an
+// indefinite one is refused rather than solved wrongly.
+TEST(Solver, MultifrontalSymmetricBlockModeSolvesSpdSystems) {
+  const TriMesh m = generate_shape("torus", 24);
+  const Connectivity c(m.F, m.n_vertices());
+  const int n = m.n_vertices();
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1, 1);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int f = 0; f < m.n_faces(); ++f) {  // a random PSD 6x6 block per face: G G'
+    Eigen::Matrix<double, 6, 6> G;
+    for (int i = 0; i < 36; ++i) G(i) = u(rng);
+    const Eigen::Matrix<double, 6, 6> h = G * G.transpose();
+    for (int a = 0; a < 6; ++a)
+      for (int b = 0; b < 6; ++b) t.emplace_back(2 * m.F(f, a / 2) + a % 2, 2 * m.F(f, b / 2) + b % 2, h(a, b));
+  }
+  for (int i = 0; i < 2 * n; ++i) t.emplace_back(i, i, 0.1);
+  Eigen::SparseMatrix<double> A(2 * n, 2 * n);
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  detail::MultifrontalLu lu;
+  lu.analyze(A, 2, true);
+  ASSERT_TRUE(lu.factorize(A));
+  Eigen::MatrixXd b = Eigen::MatrixXd::Random(2 * n, 2), x = b;
+  lu.solve_in_place(x);
+  EXPECT_LT((A * x - b).norm() / b.norm(), 1e-10);
+  Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> ldlt(A);
+  EXPECT_LT((x - ldlt.solve(b)).norm() / x.norm(), 1e-8);
+  detail::MultifrontalLu full;  // the same matrix through the LU of the scalar pattern
+  full.analyze(A);
+  ASSERT_TRUE(full.factorize(A));
+  EXPECT_LT(lu.factor_entries(), full.factor_entries());  // no U
+  Eigen::SparseMatrix<double> B = A;
+  B.coeffRef(0, 0) = -1;  // indefinite
+  EXPECT_FALSE(lu.factorize(B));
+  EXPECT_FALSE(lu.factorized());
+  EXPECT_THROW(lu.analyze(Eigen::SparseMatrix<double>(5, 5), 2, true), InvalidInput);
 }
 
 TEST(Solver, AutoPicksByRowCount) {

@@ -1,6 +1,7 @@
 #include "uvbrush/assist/reparam.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 #include <atomic>
@@ -54,6 +55,16 @@ double area3(const TriMesh& m, int f) {
 // falls monotonically and no triangle flips. Frozen wedges (boundary, R_f) are not unknowns: they
 // never move. Every sum runs in a fixed order, so the result does not depend on the thread count.
 class NewtonPhase {
+  // The upper triangle of a symmetric 6x6 block, row by row: (i, j) and (j, i) share entry kPacked[i][j].
+  static constexpr int kPackedEntries = 21;
+  static constexpr std::array<std::array<int, 6>, 6> kPacked = [] {
+    std::array<std::array<int, 6>, 6> t{};
+    int at = 0;
+    for (int i = 0; i < 6; ++i)
+      for (int j = i; j < 6; ++j) t[i][j] = t[j][i] = at++;
+    return t;
+  }();
+
  public:
   NewtonPhase(const TriMesh& disk, const Eigen::VectorXd& wA, const Eigen::MatrixX3d& gram,
               const std::vector<int>& start, const std::vector<int>& inc, const std::vector<char>& frozen, double eps)
@@ -181,52 +192,74 @@ class NewtonPhase {
   }
 
   // The pattern of the 2n x 2n system, each nonzero's face contributions (CSR), the analysis.
+  // Vertex i's two unknowns are 2i, 2i+1 and every vertex pair sharing a face gives a whole 2x2
+  // block, so both columns of a vertex hold the same rows: two per neighbour, in order.
   void analyse() {
     const int nf = disk_.n_faces();
-    std::vector<Eigen::Triplet<double>> trip;
-    trip.reserve(static_cast<size_t>(36) * nf + 2 * n_);
-    for (int f = 0; f < nf; ++f)
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) {
-          const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
-          if (ia < 0 || ib < 0) continue;
-          for (int ca = 0; ca < 2; ++ca)
-            for (int cb = 0; cb < 2; ++cb) trip.emplace_back(2 * ia + ca, 2 * ib + cb, 1.0);
-        }
-    for (int i = 0; i < 2 * n_; ++i) trip.emplace_back(i, i, 1.0);
-    H_.resize(2 * n_, 2 * n_);
-    H_.setFromTriplets(trip.begin(), trip.end());
-    H_.makeCompressed();
-    auto slot = [&](int r, int c) {
-      const int* begin = H_.innerIndexPtr() + H_.outerIndexPtr()[c];
-      const int* end = H_.innerIndexPtr() + H_.outerIndexPtr()[c + 1];
-      return static_cast<int>(std::lower_bound(begin, end, r) - H_.innerIndexPtr());
+    // The movable neighbours of each movable vertex (itself included), sorted: CSR nbr_at / nbr.
+    std::vector<int> nbr_at(static_cast<size_t>(n_) + 1, 0), nbr, one;
+    nbr.reserve(static_cast<size_t>(7) * n_);
+    std::vector<int> vertex_of(static_cast<size_t>(n_));
+    for (int v = 0; v < disk_.n_vertices(); ++v)
+      if (idx_[v] >= 0) vertex_of[static_cast<size_t>(idx_[v])] = v;
+    for (int i = 0; i < n_; ++i) {
+      const int v = vertex_of[static_cast<size_t>(i)];
+      one.assign(1, i);
+      for (int q = start_[v]; q < start_[v + 1]; ++q)
+        for (int k = 0; k < 3; ++k)
+          if (const int j = idx_[disk_.F(inc_[q], k)]; j >= 0) one.push_back(j);
+      std::sort(one.begin(), one.end());
+      one.erase(std::unique(one.begin(), one.end()), one.end());
+      nbr.insert(nbr.end(), one.begin(), one.end());
+      nbr_at[static_cast<size_t>(i) + 1] = static_cast<int>(nbr.size());
+    }
+    auto degree = [&](int i) { return nbr_at[static_cast<size_t>(i) + 1] - nbr_at[static_cast<size_t>(i)]; };
+    std::vector<int> outer(static_cast<size_t>(2 * n_) + 1, 0);
+    for (int j = 0; j < 2 * n_; ++j) outer[static_cast<size_t>(j) + 1] = outer[static_cast<size_t>(j)] + 2 * degree(j / 2);
+    std::vector<int> inner(static_cast<size_t>(outer.back()));
+    for (int j = 0; j < 2 * n_; ++j) {
+      int at = outer[static_cast<size_t>(j)];
+      for (int q = nbr_at[static_cast<size_t>(j / 2)]; q < nbr_at[static_cast<size_t>(j / 2) + 1]; ++q)
+        inner[static_cast<size_t>(at++)] = 2 * nbr[static_cast<size_t>(q)], inner[static_cast<size_t>(at++)] = 2 * nbr[static_cast<size_t>(q)] + 1;
+    }
+    const std::vector<double> zeros(inner.size(), 0.0);
+    H_ = Eigen::Map<const Eigen::SparseMatrix<double>>(2 * n_, 2 * n_, static_cast<Eigen::Index>(inner.size()), outer.data(),
+                                                       inner.data(), zeros.data());
+    // Nonzero of (2 ia + ca, 2 ib + cb): column 2 ib + cb, at twice ia's place among ib's neighbours.
+    auto slot = [&](int ia, int ca, int ib, int cb) {
+      const int* l = nbr.data() + nbr_at[static_cast<size_t>(ib)];
+      const int k = static_cast<int>(std::lower_bound(l, l + degree(ib), ia) - l);
+      return outer[static_cast<size_t>(2 * ib + cb)] + 2 * k + ca;
     };
-    // Entry e = 12 a + 4 b + 2 ca + cb of face f's 6x6 block goes to one nonzero of H.
-    std::vector<int> target(static_cast<size_t>(36) * nf, -1);
+    // Every (f, a, b, ca, cb) adds entry (2a + ca, 2b + cb) of face f's symmetric 6x6 block, stored
+    // packed (kPacked), to one nonzero of H: count per nonzero, then fill (CSR by nonzero).
     hstart_.assign(static_cast<size_t>(H_.nonZeros()) + 1, 0);
-    for (int f = 0; f < nf; ++f)
-      for (int a = 0; a < 3; ++a)
-        for (int b = 0; b < 3; ++b) {
-          const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
-          if (ia < 0 || ib < 0) continue;
-          for (int ca = 0; ca < 2; ++ca)
-            for (int cb = 0; cb < 2; ++cb) {
-              const int k = slot(2 * ia + ca, 2 * ib + cb);
-              target[static_cast<size_t>(36 * f + 12 * a + 4 * b + 2 * ca + cb)] = k;
-              ++hstart_[static_cast<size_t>(k) + 1];
-            }
-        }
-    std::partial_sum(hstart_.begin(), hstart_.end(), hstart_.begin());
-    hsrc_.resize(static_cast<size_t>(hstart_.back()));
-    std::vector<int> fill(hstart_.begin(), hstart_.end() - 1);
-    for (size_t e = 0; e < target.size(); ++e)
-      if (target[e] >= 0) hsrc_[static_cast<size_t>(fill[static_cast<size_t>(target[e])]++)] = static_cast<int>(e);
+    for (int pass = 0; pass < 2; ++pass) {
+      std::vector<int> fill;
+      if (pass == 1) {
+        std::partial_sum(hstart_.begin(), hstart_.end(), hstart_.begin());
+        hsrc_.resize(static_cast<size_t>(hstart_.back()));
+        fill.assign(hstart_.begin(), hstart_.end() - 1);
+      }
+      for (int f = 0; f < nf; ++f)
+        for (int a = 0; a < 3; ++a)
+          for (int b = 0; b < 3; ++b) {
+            const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
+            if (ia < 0 || ib < 0) continue;
+            const int k0 = slot(ia, 0, ib, 0), k1 = slot(ia, 0, ib, 1);
+            for (int ca = 0; ca < 2; ++ca)
+              for (int cb = 0; cb < 2; ++cb) {
+                const int k = (cb ? k1 : k0) + ca;
+                if (pass == 0) ++hstart_[static_cast<size_t>(k) + 1];
+                else hsrc_[static_cast<size_t>(fill[static_cast<size_t>(k)]++)] = kPackedEntries * f + kPacked[2 * a + ca][2 * b + cb];
+              }
+          }
+    }
     hdiag_.resize(static_cast<size_t>(2 * n_));
-    for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i, i);
-    lu_.analyze(H_);
+    for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i / 2, i % 2, i / 2, i % 2);
+    lu_.analyze(H_, 2, true);  // symmetric positive definite (projected, floored): L L'
     scale_.resize(static_cast<size_t>(2 * n_));
-    face_h_.resize(nf, 36);
+    face_h_.resize(nf, kPackedEntries);
     face_g_.resize(nf, 6);
     analysed_ = true;
   }
@@ -274,10 +307,8 @@ class NewtonPhase {
           for (int v = 0; v < 3; ++v) g.segment<2>(2 * v) = mode[m] * coef[v];
           h.noalias() += (c * lambda[m]) * g * g.transpose();
         }
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b)
-            for (int ca = 0; ca < 2; ++ca)
-              for (int cb = 0; cb < 2; ++cb) face_h_(f, 12 * a + 4 * b + 2 * ca + cb) = h(2 * a + ca, 2 * b + cb);
+        for (int i = 0; i < 6; ++i)
+          for (int j = i; j < 6; ++j) face_h_(f, kPacked[i][j]) = h(i, j);
         // dEw_f/dF = c (-2 s1^-3 u1 v1' - 2 s2^-3 u2 v2'); dEw_f/dp_v = (dEw_f/dF) coef_v.
         const Eigen::Matrix2d dF = -2 * c * (mode[0] / (e1 * s1) + mode[1] / (e2 * s2));
         for (int v = 0; v < 3; ++v) face_g_.row(f).segment<2>(2 * v) = (dF * coef[v]).transpose();
@@ -299,7 +330,7 @@ class NewtonPhase {
   std::vector<double> scale_;  // the Jacobi scaling of the last factorisation
   Eigen::MatrixX3d frame_;     // per face (l1, x2, y2); zeros: no frame
   detail::MultifrontalLu lu_;
-  Eigen::Matrix<double, Eigen::Dynamic, 36, Eigen::RowMajor> face_h_;
+  Eigen::Matrix<double, Eigen::Dynamic, kPackedEntries, Eigen::RowMajor> face_h_;  // upper triangles, packed
   Eigen::Matrix<double, Eigen::Dynamic, 6, Eigen::RowMajor> face_g_;
   Eigen::VectorXd face_value_;
 };

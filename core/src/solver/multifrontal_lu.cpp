@@ -1,5 +1,6 @@
 #include "solver/multifrontal_lu.h"
 
+#include <Eigen/Cholesky>
 #include <cholmod.h>
 #include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
@@ -59,23 +60,27 @@ struct CholmodCommon {
 
 }  // namespace
 
-void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
+void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bool symmetric) {
   require(A.rows() == A.cols(), "MultifrontalLu::analyze", "matrix is not square");
   require(A.isCompressed(), "MultifrontalLu::analyze", "matrix is not compressed");
+  require(block >= 1 && A.rows() % block == 0, "MultifrontalLu::analyze", "the block size does not divide the matrix size");
   n_ = -1;
   factorized_ = false;
   stashed_.clear();
-  const int n = static_cast<int>(A.rows());
+  symmetric_ = symmetric;
+  const int n = static_cast<int>(A.rows()), nb = n / block;
 
-  // Upper triangle of the pattern of A + A' with the whole diagonal: CHOLMOD analyses it as the
-  // pattern of a symmetric matrix.
-  std::vector<std::vector<int>> upper(static_cast<size_t>(n));
+  // Upper triangle of the pattern of A + A' with the whole diagonal, on the graph of the
+  // block x block blocks: CHOLMOD analyses it as the pattern of a symmetric matrix, and the
+  // structure of the scalar factor is its expansion (each block row and column becomes `block`).
+  std::vector<std::vector<int>> upper(static_cast<size_t>(nb));
   for (int j = 0; j < n; ++j) {
-    upper[static_cast<size_t>(j)].push_back(j);
+    const int jb = j / block;
+    upper[static_cast<size_t>(jb)].push_back(jb);
     for (Eigen::SparseMatrix<double>::InnerIterator it(A, j); it; ++it) {
-      const int i = static_cast<int>(it.row());
-      if (i < j) upper[static_cast<size_t>(j)].push_back(i);
-      else if (i > j) upper[static_cast<size_t>(i)].push_back(j);
+      const int ib = static_cast<int>(it.row()) / block;
+      if (ib < jb) upper[static_cast<size_t>(jb)].push_back(ib);
+      else if (ib > jb) upper[static_cast<size_t>(ib)].push_back(jb);
     }
   }
   size_t nnz = 0;
@@ -93,17 +98,17 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
   // 100k-face torus but took longer to compute than it saved (README "tried and dropped").
   c->nmethods = 1;
   c->method[0].ordering = CHOLMOD_AMD;
-  cholmod_sparse* S = cholmod_allocate_sparse(static_cast<size_t>(n), static_cast<size_t>(n), nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
+  cholmod_sparse* S = cholmod_allocate_sparse(static_cast<size_t>(nb), static_cast<size_t>(nb), nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
   if (!S) throw SolverFailure("multifrontal LU: out of memory in the analysis");
   {
     int* Sp = static_cast<int*>(S->p);
     int* Si = static_cast<int*>(S->i);
     size_t at = 0;
-    for (int j = 0; j < n; ++j) {
+    for (int j = 0; j < nb; ++j) {
       Sp[j] = static_cast<int>(at);
       for (int i : upper[static_cast<size_t>(j)]) Si[at++] = i;
     }
-    Sp[n] = static_cast<int>(at);
+    Sp[nb] = static_cast<int>(at);
   }
   upper = {};
   cholmod_factor* L = cholmod_analyze(S, c);
@@ -112,11 +117,24 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
     if (L) cholmod_free_factor(&L, c);
     throw SolverFailure("multifrontal LU: CHOLMOD's supernodal analysis failed (status " + std::to_string(c->status) + ")");
   }
-  const int* Lperm = static_cast<const int*>(L->Perm);
-  const int* Lsuper = static_cast<const int*>(L->super);
-  const int* Lpi = static_cast<const int*>(L->pi);
-  const int* Ls = static_cast<const int*>(L->s);
-  const int ns = static_cast<int>(L->nsuper);
+  // The block structure expanded to scalars: permuted block k is scalars block*k .. block*k+block-1.
+  const int nsb = static_cast<int>(L->nsuper);
+  const int* Bperm = static_cast<const int*>(L->Perm);
+  const int* Bsuper = static_cast<const int*>(L->super);
+  const int* Bpi = static_cast<const int*>(L->pi);
+  const int* Bs = static_cast<const int*>(L->s);
+  std::vector<int> xperm(static_cast<size_t>(n)), xsuper(static_cast<size_t>(nsb) + 1), xpi(static_cast<size_t>(nsb) + 1);
+  std::vector<int> xs(static_cast<size_t>(Bpi[nsb]) * block);
+  for (int k = 0; k < nb; ++k)
+    for (int q = 0; q < block; ++q) xperm[static_cast<size_t>(block * k + q)] = block * Bperm[k] + q;
+  for (int s = 0; s <= nsb; ++s) xsuper[static_cast<size_t>(s)] = block * Bsuper[s], xpi[static_cast<size_t>(s)] = block * Bpi[s];
+  for (int e = 0; e < Bpi[nsb]; ++e)
+    for (int q = 0; q < block; ++q) xs[static_cast<size_t>(block * e + q)] = block * Bs[e] + q;
+  const int* Lperm = xperm.data();
+  const int* Lsuper = xsuper.data();
+  const int* Lpi = xpi.data();
+  const int* Ls = xs.data();
+  const int ns = nsb;
   perm_.assign(Lperm, Lperm + n);
   rows_.assign(Ls, Ls + Lpi[ns]);
   nodes_.assign(static_cast<size_t>(ns), Node{});
@@ -137,9 +155,10 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A) {
     d.l_at = at;
     at += static_cast<long long>(d.n_rows) * d.n_cols;
     d.u_at = at;
-    at += static_cast<long long>(d.n_cols) * (d.n_rows - d.n_cols);
+    if (!symmetric_) at += static_cast<long long>(d.n_cols) * (d.n_rows - d.n_cols);  // LL': no U
     const double nc = d.n_cols, r = d.n_rows - d.n_cols;
-    d.subtree_flops = 2.0 / 3.0 * nc * nc * nc + 2 * nc * nc * r + 2 * nc * r * r;
+    d.subtree_flops = symmetric_ ? 1.0 / 3.0 * nc * nc * nc + nc * nc * r + nc * r * r
+                                 : 2.0 / 3.0 * nc * nc * nc + 2 * nc * nc * r + 2 * nc * r * r;
     flops_ += d.subtree_flops;
   }
   cholmod_free_factor(&L, c);
@@ -252,11 +271,33 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
     }
     std::vector<double>().swap(cb);
   }
+  Strided front_m(F, m, m, Eigen::OuterStride<>(m));
+  if (symmetric_) {
+    // L11 L11' = F11, L21 = F21 L11'^-1, the contribution F22 - L21 L21' (lower half computed,
+    // mirrored so that the parent adds whole blocks).
+    Eigen::Ref<Eigen::MatrixXd> F11(front_m.topLeftCorner(nc, nc));
+    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(F11);
+    if (llt.info() != Eigen::Success || !(F11.diagonal().array().square() > pivot_floor_).all() || !F11.diagonal().allFinite()) {
+      failed_ = true;
+      return;
+    }
+    if (r > 0) {
+      auto F21 = front_m.bottomLeftCorner(r, nc);
+      F11.triangularView<Eigen::Lower>().adjoint().solveInPlace<Eigen::OnTheRight>(F21);
+      std::vector<double>& cb = contribution[static_cast<size_t>(s)];
+      cb.resize(static_cast<size_t>(r) * r);
+      Eigen::Map<Eigen::MatrixXd> C(cb.data(), r, r);
+      C.triangularView<Eigen::Lower>() = front_m.bottomRightCorner(r, r);
+      C.selfadjointView<Eigen::Lower>().rankUpdate(F21, -1.0);
+      C.triangularView<Eigen::StrictlyUpper>() = C.transpose();
+    }
+    Eigen::Map<Eigen::MatrixXd>(values_.data() + d.l_at, m, nc) = front_m.leftCols(nc);
+    return;
+  }
   if (!lu_in_place(F, nc, m, pivot_floor_)) {
     failed_ = true;
     return;
   }
-  Strided front_m(F, m, m, Eigen::OuterStride<>(m));
   if (r > 0) {
     auto F11 = front_m.topLeftCorner(nc, nc);
     auto F12 = front_m.topRightCorner(nc, r);
@@ -350,7 +391,8 @@ void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
       const int m = d.n_rows, nc = d.n_cols, r = m - nc;
       Eigen::Map<const Eigen::MatrixXd> Lm(values_.data() + d.l_at, m, nc);
       auto ys = y.segment(d.first_col, nc);
-      Lm.topRows(nc).triangularView<Eigen::UnitLower>().solveInPlace(ys);
+      if (symmetric_) Lm.topRows(nc).triangularView<Eigen::Lower>().solveInPlace(ys);
+      else Lm.topRows(nc).triangularView<Eigen::UnitLower>().solveInPlace(ys);
       if (r == 0) continue;
       t.noalias() = Lm.bottomRows(r) * ys;
       const int* rows = rows_.data() + d.rows_at + nc;
@@ -365,9 +407,11 @@ void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
         const int* rows = rows_.data() + d.rows_at + nc;
         t.resize(r);
         for (int a = 0; a < r; ++a) t(a) = y(rows[a]);
-        ys.noalias() -= Eigen::Map<const Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) * t;
+        if (symmetric_) ys.noalias() -= Lm.bottomRows(r).transpose() * t;
+        else ys.noalias() -= Eigen::Map<const Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) * t;
       }
-      Lm.topRows(nc).triangularView<Eigen::Upper>().solveInPlace(ys);
+      if (symmetric_) Lm.topRows(nc).triangularView<Eigen::Lower>().adjoint().solveInPlace(ys);
+      else Lm.topRows(nc).triangularView<Eigen::Upper>().solveInPlace(ys);
     }
     for (int k = 0; k < n_; ++k) B(perm_[static_cast<size_t>(k)], col) = y(k);
   };

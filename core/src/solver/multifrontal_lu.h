@@ -19,8 +19,12 @@ namespace uvbrush::detail {
 /// depend on the number of threads (every front is assembled in a fixed order).
 class MultifrontalLu {
  public:
-  /// Reads the pattern of A (square, compressed, column-major).
-  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// Reads the pattern of A (square, compressed, column-major). `block` > 1: A's pattern is made of
+  /// whole block x block blocks (a vector unknown per vertex), and the ordering is computed on the
+  /// graph of the blocks (block^2 times fewer entries; the same fill as a blocked ordering).
+  /// `symmetric`: A is symmetric positive definite and is factorised as L L' (half the work and
+  /// the storage of the LU); factorize() fails when a pivot is not safely positive.
+  void analyze(const Eigen::SparseMatrix<double>& A, int block = 1, bool symmetric = false);
   /// A must have the analysed pattern. Returns false (and leaves no factorisation) when a pivot is
   /// not safely positive relative to its row, i.e. the matrix needs a pivoting LU.
   bool factorize(const Eigen::SparseMatrix<double>& A);
@@ -69,6 +73,7 @@ class MultifrontalLu {
   tbb::enumerable_thread_specific<std::vector<double>> fronts_;
   bool factorized_ = false;
   bool contiguous_subtrees_ = true;
+  bool symmetric_ = false;
   std::atomic<bool> failed_{false};
 };
 

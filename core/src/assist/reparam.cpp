@@ -214,22 +214,23 @@ class NewtonPhase {
       nbr_at[static_cast<size_t>(i) + 1] = static_cast<int>(nbr.size());
     }
     auto degree = [&](int i) { return nbr_at[static_cast<size_t>(i) + 1] - nbr_at[static_cast<size_t>(i)]; };
-    std::vector<int> outer(static_cast<size_t>(2 * n_) + 1, 0);
-    for (int j = 0; j < 2 * n_; ++j) outer[static_cast<size_t>(j) + 1] = outer[static_cast<size_t>(j)] + 2 * degree(j / 2);
-    std::vector<int> inner(static_cast<size_t>(outer.back()));
+    // H's pattern written in place (no triplets, no copies: fresh memory is what costs here).
+    H_.resize(2 * n_, 2 * n_);
+    H_.resizeNonZeros(4 * nbr_at.back());
+    int* outer = H_.outerIndexPtr();
+    int* inner = H_.innerIndexPtr();
+    outer[0] = 0;
     for (int j = 0; j < 2 * n_; ++j) {
-      int at = outer[static_cast<size_t>(j)];
+      int at = outer[j];
       for (int q = nbr_at[static_cast<size_t>(j / 2)]; q < nbr_at[static_cast<size_t>(j / 2) + 1]; ++q)
-        inner[static_cast<size_t>(at++)] = 2 * nbr[static_cast<size_t>(q)], inner[static_cast<size_t>(at++)] = 2 * nbr[static_cast<size_t>(q)] + 1;
+        inner[at++] = 2 * nbr[static_cast<size_t>(q)], inner[at++] = 2 * nbr[static_cast<size_t>(q)] + 1;
+      outer[j + 1] = at;
     }
-    const std::vector<double> zeros(inner.size(), 0.0);
-    H_ = Eigen::Map<const Eigen::SparseMatrix<double>>(2 * n_, 2 * n_, static_cast<Eigen::Index>(inner.size()), outer.data(),
-                                                       inner.data(), zeros.data());
     // Nonzero of (2 ia + ca, 2 ib + cb): column 2 ib + cb, at twice ia's place among ib's neighbours.
     auto slot = [&](int ia, int ca, int ib, int cb) {
       const int* l = nbr.data() + nbr_at[static_cast<size_t>(ib)];
       const int k = static_cast<int>(std::lower_bound(l, l + degree(ib), ia) - l);
-      return outer[static_cast<size_t>(2 * ib + cb)] + 2 * k + ca;
+      return outer[2 * ib + cb] + 2 * k + ca;
     };
     // Every (f, a, b, ca, cb) adds entry (2a + ca, 2b + cb) of face f's symmetric 6x6 block, stored
     // packed (kPacked), to one nonzero of H: count per nonzero, then fill (CSR by nonzero).

@@ -196,26 +196,26 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   std::vector<int> iperm(static_cast<size_t>(n));
   for (int k = 0; k < n; ++k) iperm[static_cast<size_t>(perm_[static_cast<size_t>(k)])] = k;
   const int nnzA = static_cast<int>(A.nonZeros());
-  std::vector<int> owner(static_cast<size_t>(nnzA));
+  auto owner_of = [&](int p, int j) {
+    return node_of_col[static_cast<size_t>(std::min(iperm[static_cast<size_t>(A.innerIndexPtr()[p])], iperm[static_cast<size_t>(j)]))];
+  };
   assembly_at_.assign(static_cast<size_t>(ns) + 1, 0);
   for (int j = 0; j < n; ++j)
-    for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) {
-      const int k = std::min(iperm[static_cast<size_t>(A.innerIndexPtr()[p])], iperm[static_cast<size_t>(j)]);
-      owner[static_cast<size_t>(p)] = node_of_col[static_cast<size_t>(k)];
-      ++assembly_at_[static_cast<size_t>(owner[static_cast<size_t>(p)]) + 1];
-    }
+    for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) ++assembly_at_[static_cast<size_t>(owner_of(p, j)) + 1];
   for (int s = 0; s < ns; ++s) assembly_at_[static_cast<size_t>(s) + 1] += assembly_at_[static_cast<size_t>(s)];
+  // No temporaries of A's size (their first touch costs more than the loops): assembly_dst_ holds
+  // each entry's column until its front offset replaces it below.
   assembly_src_.assign(static_cast<size_t>(nnzA), 0);
   assembly_dst_.assign(static_cast<size_t>(nnzA), 0);
   {
     std::vector<long long> put(assembly_at_.begin(), assembly_at_.end() - 1);
     for (int j = 0; j < n; ++j)
-      for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p)
-        assembly_src_[static_cast<size_t>(put[static_cast<size_t>(owner[static_cast<size_t>(p)])]++)] = p;
+      for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) {
+        const long long q = put[static_cast<size_t>(owner_of(p, j))]++;
+        assembly_src_[static_cast<size_t>(q)] = p;
+        assembly_dst_[static_cast<size_t>(q)] = j;
+      }
   }
-  std::vector<int> col_of(static_cast<size_t>(nnzA));
-  for (int j = 0; j < n; ++j)
-    for (int p = A.outerIndexPtr()[j]; p < A.outerIndexPtr()[j + 1]; ++p) col_of[static_cast<size_t>(p)] = j;
   relative_at_.assign(static_cast<size_t>(ns) + 1, 0);
   for (int s = 0; s < ns; ++s) {
     const Node& d = nodes_[static_cast<size_t>(s)];
@@ -230,7 +230,7 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
     for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q) {
       const int p = assembly_src_[static_cast<size_t>(q)];
       const int li = local[static_cast<size_t>(iperm[static_cast<size_t>(A.innerIndexPtr()[p])])];
-      const int lj = local[static_cast<size_t>(iperm[static_cast<size_t>(col_of[static_cast<size_t>(p)])])];
+      const int lj = local[static_cast<size_t>(iperm[static_cast<size_t>(assembly_dst_[static_cast<size_t>(q)])])];
       require(li >= 0 && lj >= 0, "MultifrontalLu::analyze", "an entry of A falls outside its front");
       assembly_dst_[static_cast<size_t>(q)] = li + lj * d.n_rows;
     }
@@ -431,13 +431,13 @@ void MultifrontalLu::stash() {
 bool MultifrontalLu::unstash() {
   if (stashed_.empty()) return false;
   values_.swap(stashed_);
-  std::vector<double>().swap(stashed_);
+  Values().swap(stashed_);
   factorized_ = true;
   return true;
 }
 
 void MultifrontalLu::release() {
-  std::vector<double>().swap(values_);
+  Values().swap(values_);
   fronts_.clear();
   factorized_ = false;
 }

@@ -6,9 +6,33 @@
 #include <tbb/enumerable_thread_specific.h>
 
 #include <atomic>
+#include <memory>
+#include <utility>
 #include <vector>
 
 namespace uvbrush::detail {
+
+/// An allocator whose resize() leaves doubles uninitialised: the factor storage is written whole by
+/// the parallel factorisation, so its first touch (page faults, costly on a VM) is spread over the
+/// cores instead of a serial zero fill.
+template <class T>
+struct UninitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = UninitAllocator<U>;
+  };
+  UninitAllocator() = default;
+  template <class U>
+  UninitAllocator(const UninitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
 
 /// Supernodal multifrontal LU without pivoting, for matrices whose pattern is (made) symmetric and
 /// whose diagonal pivots are safe: the non-singular M-matrices of convex-combination maps (Gaussian
@@ -64,8 +88,9 @@ class MultifrontalLu {
   std::vector<int> relative_;             // per node: its contribution rows' positions in the parent
   std::vector<long long> relative_at_;
   size_t values_size_ = 0;
-  std::vector<double> values_;            // L (n_rows x n_cols) and U (n_cols x (n_rows - n_cols)) of every node
-  std::vector<double> stashed_;
+  using Values = std::vector<double, UninitAllocator<double>>;
+  Values values_;                         // L (n_rows x n_cols) and U (n_cols x (n_rows - n_cols)) of every node
+  Values stashed_;
   double flops_ = 0;
   double pivot_floor_ = 0;
   // One front workspace per thread, kept between factorisations (fresh pages cost more than the

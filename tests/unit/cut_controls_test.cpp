@@ -146,6 +146,34 @@ TEST(CutControls, UserSeamOnRockerArm) {
             << ", L2 " << plain->metrics.l2_stretch << " -> " << seamed->metrics.l2_stretch << "\n";
 }
 
+// Genus 3, R_a a ball around one handle: the cut's loop through that handle must stay (the
+// topology needs it, and the project says so), but it leaves the painted faces elsewhere.
+TEST(CutControls, CutAvoidsAPaintedHandleWhereTheTopologyAllows) {
+  UVBRUSH_LOAD_SHARED(in, "3holes.off");
+  Project project(in.mesh);
+  const TriMesh& m = project.mesh();
+  const Connectivity c(m.F, m.n_vertices());
+  RegionSets sets;
+  sets.adjust = project.sphere_faces(Eigen::Vector3d(0.25, 0.5, 0.65), 0.16);
+  ASSERT_GT(sets.adjust.size(), 100u);
+  const auto plain = project.map();
+  const int before = cut_edges_touching(m, c, plain->cut.is_cut, project.prepared_faces_of(sets.adjust));
+  sets.seams_avoid_adjust = true;
+  const auto avoided = project.map(project.seam_options({}, sets));
+  const int after = cut_edges_touching(m, c, avoided->cut.is_cut, project.prepared_faces_of(sets.adjust));
+  std::cout << "[3holes, ball around one handle] " << sets.adjust.size() << " R_a faces; cut edges touching R_a " << before << " -> "
+            << after << " (avoided edges still cut " << avoided->cut.avoided_cut << "), cut " << plain->cut.cut_edges << " -> "
+            << avoided->cut.cut_edges << " edges, L2 " << plain->metrics.l2_stretch << " -> " << avoided->metrics.l2_stretch << "\n";
+  EXPECT_LT(after, before);
+  EXPECT_GT(avoided->cut.avoided_cut, 0);  // the handle's loop
+  EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("a handle inside the region must be cut")));
+  EXPECT_EQ(avoided->metrics.flipped, 0);
+  // Known miss (README): the loops that cross the fewest painted edges wind so that the square
+  // map needs 44 inserted vertices instead of 19, L2 1.72 -> 2.44; the circle proxy of the cut
+  // choice does not see it (all candidates ~10). Bounded here so that it cannot get worse unseen.
+  EXPECT_LT(avoided->metrics.l2_stretch, 1.5 * plain->metrics.l2_stretch);
+}
+
 TEST(CutControls, CutAvoidsPaintedCreasesOnFandisk) {
   UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
   Project project(in.mesh);

@@ -364,7 +364,12 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = true;
-  impl_->publish_initial(r, {});
+  std::vector<std::string> warnings;
+  if (r->cut.avoided_cut > 0)  // the topology needed them: a handle inside the region, a region around a hole
+    warnings.push_back("the cut still crosses " + std::to_string(r->cut.avoided_cut) +
+                       " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): the topology "
+                       "needs them, e.g. a handle inside the region must be cut");
+  impl_->publish_initial(r, std::move(warnings));
   return r;
 }
 

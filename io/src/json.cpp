@@ -260,13 +260,14 @@ json to_json(const ParamOptions& o) {
           {"augment_rounds", o.cut.circle_rounds},
           {"initial_cut", to_string(o.cut.initial)},
           {"loop_bases", o.cut.loop_bases},
+          {"avoid_soft", o.cut.avoid_soft},
           {"avoid_edges", o.cut.avoid_edges},
           {"seams", o.cut.seams}};
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "avoid_edges", "seams"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "avoid_soft", "avoid_edges", "seams"},
             "map options");
   std::string s;
   if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
@@ -277,6 +278,7 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   if (j.contains("lu")) take(j, "lu", s), o.stretch.backend = parse_as_option(parse_lu_backend, s);
   if (j.contains("initial_cut")) take(j, "initial_cut", s), o.cut.initial = parse_as_option(parse_initial_cut, s);
   take(j, "loop_bases", o.cut.loop_bases);
+  take(j, "avoid_soft", o.cut.avoid_soft);
   if (j.contains("augment")) {
     take(j, "augment", s);
     if (s != "auto" && s != "on" && s != "off") throw InvalidOption("augment: '" + s + "' is not auto, on or off");

@@ -168,10 +168,11 @@ TEST(CutControls, CutAvoidsAPaintedHandleWhereTheTopologyAllows) {
   EXPECT_GT(avoided->cut.avoided_cut, 0);  // the handle's loop
   EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("a handle inside the region must be cut")));
   EXPECT_EQ(avoided->metrics.flipped, 0);
-  // Known miss (README): the loops that cross the fewest painted edges wind so that the square
-  // map needs 44 inserted vertices instead of 19, L2 1.72 -> 2.44; the circle proxy of the cut
-  // choice does not see it (all candidates ~10). Bounded here so that it cannot get worse unseen.
-  EXPECT_LT(avoided->metrics.l2_stretch, 1.5 * plain->metrics.l2_stretch);
+  // The loops that cross the fewest painted edges wind so that the square map needs 44 inserted
+  // vertices (L2 2.44): the project falls back to loops that pay 4x for them, and says so.
+  EXPECT_LT(avoided->metrics.l2_stretch, 1.1 * plain->metrics.l2_stretch);
+  EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("4x the edge length instead")));
+  EXPECT_EQ(avoided->options.cut.avoid_soft, 4);
 }
 
 TEST(CutControls, CutAvoidsPaintedCreasesOnFandisk) {

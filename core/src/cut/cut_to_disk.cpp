@@ -322,13 +322,15 @@ int shortest_path(const Connectivity& c, const std::vector<std::vector<int>>& ve
 // tree from base; C = maximum spanning tree of the dual graph over the edges not in T, by loop
 // length d(u) + |uv| + d(v); the 2g edges in neither each close one loop. Cutting along T and those
 // edges leaves the faces joined by the tree C, a disk; pruning drops the branches of T on no loop.
-// Avoided edges cost a whole mesh's edge length more. Returns the cut, pruned.
+// Avoided edges cost a whole mesh's edge length more (`soft` = 0: the loops cross as few as they
+// can), or `soft` times their length. Returns the cut, pruned.
 std::vector<char> shortest_loops_cut(const TriMesh& m, const Connectivity& c, int base,
-                                                         const std::vector<char>& avoid) {
+                                                         const std::vector<char>& avoid, double soft) {
   const auto ve = vertex_edges(c);
   const double penalty = total_edge_length(m, c);
   std::vector<double> len(c.n_edges());
-  for (int e = 0; e < c.n_edges(); ++e) len[e] = edge_length(m, c, e) + (avoid[e] ? penalty : 0.0);
+  for (int e = 0; e < c.n_edges(); ++e)
+    len[e] = !avoid[e] ? edge_length(m, c, e) : soft > 0 ? soft * edge_length(m, c, e) : edge_length(m, c, e) + penalty;
   std::vector<double> dist(c.n_vertices(), std::numeric_limits<double>::infinity());
   std::vector<int> via;
   dist[base] = 0;
@@ -575,7 +577,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     auto length = [&](const std::vector<char>& cut) {
       double t = 0;
       for (int e = 0; e < conn.n_edges(); ++e)
-        if (cut[e]) t += edge_length(mesh, conn, e) + (avoid[e] ? penalty : 0.0);
+        if (cut[e])
+          t += !avoid[e] ? edge_length(mesh, conn, e) : o.avoid_soft > 0 ? o.avoid_soft * edge_length(mesh, conn, e) : edge_length(mesh, conn, e) + penalty;
       return t;
     };
     std::vector<double> far(mesh.n_vertices(), std::numeric_limits<double>::infinity());
@@ -585,7 +588,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     int best_straightened = 0;
     for (int k = 0; k < o.loop_bases && base >= 0; ++k) {
       if (o.on_progress) o.on_progress("cut", 0.1 * k / o.loop_bases);
-      std::vector<char> cut = shortest_loops_cut(mesh, conn, base, avoid);
+      std::vector<char> cut = shortest_loops_cut(mesh, conn, base, avoid, o.avoid_soft);
       shortcut_cut(conn, cut, avoid);
       const int straightened = straighten_cut(mesh, conn, cut, avoid);
       shortcut_cut(conn, cut, avoid);

@@ -30,7 +30,7 @@ int count_both(const RegionSets& s) {
 }
 
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
-  return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
+  return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.avoid_soft == b.avoid_soft && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
@@ -93,6 +93,7 @@ void check_options(const ParamOptions& o) {
   in_range(o.corner_candidates, 1, 64, "corner_candidates");
   in_range(o.cut.max_augment, 0, 10000, "max_augment");
   in_range(o.cut.loop_bases, 1, 64, "loop_bases");
+  in_range(o.cut.avoid_soft, 0, 1e6, "avoid_soft");
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
   in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");
@@ -346,25 +347,58 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   const CutOptions co = detail::effective_cut_options(o);
   const bool needs_cut = detail::needs_cut(conn, o);
   if (!needs_cut) detail::avoid_flags(conn, o.cut.avoid_edges);  // a disk is not cut, but its pairs must still be edges
-  const auto t0 = std::chrono::steady_clock::now();
-  if (needs_cut && !(impl_->cut && same_cut_options(co, impl_->cut_options))) {
-    impl_->cut_solver.reset();
-    impl_->cut = std::make_shared<const CutResult>(detail::cut_to_disk(m, conn, co, &impl_->cut_solver));
-    impl_->cut_options = co;
+  auto compute = [&](const ParamOptions& po) {
+    const CutOptions pco = detail::effective_cut_options(po);
+    const auto t0 = std::chrono::steady_clock::now();
+    if (needs_cut && !(impl_->cut && same_cut_options(pco, impl_->cut_options))) {
+      impl_->cut_solver.reset();
+      impl_->cut = std::make_shared<const CutResult>(detail::cut_to_disk(m, conn, pco, &impl_->cut_solver));
+      impl_->cut_options = pco;
+    }
+    const double cut_ms = ms_since(t0);
+    auto pr = std::make_shared<ParamResult>(
+        detail::parameterize(m, po, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
+    pr->options = without_callbacks(po);
+    impl_->cut_solver.reset();  // its factorisation served this map's first solve
+    if (needs_cut && pr->cut.initial != impl_->cut->initial)
+      impl_->cut = std::make_shared<const CutResult>(pr->cut);  // the other initial cut served (detail::parameterize)
+    if (needs_cut) pr->time_ms["cut"] = cut_ms;
+    return pr;
+  };
+  (void)co;
+  auto r = compute(o);
+  std::vector<std::string> warnings;
+  // Loops (genus >= 1) that cross as few avoided edges as they can may wind so badly that the
+  // square map suffers (3holes, one handle painted: L2 1.72 -> 2.44). Above kAvoidL2Margin times
+  // the unavoided map's L2, the loops pay kSoftAvoid times an avoided edge's length instead; if
+  // that is still above, the avoidance is dropped. Each is said.
+  constexpr double kAvoidL2Margin = 1.1, kSoftAvoid = 4;
+  if (needs_cut && !o.cut.avoid_edges.empty() && o.cut.avoid_soft == 0 && conn.n_boundary_loops() == 0 && conn.genus() > 0) {
+    ParamOptions plain_o = o;
+    plain_o.cut.avoid_edges.clear();
+    const auto plain = compute(plain_o);
+    const double limit = kAvoidL2Margin * plain->metrics.l2_stretch, hard = r->metrics.l2_stretch;
+    if (!(hard <= limit)) {
+      ParamOptions soft_o = o;
+      soft_o.cut.avoid_soft = kSoftAvoid;
+      auto soft = compute(soft_o);
+      std::ostringstream w;
+      w << "keeping the cut's loops off the avoided faces as far as the topology allows would raise L2 from "
+        << plain->metrics.l2_stretch << " to " << hard;
+      if (soft->metrics.l2_stretch <= limit) {
+        w << "; they cross them at " << kSoftAvoid << "x the edge length instead (L2 " << soft->metrics.l2_stretch << ")";
+        r = std::move(soft);
+      } else {
+        w << " (" << soft->metrics.l2_stretch << " when they cost " << kSoftAvoid << "x): the cut does not avoid them";
+        r = std::const_pointer_cast<ParamResult>(plain);
+      }
+      warnings.push_back(w.str());
+    }
   }
-  const double cut_ms = ms_since(t0);
-  auto r = std::make_shared<ParamResult>(
-      detail::parameterize(m, o, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
-  r->options = without_callbacks(o);
-  impl_->cut_solver.reset();  // its factorisation served this map's first solve
-  if (needs_cut && r->cut.initial != impl_->cut->initial)
-    impl_->cut = std::make_shared<const CutResult>(r->cut);  // the other initial cut served (detail::parameterize)
-  if (needs_cut) r->time_ms["cut"] = cut_ms;
   if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = true;
-  std::vector<std::string> warnings;
   if (r->cut.avoided_cut > 0)  // the topology needed them: a handle inside the region, a region around a hole
     warnings.push_back("the cut still crosses " + std::to_string(r->cut.avoided_cut) +
                        " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): the topology "

@@ -28,6 +28,9 @@ struct CutOptions {
   /// The initial cut of a closed mesh of genus >= 1 (meshes with boundaries and genus 0 peel).
   InitialCut initial = InitialCut::Auto;
   int loop_bases = 4;          ///< base points tried for InitialCut::Loops / Auto (farthest-point order)
+  /// How the shortest loops (genus >= 1) treat avoid_edges: 0 = as few as the topology allows (each
+  /// costs a whole mesh's edge length more); > 0 = each costs this many times its length.
+  double avoid_soft = 0;
   int seed_face = 0;           ///< face the peeling starts from
   /// Cut augmentation (Gu, Gortler, Hoppe 2002 with Yoshizawa on the circle, seed thesis 3.2):
   /// -1 = automatic (on for closed meshes and for g > 0 or several loops), 0 = off, 1 = on.

@@ -12,6 +12,7 @@
 #include "uvbrush/errors.h"
 #include "uvbrush/io/json.h"
 #include "uvbrush/io/mesh_io.h"
+#include "uvbrush/io/selection.h"
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/pipeline/project.h"
@@ -139,6 +140,19 @@ std::string dumps(const py::handle& obj) {
 nlohmann::json options_json(const py::kwargs& kw) {
   if (!kw || kw.size() == 0) return nlohmann::json::object();
   return nlohmann::json::parse(dumps(kw));
+}
+
+/// Named R_a groups [{"name", "faces", "adjust_ratio"}, ...] (faces: ids or a numpy array), parsed
+/// as the selection JSON's "groups".
+std::vector<AdjustGroup> groups_from(const py::object& g) {
+  if (g.is_none()) return {};
+  if (!py::isinstance<py::list>(g) && !py::isinstance<py::tuple>(g))
+    throw InvalidInput("groups: expected a list of dicts {'name': ..., 'faces': [...], 'adjust_ratio': R}");
+  try {
+    return io::selection_from_json(nlohmann::json{{"groups", nlohmann::json::parse(dumps(g))}}, "groups").groups;
+  } catch (const IoError& e) {  // a bad argument, not a file
+    throw InvalidInput(e.what());
+  }
 }
 
 nlohmann::json options_json(const py::object& d) {
@@ -435,12 +449,16 @@ PYBIND11_MODULE(uvbrush, m) {
         check_options(o);
         return map_of(p.shared, o);
       }, "The initial map; keyword options as parameterize().")
-      .def("assist", [](const PyProject& p, const py::object& adjust, const py::object& fixed, const py::kwargs& kw) {
+      .def("assist", [](const PyProject& p, const py::object& adjust, const py::object& fixed, const py::object& groups,
+                        const py::kwargs& kw) {
         const AssistOptions o = io::assist_options_from_json(options_json(kw));
         check_options(o);
-        return assist_of(p.shared, {ids_from(adjust, "adjust"), ids_from(fixed, "fixed")}, o);
-      }, py::arg("adjust") = py::none(), py::arg("fixed") = py::none(),
-         "Re-parameterizes the initial map: adjust / fixed are input face ids; options as assist().")
+        RegionSets sets{ids_from(adjust, "adjust"), ids_from(fixed, "fixed")};
+        sets.groups = groups_from(groups);
+        return assist_of(p.shared, sets, o);
+      }, py::arg("adjust") = py::none(), py::arg("fixed") = py::none(), py::arg("groups") = py::none(),
+         "Re-parameterizes the initial map: adjust / fixed are input face ids; groups = [{'name', 'faces',\n"
+         "'adjust_ratio'}] named parts of R_a with their own target ratio; options as assist().")
       .def("preview", [](const PyProject& p, const py::object& adjust, const py::object& fixed, const py::object& strength) {
         const RegionSets sets{ids_from(adjust, "adjust"), ids_from(fixed, "fixed")};
         const std::optional<double> s = strength.is_none() ? std::nullopt : std::optional<double>(py::cast<double>(strength));

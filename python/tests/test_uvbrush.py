@@ -284,3 +284,24 @@ def test_bad_arguments_are_typed_errors(tmp_path):
         uvbrush.load(tmp_path / "missing")
     uvbrush.save(tmp_path / "ok.obj", V, F)  # os.PathLike paths
     assert uvbrush.load(tmp_path / "ok.obj")[1].shape == F.shape
+
+
+def test_named_groups_get_their_own_ratio():
+    V, F = uvbrush.generate("cube", 16)
+    p = uvbrush.Project(V, F)
+    p.map()
+    a_faces, b_faces = p.sphere_faces([1, 1, 1], 0.6), p.sphere_faces([-1, -1, -1], 0.6)
+    a = p.assist(groups=[{"name": "a", "faces": a_faces, "adjust_ratio": 2.0},
+                         {"name": "b", "faces": list(map(int, b_faces)), "adjust_ratio": 3.0}])
+    groups = {g["name"]: g for g in a.metrics["adjust_ratio"]["groups"]}
+    assert set(groups) == {"a", "b"}
+    for name, want in (("a", 2.0), ("b", 3.0)):
+        assert groups[name]["requested"] == want
+        assert abs(groups[name]["achieved"] / want - 1) <= 0.05, groups[name]
+    assert a.metrics["flipped"] == 0 and a.adjust["faces"] == len(a_faces) + len(b_faces)
+    with pytest.raises(uvbrush.InvalidInput):
+        p.assist(groups={"a": a_faces})
+    with pytest.raises(uvbrush.InvalidInput):
+        p.assist(groups=[{"name": "a", "faces": a_faces}, {"name": "b", "faces": a_faces}])  # a face in two groups
+    with pytest.raises(uvbrush.InvalidInput, match="unknown key"):
+        p.assist(groups=[{"name": "a", "faces": a_faces, "ratio": 2}])

@@ -131,6 +131,39 @@ std::string cube_obj(int n) { return uvbrush::io::obj_text(uvbrush::generate_cub
 
 }  // namespace
 
+// Issue 20 over the wire: an assist job with a target ratio and named groups in the selection
+// reports each group's ratio; a bad group is a 400 naming the problem.
+TEST(Server, AssistJobTakesRatioTargetsAndNamedGroups) {
+  RunningServer srv;
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  ASSERT_EQ(c.Post(("/api/load" + q + "&name=cube.obj").c_str(), cube_obj(12), kBin)->status, 200);
+  ASSERT_EQ(c.Post(("/api/jobs/param" + q).c_str(), "{}", kJson)->status, 202);
+  ASSERT_EQ(wait_job(c, s)["state"], "done");
+  const json sharp = body_json(c.Post(("/api/sharp" + q).c_str(), R"({"angle": 30})", kJson));
+  std::vector<int> half_a, half_b;
+  for (size_t i = 0; i < sharp["adjust"].size(); ++i) (i % 2 ? half_b : half_a).push_back(sharp["adjust"][i].get<int>());
+  const json sel = {{"groups", {{{"name", "a"}, {"faces", half_a}, {"adjust_ratio", 2.0}}, {{"name", "b"}, {"faces", half_b}}}}};
+  auto r = c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", sel}}.dump(), kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  json job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  const json& groups = job["result"]["adjust_ratio"]["groups"];
+  ASSERT_EQ(groups.size(), 2u) << job.dump();
+  EXPECT_EQ(groups[0]["name"], "a");
+  EXPECT_NEAR(groups[0]["achieved"].get<double>() / 2.0, 1.0, 0.05);
+  EXPECT_EQ(groups[1]["requested"], 0.0);
+  EXPECT_EQ(job["result"]["flipped"], 0);
+  r = c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", sharp}, {"adjust_ratio", 2.5}}.dump(), kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_NEAR(job["result"]["adjust_ratio"]["achieved"].get<double>() / 2.5, 1.0, 0.05) << job.dump();
+  const json bad = {{"groups", {{{"name", "a"}, {"faces", half_a}}, {{"name", "a"}, {"faces", half_b}}}}};
+  expect_error(c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", bad}}.dump(), kJson), 400, "two groups are named");
+}
+
 TEST(Server, FullFlowOnAGeneratedCube) {
   RunningServer srv;
   auto c = srv.client();

@@ -92,6 +92,9 @@ void add_assist(CLI::App& app, Action& action) {
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, *initial, o);
       j["time_ms"] = total;
+      std::vector<std::string> all = project.warnings();  // the initial map's (cut, recovered weights), then the assist's
+      all.insert(all.end(), r->warnings.begin(), r->warnings.end());
+      j["warnings"] = all;
       if (a->json) {
         print_json(j);
       } else {

@@ -112,6 +112,8 @@ void add_param(CLI::App& app, Action& action) {
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, o);
       j["time_ms"] = total;
+      j["warnings"] = input.project->warnings();
+      for (const std::string& w : input.project->warnings()) std::cerr << "uvbrush: warning: " << w << "\n";
       if (a->json) {
         print_json(j);
       } else {

@@ -564,6 +564,17 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     else area_rest += A(f);
   }
   const double area_share = area_total > 0 ? (area_total - area_rest) / area_total : 0;  // R_a's share of the 3D area
+  for (int p = 0; p < ungrouped; ++p)
+    if (faces_of[static_cast<size_t>(p)] == 0)
+      throw InvalidInput("selection: group '" + names[static_cast<size_t>(p)] +
+                         "' has no R_a faces (it is empty, misses the mesh, or all its faces are fixed)");
+  std::vector<std::string> early;  // warnings about the request itself
+  if (o.adjust_ratio > 0 && area_share == 0) early.push_back("adjust_ratio: there are no R_a faces to adjust");
+  if (o.adjust_ratio > 0 && !groups.empty() && faces_of[static_cast<size_t>(ungrouped)] == 0 && area_share > 0) {
+    early.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) +
+                    " applies to the R_a faces in no group, and every R_a face is in a group: give each group its own");
+    goals[static_cast<size_t>(ungrouped)] = 0;
+  }
   auto ratio_of = [&](const Eigen::MatrixX2d& m) {
     UvMap map{m, initial.uv.F_uv};
     const RegionReport a = region_report(mesh, map.F_uv, initial.uv.uv, m, labels, Region::Adjust);
@@ -673,8 +684,8 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     }
     part_strength = best_strength;
     strength = part_strength[static_cast<size_t>(ungrouped)];
-    r.ratio.requested = o.adjust_ratio;
-    r.ratio.met = std::exp(best_err) - 1 <= o.ratio_tolerance;
+    r.ratio.requested = goals[static_cast<size_t>(ungrouped)];
+    r.ratio.met = !targets.empty() && std::exp(best_err) - 1 <= o.ratio_tolerance;
     for (int p = 0; p < np; ++p) {
       if (faces_of[static_cast<size_t>(p)] == 0 && p == ungrouped) continue;  // every R_a face is in a group
       GroupRatioReport g;
@@ -690,6 +701,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       r.ratio.groups.push_back(std::move(g));
     }
   }
+  warnings.insert(warnings.begin(), early.begin(), early.end());
   r.warnings = warnings;
   r.ratio.achieved = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
   r.ratio.strength = strength;

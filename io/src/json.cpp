@@ -35,6 +35,10 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   j["iterations"] = r.iterations;
   j["global_steps"] = r.global_steps;
   j["initial"] = to_json(initial.metrics);
+  if (initial.was_cut && initial.cut.cut_edges > 0)  // the initial map's cut and what became of the seam controls (unknown for an adopted map)
+    j["cut"] = {{"cut_edges", initial.cut.cut_edges},       {"avoided_cut", initial.cut.avoided_cut},
+                {"seams_honoured", initial.cut.seams_honoured}, {"seams_refused", initial.cut.seams_refused},
+                {"avoid_soft", initial.options.cut.avoid_soft}};
   j["weighted_L2_before"] = r.weighted_before;
   j["weighted_L2_after"] = r.weighted_after;
   j["adjust"] = to_json(r.adjust);

@@ -48,22 +48,22 @@ std::vector<AdjustGroup> groups(const nlohmann::json& j, const std::string& name
     bool has_faces = false;
     for (auto it = g.begin(); it != g.end(); ++it) {
       if (it.key() == "name") {
-        if (!it.value().is_string() || it.value().get<std::string>().empty() || it.value().get<std::string>().size() > 200)
-          throw IoError(name + ": " + at + ".name must be a non-empty string of at most 200 characters");
+        if (!it.value().is_string()) throw IoError(name + ": " + at + ".name must be a string");
         a.name = it.value().get<std::string>();
+        check_group_name(a.name);
       } else if (it.key() == "faces") {
         a.faces = ids(it.value(), at + ".faces", name);
         has_faces = true;
       } else if (it.key() == "adjust_ratio") {
-        if (!it.value().is_number() || !(it.value().get<double>() > 1))
-          throw IoError(name + ": " + at + ".adjust_ratio must be a number above 1");
+        if (!it.value().is_number() || !(it.value().get<double>() > 1 || it.value().get<double>() == 0))
+          throw IoError(name + ": " + at + ".adjust_ratio must be a number above 1 (or 0: no target)");
         a.adjust_ratio = it.value().get<double>();
       } else {
         throw IoError(name + ": unknown key \"" + it.key() + "\" in " + at + " (expected name, faces, adjust_ratio)");
       }
     }
     if (!has_faces) throw IoError(name + ": " + at + " has no \"faces\"");
-    if (a.name.empty()) a.name = "group " + std::to_string(i);
+    if (a.name.empty()) throw IoError(name + ": " + at + " has no \"name\"");
     for (const AdjustGroup& b : out)
       if (b.name == a.name) throw IoError(name + ": two groups are named \"" + a.name + "\"");
     out.push_back(std::move(a));

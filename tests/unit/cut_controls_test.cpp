@@ -322,6 +322,29 @@ TEST(AdjustRatio, NamedGroupsEachReachTheirRatio) {
   EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a", "faces": [1], "ratio": 2}]})"), IoError);
   EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a"}]})"), IoError);
   EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "a", "faces": [1]}, {"name": "a", "faces": [2]}]})"), IoError);
+  EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"faces": [1]}]})"), IoError);                       // no name
+  EXPECT_THROW(io::parse_selection_json(R"({"groups": [{"name": "adjust", "faces": [1]}]})"), InvalidInput);  // reserved
+  EXPECT_THROW(io::parse_selection_json("{\"groups\": [{\"name\": \"a\\nb\", \"faces\": [1]}]}"), InvalidInput);
+  EXPECT_EQ(io::parse_selection_json(R"({"groups": [{"name": "a", "faces": [1], "adjust_ratio": 0}]})").groups[0].adjust_ratio, 0);
+  // An empty group, or one whose faces are all fixed, is refused by name; a bad id names the group.
+  RegionSets empty = sets;
+  empty.groups.push_back({"none", {}, 2.0});
+  EXPECT_THAT([&] { project.assist(empty); }, testing::ThrowsMessage<InvalidInput>(testing::HasSubstr("group 'none' has no R_a faces")));
+  RegionSets all_fixed = sets;
+  all_fixed.fixed = all_fixed.groups[0].faces;
+  EXPECT_THAT([&] { project.assist(all_fixed); }, testing::ThrowsMessage<InvalidInput>(testing::HasSubstr("group 'left' has no R_a faces")));
+  RegionSets bad_id = sets;
+  bad_id.groups[1].faces.push_back(m.n_faces() + 7);
+  EXPECT_THAT([&] { project.assist(bad_id); }, testing::ThrowsMessage<InvalidInput>(testing::HasSubstr("group 'right' face id")));
+  // A global target with every R_a face in a group has nothing to apply to: said, and not "met".
+  AssistOptions global;
+  global.adjust_ratio = 1.5;
+  RegionSets no_targets = sets;
+  no_targets.groups[0].adjust_ratio = no_targets.groups[1].adjust_ratio = 0;
+  const auto g = project.assist(no_targets, global);
+  EXPECT_FALSE(g->ratio.met);
+  EXPECT_EQ(g->ratio.requested, 0);
+  EXPECT_THAT(g->warnings, testing::Contains(testing::HasSubstr("every R_a face is in a group")));
 }
 
 }  // namespace

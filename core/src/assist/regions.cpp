@@ -10,6 +10,14 @@
 
 namespace uvbrush {
 
+void check_group_name(const std::string& name) {
+  if (name.empty() || name.size() > 200)
+    throw InvalidInput("selection: a group name must have 1 to 200 characters, got " + std::to_string(name.size()));
+  for (unsigned char ch : name)
+    if (ch < 0x20 || ch == 0x7f) throw InvalidInput("selection: group name '" + name.substr(0, 40) + "' has a control character");
+  if (name == "adjust") throw InvalidInput("selection: 'adjust' cannot name a group (reports use it for the R_a faces in no group)");
+}
+
 std::vector<Region> region_labels(const RegionSets& sets, int n_faces, int* n_both) {
   std::vector<Region> labels(n_faces, Region::None);
   auto check = [&](int f, const char* which) {

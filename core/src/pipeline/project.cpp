@@ -238,11 +238,6 @@ const RepairResult& Project::prepared() const { return impl_->prepared; }
 
 void Project::check_regions(const RegionSets& sets) const {
   const int n = impl_->input.n_faces();
-  for (const auto* list : {&sets.adjust, &sets.fixed})
-    for (int f : *list)
-      if (f < 0 || f >= n)
-        throw InvalidInput("selection: " + std::string(list == &sets.adjust ? "adjust" : "fixed") + " face id " +
-                           std::to_string(f) + " out of range [0, " + std::to_string(n) + ")");
   std::vector<int> group_of;
   for (size_t g = 0; g < sets.groups.size(); ++g)
     for (int f : sets.groups[g].faces) {
@@ -256,6 +251,11 @@ void Project::check_regions(const RegionSets& sets) const {
                            "' and '" + sets.groups[g].name + "'");
       of = static_cast<int>(g);
     }
+  for (const auto* list : {&sets.adjust, &sets.fixed})
+    for (int f : *list)
+      if (f < 0 || f >= n)
+        throw InvalidInput("selection: " + std::string(list == &sets.adjust ? "adjust" : "fixed") + " face id " +
+                           std::to_string(f) + " out of range [0, " + std::to_string(n) + ")");
 }
 
 std::vector<int> Project::input_faces_of(const std::vector<int>& prepared_faces) const {
@@ -399,6 +399,12 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = true;
+  if (!r->cut.seams_refused.empty()) {
+    std::string list;
+    for (int i : r->cut.seams_refused) list += (list.empty() ? "" : ", ") + std::to_string(i);
+    warnings.push_back(std::to_string(r->cut.seams_refused.size()) + " requested seam(s) left out (index " + list +
+                       "): each would close a loop of the cut and cut a piece off the disk");
+  }
   if (r->cut.avoided_cut > 0)  // the topology needed them: a handle inside the region, a region around a hole
     warnings.push_back("the cut still crosses " + std::to_string(r->cut.avoided_cut) +
                        " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): the topology "
@@ -455,6 +461,17 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
   }
   auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), run, groups);
   ar.regions = sets;
+  if (!sets.seams.empty() || !sets.no_seam.empty() || sets.seams_avoid_adjust) {
+    // The seam controls shape the initial map's cut (seam_options()); an initial map made without
+    // them (adopted from a file, or mapped before they were drawn) keeps its own cut.
+    ParamOptions base = init->options;
+    base.cut.seams.clear(), base.cut.avoid_edges.clear();
+    const ParamOptions want = seam_options(base, sets);
+    if (want.cut.seams != init->options.cut.seams || want.cut.avoid_edges != init->options.cut.avoid_edges)
+      ar.warnings.insert(ar.warnings.begin(),
+                         "the seam controls (seams, no_seam, seams_avoid_adjust) shape the initial map's cut, and this "
+                         "initial map was made without them (an adopted init map, or one mapped before): they do not apply");
+  }
   if (const int both = count_both(sets); both > 0)
     ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
   auto r = std::make_shared<const AssistResult>(std::move(ar));

@@ -33,6 +33,10 @@ struct RegionSets {
   double adjust_ratio = 0;                     ///< target density ratio (AssistOptions::adjust_ratio) when > 0
 };
 
+/// Throws InvalidInput unless `name` can name a group: 1-200 printable characters, not "adjust"
+/// (the name reports give the R_a faces in no group).
+void check_group_name(const std::string& name);
+
 /// Labels per face (#F) from the sets. Throws InvalidInput on an id outside [0, n_faces).
 /// `*n_both`, when given, receives how many faces were in both sets (they become fixed).
 std::vector<Region> region_labels(const RegionSets& sets, int n_faces, int* n_both = nullptr);

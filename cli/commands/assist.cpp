@@ -100,8 +100,12 @@ void add_assist(CLI::App& app, Action& action) {
       } else {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
-                  << r->adjust.density_before << " -> " << r->adjust.density_after << " (x" << r->ratio.achieved
-                  << " the rest's" << (r->ratio.requested > 0 ? ", asked " + io::format_double(r->ratio.requested) : std::string()) << ")\n  R_f: " << r->fixed.faces
+                  << r->adjust.density_before << " -> " << r->adjust.density_after << " (x" << r->ratio.whole << " the rest's"
+                  << (r->ratio.requested <= 0 ? std::string()
+                      : r->ratio.groups.empty()
+                          ? ", asked " + io::format_double(r->ratio.requested)
+                          : "; in no group x" + io::format_double(r->ratio.achieved) + ", asked " + io::format_double(r->ratio.requested))
+                  << ")\n  R_f: " << r->fixed.faces
                   << " faces, max UV change " << r->fixed.max_uv_change << "\n";
         for (const GroupRatioReport& g : r->ratio.groups)
           std::cout << "  group " << g.name << ": " << g.faces << " faces, x" << g.achieved << " the rest's"

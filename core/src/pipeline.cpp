@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <chrono>
 #include <optional>
+#include <tuple>
 #include <mutex>
 #include <numeric>
 #include <limits>
@@ -604,9 +605,13 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   double strength = o.strength;
   int solves = 1;
   std::vector<double> part_strength(static_cast<size_t>(np), o.strength);
+  std::optional<double> ungrouped_ratio;  // with groups: the ratio of the R_a faces in no group
+  // r.iterations / r.global_steps of the solve that is returned (solve() sets them for the last one)
+  auto counts = [&] { return std::make_pair(r.iterations, r.global_steps); };
   if (groups.empty()) {
     w = face_weights(mesh, conn, labels, strength, n_input_vertices);
     uv = solve(w, initial.disk_uv, warnings);
+    auto best_counts = counts();
     if (o.adjust_ratio > 0 && area_share > 0 && area_share < 1) {
       // Every solve from the initial map: started from the last map, the descent would not come
       // back down and the ratio would depend on the path.
@@ -614,16 +619,20 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       RatioSearch search(goal, std::log(strength), std::log(ratio_of(uv)));
       Eigen::MatrixX2d best_uv = uv;
       Eigen::VectorXd best_w = w;
+      double best_strength = strength;  // as solved (exp(log(s)) may differ from s in the last bit)
       while (solves < o.ratio_solves && std::exp(search.best_error()) - 1 > o.ratio_tolerance) {
         const std::optional<double> next = search.propose();
         if (!next) break;
         std::vector<std::string> wn;
-        Eigen::VectorXd w1 = face_weights(mesh, conn, labels, std::exp(*next), n_input_vertices);
+        const double s1 = std::exp(*next);
+        Eigen::VectorXd w1 = face_weights(mesh, conn, labels, s1, n_input_vertices);
         Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
         ++solves;
-        if (search.record(*next, std::log(ratio_of(uv1)))) best_uv = std::move(uv1), best_w = std::move(w1), warnings = wn;
+        if (search.record(*next, std::log(ratio_of(uv1))))
+          best_uv = std::move(uv1), best_w = std::move(w1), warnings = wn, best_strength = s1, best_counts = counts();
       }
-      uv = best_uv, w = best_w, strength = std::exp(search.best_log_strength());
+      uv = best_uv, w = best_w, strength = best_strength;
+      std::tie(r.iterations, r.global_steps) = best_counts;
       r.ratio.requested = o.adjust_ratio;
       r.ratio.met = std::exp(search.best_error()) - 1 <= o.ratio_tolerance;
       if (!r.ratio.met)
@@ -643,6 +652,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     };
     w = weights_of(part_strength);
     uv = solve(w, initial.disk_uv, warnings);
+    auto best_counts = counts();
     std::vector<double> ratios = part_ratios(uv);
     std::vector<int> targets;
     for (int p = 0; p < np; ++p)
@@ -680,9 +690,12 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       for (size_t t = 0; t < targets.size(); ++t)
         search[t].record(std::log(now[static_cast<size_t>(targets[t])]), std::log(std::max(ratios[static_cast<size_t>(targets[t])], 1e-300)));
       if (const double e = worst(ratios); e < best_err)
-        best_err = e, best_strength = now, best_ratios = ratios, uv = std::move(uv1), w = std::move(w1), warnings = wn;
+        best_err = e, best_strength = now, best_ratios = ratios, uv = std::move(uv1), w = std::move(w1), warnings = wn,
+        best_counts = counts();
     }
+    std::tie(r.iterations, r.global_steps) = best_counts;
     part_strength = best_strength;
+    if (faces_of[static_cast<size_t>(ungrouped)] > 0) ungrouped_ratio = best_ratios[static_cast<size_t>(ungrouped)];
     strength = part_strength[static_cast<size_t>(ungrouped)];
     r.ratio.requested = goals[static_cast<size_t>(ungrouped)];
     r.ratio.met = !targets.empty() && std::exp(best_err) - 1 <= o.ratio_tolerance;
@@ -703,7 +716,10 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   }
   warnings.insert(warnings.begin(), early.begin(), early.end());
   r.warnings = warnings;
-  r.ratio.achieved = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
+  // With groups, "achieved" is what "requested" asked: the ratio of the R_a faces in no group (the
+  // whole R_a's stays in density_ratio).
+  r.ratio.achieved = ungrouped_ratio ? *ungrouped_ratio : area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
+  r.ratio.whole = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
   r.ratio.strength = strength;
   r.ratio.solves = solves;
   r.weighted_before = weighted_stretch(disk, initial.disk_uv, w).mesh;

@@ -44,7 +44,7 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
   j["adjust"] = to_json(r.adjust);
   j["fixed"] = to_json(r.fixed);
   j["max_fixed_uv_change"] = r.fixed.max_uv_change;
-  j["density_ratio"] = r.ratio.achieved;  // R_a density / the rest's
+  j["density_ratio"] = r.ratio.whole;  // R_a density / the rest's
   if (r.ratio.requested > 0 || !r.ratio.groups.empty()) {
     j["adjust_ratio"] = {{"requested", r.ratio.requested}, {"achieved", r.ratio.achieved}, {"strength", r.ratio.strength},
                          {"solves", r.ratio.solves}, {"met", r.ratio.met}};

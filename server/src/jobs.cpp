@@ -120,7 +120,10 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
   ParamOptions po = options_from([&] { return io::param_options_from_json(body); });
   auto project = s->project;
   const std::weak_ptr<Session> weak = s;
-  MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * kMapJobBytesPerFace, "this map");
+  // With avoid_edges a genus >= 1 map may also compute the map without them and a softer one, and
+  // hold them while it compares (Project::map).
+  const std::size_t per_face = kMapJobBytesPerFace * (po.cut.avoid_edges.empty() ? 1 : 2);
+  MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * per_face, "this map");
   return start_job(s, "param", std::move(hold), [project, po, weak](const auto& progress, MemoryBudget::Hold&) mutable {
     const auto t0 = Clock::now();
     progress("cut", 0);

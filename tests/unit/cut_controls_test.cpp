@@ -166,13 +166,23 @@ TEST(CutControls, CutAvoidsAPaintedHandleWhereTheTopologyAllows) {
             << avoided->cut.cut_edges << " edges, L2 " << plain->metrics.l2_stretch << " -> " << avoided->metrics.l2_stretch << "\n";
   EXPECT_LT(after, before);
   EXPECT_GT(avoided->cut.avoided_cut, 0);  // the handle's loop
-  EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("a handle inside the region must be cut")));
+  EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("the cut still crosses")));
   EXPECT_EQ(avoided->metrics.flipped, 0);
   // The loops that cross the fewest painted edges wind so that the square map needs 44 inserted
   // vertices (L2 2.44): the project falls back to loops that pay 4x for them, and says so.
   EXPECT_LT(avoided->metrics.l2_stretch, 1.1 * plain->metrics.l2_stretch);
   EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("4x the edge length instead")));
   EXPECT_EQ(avoided->options.cut.avoid_soft, 4);
+  // The same request again reuses the decision (one map, not three) and says it again.
+  const auto again = project.map(project.seam_options({}, sets));
+  EXPECT_EQ(again->metrics.l2_stretch, avoided->metrics.l2_stretch);
+  EXPECT_THAT(project.warnings(), testing::Contains(testing::HasSubstr("4x the edge length instead")));
+  // An avoid_soft given explicitly runs as asked (no fallback).
+  ParamOptions soft = project.seam_options({}, sets);
+  soft.cut.avoid_soft = 2;
+  EXPECT_EQ(project.map(soft)->options.cut.avoid_soft, 2);
+  soft.cut.avoid_soft = 0.5;  // would draw the cut onto the avoided faces
+  EXPECT_THROW(check_options(soft), InvalidOption);
 }
 
 TEST(CutControls, CutAvoidsPaintedCreasesOnFandisk) {

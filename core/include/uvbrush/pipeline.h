@@ -126,7 +126,8 @@ struct GroupRatioReport {
 /// How the target density ratio was met (AssistOptions::adjust_ratio).
 struct RatioReport {
   double requested = 0;  ///< 0 when no ratio was asked
-  double achieved = 0;   ///< R_a density / the rest's density, of the returned map
+  double achieved = 0;   ///< R_a density / the rest's density, of the returned map (with groups: of the R_a faces in no group)
+  double whole = 0;      ///< R_a (all of it) density / the rest's density
   double strength = 0;   ///< the strength that gave it
   int solves = 0;
   bool met = false;      ///< within the tolerance (with groups: every target, the groups' too)

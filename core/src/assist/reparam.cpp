@@ -49,8 +49,8 @@ double area3(const TriMesh& m, int f) {
 // singular values of the UV-from-3D Jacobian: an isotropic energy, whose Hessian has the analytic
 // eigensystem of Smith, de Goes and Kim (2019). Its twist eigenvalue is always negative and is
 // dropped (the projection onto PSD of Teran et al. 2005); the scaling and flip ones are positive.
-// The projected Hessians are assembled on the 2n movable coordinates and factorised (SPD, so the
-// no-pivoting multifrontal LU is safe); the step is clipped strictly inside the flip-free set (the
+// The projected Hessians are assembled on the 2n movable coordinates and factorised as L L' (SPD
+// after the projection and a small floor; the multifrontal solver's symmetric mode); the step is clipped strictly inside the flip-free set (the
 // first root of every triangle's signed UV area along it) and accepted by an Armijo test, so Ew
 // falls monotonically and no triangle flips. Frozen wedges (boundary, R_f) are not unknowns: they
 // never move. Every sum runs in a fixed order, so the result does not depend on the thread count.
@@ -112,11 +112,19 @@ class NewtonPhase {
       }
     });
     // Symmetric Jacobi scaling S H S, S = diag(H)^-1/2: entries grow like w^2 / s^4, so one squeezed
-    // triangle can spread the diagonal over 12 orders of magnitude, past the LU's relative pivot
-    // test; scaled, every diagonal entry is 1. A floor keeps rows whose modes all vanished definite.
+    // triangle can spread the diagonal over 12 orders of magnitude, past the factorisation's
+    // relative pivot test; scaled, every diagonal entry is 1. A floor keeps rows whose modes all
+    // vanished definite: relative to the median diagonal, so that one squeezed triangle (diagonal
+    // ~1e24) does not lift it above the ordinary rows.
     double trace = 0;
-    for (int i = 0; i < 2 * n_; ++i) trace += std::abs(val[hdiag_[static_cast<size_t>(i)]]);
-    const double floor = trace > 0 ? 1e-12 * trace / (2 * n_) : 1.0;
+    median_.resize(static_cast<size_t>(2 * n_));
+    for (int i = 0; i < 2 * n_; ++i) {
+      const double d = std::abs(val[hdiag_[static_cast<size_t>(i)]]);
+      trace += d, median_[static_cast<size_t>(i)] = d;
+    }
+    std::nth_element(median_.begin(), median_.begin() + n_, median_.end());
+    const double mid = median_[static_cast<size_t>(n_)];
+    const double floor = mid > 0 ? 1e-12 * mid : trace > 0 ? 1e-12 * trace / (2 * n_) : 1.0;
     for (int i = 0; i < 2 * n_; ++i) {
       double& h = val[hdiag_[static_cast<size_t>(i)]];
       h = std::max(h, 0.0) + floor;
@@ -328,7 +336,8 @@ class NewtonPhase {
   bool analysed_ = false;
   Eigen::SparseMatrix<double> H_;
   std::vector<int> hstart_, hsrc_, hdiag_;
-  std::vector<double> scale_;  // the Jacobi scaling of the last factorisation
+  std::vector<double> scale_;   // the Jacobi scaling of the last factorisation
+  std::vector<double> median_;  // work space of the diagonal's median
   Eigen::MatrixX3d frame_;     // per face (l1, x2, y2); zeros: no frame
   detail::MultifrontalLu lu_;
   Eigen::Matrix<double, Eigen::Dynamic, kPackedEntries, Eigen::RowMajor> face_h_;  // upper triangles, packed
@@ -418,6 +427,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   require(uv0.rows() == nv, "descent_reparameterize", "need one UV per disk vertex");
   require(static_cast<int>(labels.size()) == nf && face_weight.size() == nf, "descent_reparameterize",
           "need one label and one weight per face");
+  require(o.global_steps >= 0 && o.max_sweeps >= 0, "descent_reparameterize", "step and sweep counts must be >= 0");
   require(o.max_sweeps >= 0 && o.max_evaluations >= 2, "descent_reparameterize", "bad sweep or evaluation count");
   if (count_invalid_faces(disk, uv0) > 0)
     throw InvalidInput("descent_reparameterize: the initial map has flipped or degenerate triangles");

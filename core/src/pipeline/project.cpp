@@ -4,6 +4,8 @@
 #include <chrono>
 #include <mutex>
 #include <numeric>
+#include <optional>
+#include <tuple>
 #include <iterator>
 #include <sstream>
 #include <utility>
@@ -19,8 +21,16 @@ double ms_since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// Every R_a face of the sets: `adjust` and the groups' faces (the JSON reader merges them; the
+// C++ and Python callers may not).
+std::vector<int> all_adjust(const RegionSets& s) {
+  std::vector<int> a = s.adjust;
+  for (const AdjustGroup& g : s.groups) a.insert(a.end(), g.faces.begin(), g.faces.end());
+  return a;
+}
+
 int count_both(const RegionSets& s) {
-  std::vector<int> a = s.adjust, f = s.fixed, both;
+  std::vector<int> a = all_adjust(s), f = s.fixed, both;
   std::sort(a.begin(), a.end());
   std::sort(f.begin(), f.end());
   a.erase(std::unique(a.begin(), a.end()), a.end());
@@ -74,6 +84,8 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
   return parent;
 }
 
+constexpr size_t kMaxGroups = 256;  ///< named R_a groups in one selection
+
 void in_range(double v, double lo, double hi, const std::string& name) {
   if (!(v >= lo && v <= hi)) {
     std::ostringstream m;
@@ -93,7 +105,7 @@ void check_options(const ParamOptions& o) {
   in_range(o.corner_candidates, 1, 64, "corner_candidates");
   in_range(o.cut.max_augment, 0, 10000, "max_augment");
   in_range(o.cut.loop_bases, 1, 64, "loop_bases");
-  in_range(o.cut.avoid_soft, 0, 1e6, "avoid_soft");
+  if (o.cut.avoid_soft != 0) in_range(o.cut.avoid_soft, 1, 1e6, "avoid_soft");  // below 1 would draw the cut onto them
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
   in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");
@@ -156,6 +168,16 @@ struct Project::Impl {
   // Caches (private; STYLE.md 9).
   std::shared_ptr<const CutResult> cut;
   CutOptions cut_options;
+  // The seam-avoidance decision of map() (genus >= 1, see there) for the cut options it was
+  // asked with: what ran instead and the warning, so an equal request reuses it.
+  struct AvoidChoice {
+    CutOptions requested;
+    bool plain = false;  // avoidance dropped
+    double soft = 0;     // else the avoid_soft that ran
+    std::string warning;
+  };
+  std::optional<AvoidChoice> avoid_choice;
+  std::optional<CutOptions> requested_cut;  // of the last map(); none for an adopted map
   std::shared_ptr<PreparedConvexMap> cut_solver;  // the cut's analysed system, until a map used it
   std::unique_ptr<Connectivity> preview_conn;
   std::unique_ptr<SpringReparameterizer> preview_spring;
@@ -281,7 +303,7 @@ ParamOptions Project::seam_options(ParamOptions o, const RegionSets& sets) const
                          std::to_string(impl_->input.n_faces()) + ")");
   std::vector<int> faces = prepared_faces_of(sets.no_seam);
   if (sets.seams_avoid_adjust) {
-    const std::vector<int> a = prepared_faces_of(sets.adjust);
+    const std::vector<int> a = prepared_faces_of(all_adjust(sets));
     faces.insert(faces.end(), a.begin(), a.end());
   }
   // the edges of those faces (measured: also keeping the cut off every edge that merely touches
@@ -314,8 +336,7 @@ std::vector<int> Project::prepared_faces_of(const std::vector<int>& input_faces)
 
 RegionSets Project::prepared_regions(const RegionSets& sets, int* n_both) const {
   check_regions(sets);
-  std::vector<int> adjust = sets.adjust;  // a group's faces are R_a faces
-  for (const AdjustGroup& g : sets.groups) adjust.insert(adjust.end(), g.faces.begin(), g.faces.end());
+  const std::vector<int> adjust = all_adjust(sets);  // a group's faces are R_a faces
   const std::vector<Region> labels = region_labels({prepared_faces_of(adjust), prepared_faces_of(sets.fixed)},
                                                    mesh().n_faces(), n_both);
   RegionSets out;
@@ -365,36 +386,63 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
     if (needs_cut) pr->time_ms["cut"] = cut_ms;
     return pr;
   };
-  (void)co;
-  auto r = compute(o);
   std::vector<std::string> warnings;
   // Loops (genus >= 1) that cross as few avoided edges as they can may wind so badly that the
   // square map suffers (3holes, one handle painted: L2 1.72 -> 2.44). Above kAvoidL2Margin times
   // the unavoided map's L2, the loops pay kSoftAvoid times an avoided edge's length instead; if
-  // that is still above, the avoidance is dropped. Each is said.
+  // that is still above, the avoidance is dropped. Each is said; the decision is kept for an
+  // equal request, and the cut cache keeps the cut that was published.
   constexpr double kAvoidL2Margin = 1.1, kSoftAvoid = 4;
-  if (needs_cut && !o.cut.avoid_edges.empty() && o.cut.avoid_soft == 0 && conn.n_boundary_loops() == 0 && conn.genus() > 0) {
-    ParamOptions plain_o = o;
-    plain_o.cut.avoid_edges.clear();
-    const auto plain = compute(plain_o);
-    const double limit = kAvoidL2Margin * plain->metrics.l2_stretch, hard = r->metrics.l2_stretch;
-    if (!(hard <= limit)) {
-      ParamOptions soft_o = o;
-      soft_o.cut.avoid_soft = kSoftAvoid;
-      auto soft = compute(soft_o);
-      std::ostringstream w;
-      w << "keeping the cut's loops off the avoided faces as far as the topology allows would raise L2 from "
-        << plain->metrics.l2_stretch << " to " << hard;
-      if (soft->metrics.l2_stretch <= limit) {
-        w << "; they cross them at " << kSoftAvoid << "x the edge length instead (L2 " << soft->metrics.l2_stretch << ")";
-        r = std::move(soft);
-      } else {
-        w << " (" << soft->metrics.l2_stretch << " when they cost " << kSoftAvoid << "x): the cut does not avoid them";
-        r = std::const_pointer_cast<ParamResult>(plain);
+  const bool may_fall_back =
+      needs_cut && !o.cut.avoid_edges.empty() && o.cut.avoid_soft == 0 && conn.n_boundary_loops() == 0 && conn.genus() > 0;
+  std::shared_ptr<ParamResult> r;
+  if (may_fall_back && impl_->avoid_choice && same_cut_options(co, impl_->avoid_choice->requested)) {
+    ParamOptions run = o;
+    if (impl_->avoid_choice->plain) run.cut.avoid_edges.clear();
+    else run.cut.avoid_soft = impl_->avoid_choice->soft;
+    r = compute(run);
+    if (!impl_->avoid_choice->warning.empty()) warnings.push_back(impl_->avoid_choice->warning);
+  } else {
+    r = compute(o);
+    if (may_fall_back) {
+      Impl::AvoidChoice choice{co, false, 0, {}};
+      auto keep_cut = std::make_pair(impl_->cut, impl_->cut_options);  // the hard cut's
+      try {
+        ParamOptions plain_o = o;
+        plain_o.cut.avoid_edges.clear();
+        const auto plain = compute(plain_o);
+        const double limit = kAvoidL2Margin * plain->metrics.l2_stretch, hard = r->metrics.l2_stretch;
+        if (!(hard <= limit)) {
+          auto plain_cut = std::make_pair(impl_->cut, impl_->cut_options);
+          ParamOptions soft_o = o;
+          soft_o.cut.avoid_soft = kSoftAvoid;
+          auto soft = compute(soft_o);
+          std::ostringstream w;
+          w << "keeping the cut's loops off the avoided faces as far as the topology allows would raise L2 from "
+            << plain->metrics.l2_stretch << " to " << hard;
+          if (soft->metrics.l2_stretch <= limit) {
+            w << "; they cross them at " << kSoftAvoid << "x the edge length instead (L2 " << soft->metrics.l2_stretch << ")";
+            r = std::move(soft);
+            choice.soft = kSoftAvoid;
+            keep_cut = {impl_->cut, impl_->cut_options};
+          } else {
+            w << " (" << soft->metrics.l2_stretch << " when they cost " << kSoftAvoid << "x): the cut does not avoid them";
+            r = std::const_pointer_cast<ParamResult>(plain);
+            choice.plain = true;
+            keep_cut = plain_cut;
+          }
+          choice.warning = w.str();
+          warnings.push_back(choice.warning);
+        }
+        impl_->avoid_choice = choice;
+      } catch (const SolverFailure&) {  // the avoiding map stands; cancellation passes
+      } catch (const InvalidInput&) {
       }
-      warnings.push_back(w.str());
+      impl_->cut_solver.reset();
+      std::tie(impl_->cut, impl_->cut_options) = keep_cut;
     }
   }
+  impl_->requested_cut = co;
   if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
@@ -407,8 +455,9 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   }
   if (r->cut.avoided_cut > 0)  // the topology needed them: a handle inside the region, a region around a hole
     warnings.push_back("the cut still crosses " + std::to_string(r->cut.avoided_cut) +
-                       " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): the topology "
-                       "needs them, e.g. a handle inside the region must be cut");
+                       " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): " +
+                       (r->options.cut.avoid_soft > 0 ? std::string("the loops pay more for them but may take them")
+                                                      : std::string("the topology needs them, e.g. a handle inside the region must be cut")));
   impl_->publish_initial(r, std::move(warnings));
   return r;
 }
@@ -433,6 +482,7 @@ std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, c
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = false;
+  impl_->requested_cut.reset();
   impl_->publish_initial(r, {});
   return r;
 }
@@ -449,25 +499,31 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
   if (run.adjust_ratio == 0 && sets.adjust_ratio > 0) run.adjust_ratio = sets.adjust_ratio;  // the selection's target
   check_options(run);
   std::vector<RatioGroup> groups;
-  for (const AdjustGroup& g : sets.groups) {
-    if (g.adjust_ratio != 0) in_range(g.adjust_ratio, 1.01, 100, "group '" + g.name + "' adjust_ratio");
-    // The group's faces on the map's mesh: the faces whose parent is one of its prepared faces.
-    std::vector<char> in(static_cast<size_t>(mesh().n_faces()), 0);
-    for (int f : prepared_faces_of(g.faces)) in[static_cast<size_t>(f)] = 1;
-    RatioGroup rg{g.name, {}, g.adjust_ratio};
+  if (sets.groups.size() > kMaxGroups)
+    throw InvalidInput("selection: " + std::to_string(sets.groups.size()) + " groups, at most " + std::to_string(kMaxGroups));
+  if (!sets.groups.empty()) {
+    // Each group's faces on the map's mesh: the faces whose parent is one of its prepared faces.
+    std::vector<int> group_of(static_cast<size_t>(mesh().n_faces()), -1);
+    for (size_t g = 0; g < sets.groups.size(); ++g) {
+      const AdjustGroup& ag = sets.groups[g];
+      if (ag.adjust_ratio != 0) in_range(ag.adjust_ratio, 1.01, 100, "group '" + ag.name + "' adjust_ratio");
+      for (int f : prepared_faces_of(ag.faces)) group_of[static_cast<size_t>(f)] = static_cast<int>(g);
+      groups.push_back({ag.name, {}, ag.adjust_ratio});
+    }
     for (int f = 0; f < init->mesh.n_faces(); ++f)
-      if (in[static_cast<size_t>(init->face_parent[f])]) rg.faces.push_back(f);
-    groups.push_back(std::move(rg));
+      if (const int g = group_of[static_cast<size_t>(init->face_parent[f])]; g >= 0) groups[static_cast<size_t>(g)].faces.push_back(f);
   }
   auto ar = uvbrush::assist(*init, labels, mesh().n_vertices(), run, groups);
   ar.regions = sets;
   if (!sets.seams.empty() || !sets.no_seam.empty() || sets.seams_avoid_adjust) {
     // The seam controls shape the initial map's cut (seam_options()); an initial map made without
     // them (adopted from a file, or mapped before they were drawn) keeps its own cut.
+    // Compared with what the last map() was asked (its fallback may have run otherwise, and says so).
     ParamOptions base = init->options;
     base.cut.seams.clear(), base.cut.avoid_edges.clear();
     const ParamOptions want = seam_options(base, sets);
-    if (want.cut.seams != init->options.cut.seams || want.cut.avoid_edges != init->options.cut.avoid_edges)
+    const std::optional<CutOptions> asked = impl_->requested_cut;
+    if (!asked || want.cut.seams != asked->seams || want.cut.avoid_edges != asked->avoid_edges)
       ar.warnings.insert(ar.warnings.begin(),
                          "the seam controls (seams, no_seam, seams_avoid_adjust) shape the initial map's cut, and this "
                          "initial map was made without them (an adopted init map, or one mapped before): they do not apply");

@@ -89,7 +89,7 @@ class MultifrontalLu {
   std::vector<long long> relative_at_;
   size_t values_size_ = 0;
   using Values = std::vector<double, UninitAllocator<double>>;
-  Values values_;                         // L (n_rows x n_cols) and U (n_cols x (n_rows - n_cols)) of every node
+  Values values_;                         // L (n_rows x n_cols) and U (n_cols x (n_rows - n_cols)) of every node; L only when symmetric
   Values stashed_;
   double flops_ = 0;
   double pivot_floor_ = 0;

@@ -441,9 +441,9 @@ class RatioSearch {
   }
   /// The next log strength to solve at; nullopt: nothing left to try.
   std::optional<double> propose() const {
-    if (lo_ && hi_) {
-      const double t = std::clamp((goal_ - lo_->second) / (hi_->second - lo_->second), 0.1, 0.9);
-      return lo_->first + t * (hi_->first - lo_->first);
+    if (has_lo_ && has_hi_) {
+      const double t = std::clamp((goal_ - lo_.second) / (hi_.second - lo_.second), 0.1, 0.9);
+      return lo_.first + t * (hi_.first - lo_.first);
     }
     if (const auto peak = peak_interval(tried_, best_s_, goal_)) {
       if (peak->second - peak->first < 0.02) return std::nullopt;  // its top is the largest ratio
@@ -451,8 +451,8 @@ class RatioSearch {
     }
     const double dir = goal_ > r_now_ ? 1.0 : -1.0;
     double step = dir;
-    if (prev_ && s_now_ != prev_->first) {
-      const double slope = (r_now_ - prev_->second) / (s_now_ - prev_->first);
+    if (has_prev_ && s_now_ != prev_.first) {
+      const double slope = (r_now_ - prev_.second) / (s_now_ - prev_.first);
       if (slope > 1e-3) step = std::clamp((goal_ - r_now_) / slope, -3.0, 3.0);
       if (step * dir < 0.5) step = 0.5 * dir;
     }
@@ -462,7 +462,7 @@ class RatioSearch {
   }
   /// A solve at log strength `log_s` gave log ratio `log_r`; true when it is this search's best.
   bool record(double log_s, double log_r) {
-    prev_ = {s_now_, r_now_};
+    prev_ = {s_now_, r_now_}, has_prev_ = true;
     s_now_ = log_s, r_now_ = log_r;
     bracket(log_s, log_r);
     tried_.emplace_back(log_s, log_r);
@@ -476,11 +476,14 @@ class RatioSearch {
  private:
   static constexpr double kMinLogStrength = -13.815510557964274, kMaxLogStrength = 13.815510557964274;  // 1e-6, 1e6
   void bracket(double ls, double lr) {
-    if (lr < goal_ && (!lo_ || ls > lo_->first)) lo_ = {ls, lr};
-    if (lr >= goal_ && (!hi_ || ls < hi_->first)) hi_ = {ls, lr};
+    if (lr < goal_ && (!has_lo_ || ls > lo_.first)) lo_ = {ls, lr}, has_lo_ = true;
+    if (lr >= goal_ && (!has_hi_ || ls < hi_.first)) hi_ = {ls, lr}, has_hi_ = true;
   }
   double goal_, s_now_, r_now_, best_err_, best_s_;
-  std::optional<std::pair<double, double>> lo_, hi_, prev_;
+  std::pair<double, double> lo_{0, 0}, hi_{0, 0};  // plain pairs and flags: GCC 12 flags optionals here
+  bool has_lo_ = false, has_hi_ = false;
+  std::pair<double, double> prev_{0, 0};  // the solve before the last (a plain pair: GCC 12 flags an optional here)
+  bool has_prev_ = false;
   std::vector<std::pair<double, double>> tried_;
 };
 
@@ -666,29 +669,44 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       for (int p : targets) e = std::max(e, error_of(rs, p));
       return e;
     };
-    std::vector<RatioSearch> search;
-    for (int p : targets)
-      search.emplace_back(std::log(goals[static_cast<size_t>(p)]), std::log(part_strength[static_cast<size_t>(p)]),
-                          std::log(std::max(ratios[static_cast<size_t>(p)], 1e-300)));
+    // Broyden's method on F(log s) = log r - log goal over the parts with a target: one solve
+    // serves all parts, and the Jacobian estimate (identity to start, one rank-1 update per
+    // solve) sees how one part's strength moves the others' ratios (a part's ratio is over the
+    // rest's density, which every part's strength changes). Steps are scaled to at most 2 in
+    // log strength. Measured against per-part 1-D searches, which keep brackets that the
+    // coupling makes stale: armadillo head 3 / belly 2 with the spring went 3.84 / 2.03 in 10
+    // solves with those.
+    const int k = static_cast<int>(targets.size());
+    Eigen::VectorXd x(k), F(k);
+    auto residual = [&](const std::vector<double>& rs, Eigen::VectorXd& out) {
+      for (int t = 0; t < k; ++t)
+        out(t) = std::log(std::max(rs[static_cast<size_t>(targets[static_cast<size_t>(t)])], 1e-300)) -
+                 std::log(goals[static_cast<size_t>(targets[static_cast<size_t>(t)])]);
+    };
+    for (int t = 0; t < k; ++t) x(t) = std::log(part_strength[static_cast<size_t>(targets[static_cast<size_t>(t)])]);
+    residual(ratios, F);
+    Eigen::MatrixXd J = Eigen::MatrixXd::Identity(k, k);
     double best_err = worst(ratios);
     std::vector<double> best_strength = part_strength, best_ratios = ratios;
     std::vector<double> now = part_strength;
-    while (!targets.empty() && solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
-      bool moved = false;
-      for (size_t t = 0; t < targets.size(); ++t) {
-        const int p = targets[t];
-        if (std::exp(error_of(ratios, p)) - 1 <= o.ratio_tolerance) continue;  // met at the last solve: stays
-        if (const std::optional<double> next = search[t].propose()) now[static_cast<size_t>(p)] = std::exp(*next), moved = true;
-        else now[static_cast<size_t>(p)] = std::exp(search[t].best_log_strength());
-      }
-      if (!moved) break;
+    const double lo_s = std::log(1e-6), hi_s = std::log(1e6);
+    while (k > 0 && solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
+      Eigen::VectorXd dx = J.fullPivLu().solve(-F);
+      if (!dx.allFinite()) J = Eigen::MatrixXd::Identity(k, k), dx = -F;  // a singular estimate starts over
+      if (const double m = dx.cwiseAbs().maxCoeff(); m > 2) dx *= 2 / m;
+      const Eigen::VectorXd x1 = (x + dx).cwiseMax(lo_s).cwiseMin(hi_s);
+      dx = x1 - x;
+      if (dx.cwiseAbs().maxCoeff() < 1e-9) break;  // at the ends of the strength range
+      for (int t = 0; t < k; ++t) now[static_cast<size_t>(targets[static_cast<size_t>(t)])] = std::exp(x1(t));
       std::vector<std::string> wn;
       Eigen::VectorXd w1 = weights_of(now);
       Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
       ++solves;
       ratios = part_ratios(uv1);
-      for (size_t t = 0; t < targets.size(); ++t)
-        search[t].record(std::log(now[static_cast<size_t>(targets[t])]), std::log(std::max(ratios[static_cast<size_t>(targets[t])], 1e-300)));
+      Eigen::VectorXd F1(k);
+      residual(ratios, F1);
+      J += ((F1 - F) - J * dx) * dx.transpose() / dx.squaredNorm();
+      x = x1, F = F1;
       if (const double e = worst(ratios); e < best_err)
         best_err = e, best_strength = now, best_ratios = ratios, uv = std::move(uv1), w = std::move(w1), warnings = wn,
         best_counts = counts();

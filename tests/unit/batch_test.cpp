@@ -362,7 +362,7 @@ TEST(Batch, SigkillThenResumeProcessesOnlyTheUnfinishedMeshes) {
   const std::string dir = test::temp_dir("batch-kill");
   const std::string d = dir + "/m";
   fs::create_directories(d);
-  for (int i = 0; i < 8; ++i) io::write_obj(d + "/t" + std::to_string(i) + ".obj", generate_torus(60 + 2 * i));
+  for (int i = 0; i < 8; ++i) io::write_obj(d + "/t" + std::to_string(i) + ".obj", generate_torus(100 + 4 * i));
   // The coordinator is killed with SIGKILL once two meshes are recorded.
   const std::string cmd = test::cli_path() + " batch " + d + " --out " + dir + "/o --jobs 1 --grid 65 2>/dev/null >/dev/null & echo $!";
   std::string pid_text;
@@ -433,7 +433,9 @@ TEST(Batch, TwoShardsGiveTheOutputsOfOneRunAndATimeLimitIsRecorded) {
   }
   // A mesh over the time limit is killed and recorded; the others go on.
   fs::create_directories(dir + "/big");
-  io::write_obj(dir + "/big/large.obj", generate_torus(400));
+  // 640k faces: about 20 s here, several times the limit even on a machine five times faster (a 160k-face torus
+  // finished inside 3 s on CI).
+  io::write_obj(dir + "/big/large.obj", generate_torus(800));
   io::write_obj(dir + "/big/small.obj", generate_torus(6));  // well inside the limit, also under ASan
   std::string out;
   ASSERT_EQ(test::run(test::cli_path() + " batch " + dir + "/big --out " + dir + "/tl --time-limit 3 --no-hausdorff --format glb --npy --json 2>/dev/null", &out), 0);

@@ -126,8 +126,9 @@ namespace {
 TEST(Cli, InterruptedRunLeavesNoPartialFile) {
   const std::string dir = test::temp_dir("kill");
   std::string out;
-  // SIGTERM a demo mid-way: exit 143, no temporary file left, every written OBJ complete.
-  const int code = test::run("timeout --preserve-status -s TERM 1.5 " + cli() + " demo --grids 65,129 --out " + dir +
+  // SIGTERM a demo mid-way: exit 143, no temporary file left, every written OBJ complete. Grid 257 makes the demo
+  // about 6.5 s here, so the signal lands before its end on a machine several times faster.
+  const int code = test::run("timeout --preserve-status -s TERM 1.5 " + cli() + " demo --grids 65,129,257 --out " + dir +
                              "/d > /dev/null 2>&1; echo $?", &out);
   ASSERT_EQ(code, 0);
   EXPECT_EQ(std::stoi(out), 143);

@@ -350,7 +350,7 @@ TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   RunningServer srv(o);
   auto c = srv.client();
   const std::string s = new_session(c), t = new_session(c);
-  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"torus","n":300})", kJson)->status, 200);
+  ASSERT_EQ(c.Post(("/api/generate?session=" + s).c_str(), R"({"shape":"torus","n":400})", kJson)->status, 200);
   ASSERT_EQ(c.Post(("/api/generate?session=" + t).c_str(), R"({"shape":"cube","n":4})", kJson)->status, 200);
   ASSERT_EQ(c.Post(("/api/jobs/param?session=" + s).c_str(), "{}", kJson)->status, 202);
   // One job at a time here: a second one elsewhere is told to wait; a second in the tab, too.
@@ -371,7 +371,7 @@ TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   RunningServer srv2(limited);
   auto c2 = srv2.client();
   const std::string u = new_session(c2);
-  ASSERT_EQ(c2.Post(("/api/generate?session=" + u).c_str(), R"({"shape":"torus","n":300})", kJson)->status, 200);
+  ASSERT_EQ(c2.Post(("/api/generate?session=" + u).c_str(), R"({"shape":"torus","n":400})", kJson)->status, 200);
   ASSERT_EQ(c2.Post(("/api/jobs/param?session=" + u).c_str(), "{}", kJson)->status, 202);
   const json k = wait_job(c2, u, 60);
   EXPECT_EQ(k["state"], "cancelled");

@@ -223,16 +223,27 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   }
   relative_.assign(static_cast<size_t>(relative_at_[static_cast<size_t>(ns)]), -1);
   std::vector<int> local(static_cast<size_t>(n), -1);
+  // L L' reads only the lower triangle of each front: the entries above it are dropped here
+  // (compacting the lists in place), and fronts and contributions are kept lower only.
+  long long kept = 0;
   for (int s = 0; s < ns; ++s) {
     const Node& d = nodes_[static_cast<size_t>(s)];
     const int* rows = rows_.data() + d.rows_at;
     for (int a = 0; a < d.n_rows; ++a) local[static_cast<size_t>(rows[a])] = a;
-    for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q) {
+    // CHOLMOD lists each supernode's rows in increasing order, so the local order of a front follows
+    // the global one and a child's lower triangle lands in its parent's (the extend-add relies on it).
+    for (int a = 1; a < d.n_rows; ++a) require(rows[a - 1] < rows[a], "MultifrontalLu::analyze", "a supernode's rows are not sorted");
+    const long long begin = assembly_at_[static_cast<size_t>(s)], end = assembly_at_[static_cast<size_t>(s) + 1];
+    assembly_at_[static_cast<size_t>(s)] = kept;
+    for (long long q = begin; q < end; ++q) {
       const int p = assembly_src_[static_cast<size_t>(q)];
       const int li = local[static_cast<size_t>(iperm[static_cast<size_t>(A.innerIndexPtr()[p])])];
       const int lj = local[static_cast<size_t>(iperm[static_cast<size_t>(assembly_dst_[static_cast<size_t>(q)])])];
       require(li >= 0 && lj >= 0, "MultifrontalLu::analyze", "an entry of A falls outside its front");
-      assembly_dst_[static_cast<size_t>(q)] = li + lj * d.n_rows;
+      if (symmetric_ && li < lj) continue;
+      assembly_src_[static_cast<size_t>(kept)] = p;
+      assembly_dst_[static_cast<size_t>(kept)] = li + lj * d.n_rows;
+      ++kept;
     }
     for (int q = children_at_[static_cast<size_t>(s)]; q < children_at_[static_cast<size_t>(s) + 1]; ++q) {
       const int ch = children_[static_cast<size_t>(q)];
@@ -246,6 +257,10 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
     }
     for (int a = 0; a < d.n_rows; ++a) local[static_cast<size_t>(rows[a])] = -1;
   }
+  assembly_at_[static_cast<size_t>(ns)] = kept;
+  assembly_src_.resize(static_cast<size_t>(kept));
+  assembly_dst_.resize(static_cast<size_t>(kept));
+  nnz_ = nnzA;
   n_ = n;
 }
 
@@ -254,8 +269,13 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
   const Node& d = nodes_[static_cast<size_t>(s)];
   const int m = d.n_rows, nc = d.n_cols, r = m - nc;
   std::vector<double>& front = fronts_.local();
-  front.assign(static_cast<size_t>(m) * m, 0.0);
+  if (front.size() < static_cast<size_t>(m) * m) front.resize(static_cast<size_t>(m) * m);
   double* F = front.data();
+  if (symmetric_) {
+    for (int j = 0; j < m; ++j) std::fill(F + static_cast<long long>(j) * m + j, F + static_cast<long long>(j + 1) * m, 0.0);
+  } else {
+    std::fill(F, F + static_cast<long long>(m) * m, 0.0);
+  }
   for (long long q = assembly_at_[static_cast<size_t>(s)]; q < assembly_at_[static_cast<size_t>(s) + 1]; ++q)
     F[assembly_dst_[static_cast<size_t>(q)]] += Ax[assembly_src_[static_cast<size_t>(q)]];
   for (int q = children_at_[static_cast<size_t>(s)]; q < children_at_[static_cast<size_t>(s) + 1]; ++q) {
@@ -264,17 +284,16 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
     const Node& dc = nodes_[static_cast<size_t>(ch)];
     const int rc = dc.n_rows - dc.n_cols;
     const int* rel = relative_.data() + relative_at_[static_cast<size_t>(ch)];
-    for (int b = 0; b < rc; ++b) {
+    for (int b = 0; b < rc; ++b) {  // rel is increasing: a lower contribution lands in the lower front
       double* dst = F + static_cast<long long>(rel[b]) * m;
       const double* src = cb.data() + static_cast<long long>(b) * rc;
-      for (int a = 0; a < rc; ++a) dst[rel[a]] += src[a];
+      for (int a = symmetric_ ? b : 0; a < rc; ++a) dst[rel[a]] += src[a];
     }
     std::vector<double>().swap(cb);
   }
   Strided front_m(F, m, m, Eigen::OuterStride<>(m));
   if (symmetric_) {
-    // L11 L11' = F11, L21 = F21 L11'^-1, the contribution F22 - L21 L21' (lower half computed,
-    // mirrored so that the parent adds whole blocks).
+    // L11 L11' = F11, L21 = F21 L11'^-1, the contribution F22 - L21 L21' (lower half only).
     Eigen::Ref<Eigen::MatrixXd> F11(front_m.topLeftCorner(nc, nc));
     Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(F11);
     if (llt.info() != Eigen::Success || !(F11.diagonal().array().square() > pivot_floor_).all() || !F11.diagonal().allFinite()) {
@@ -289,7 +308,6 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
       Eigen::Map<Eigen::MatrixXd> C(cb.data(), r, r);
       C.triangularView<Eigen::Lower>() = front_m.bottomRightCorner(r, r);
       C.selfadjointView<Eigen::Lower>().rankUpdate(F21, -1.0);
-      C.triangularView<Eigen::StrictlyUpper>() = C.transpose();
     }
     Eigen::Map<Eigen::MatrixXd>(values_.data() + d.l_at, m, nc) = front_m.leftCols(nc);
     return;
@@ -354,7 +372,7 @@ void MultifrontalLu::factor_subtree(int s, const double* Ax, std::vector<std::ve
 }
 
 bool MultifrontalLu::factorize(const Eigen::SparseMatrix<double>& A) {
-  require(analyzed() && A.rows() == n_ && A.nonZeros() == static_cast<Eigen::Index>(assembly_src_.size()), "MultifrontalLu::factorize",
+  require(analyzed() && A.rows() == n_ && A.nonZeros() == nnz_, "MultifrontalLu::factorize",
           "matrix does not have the analysed pattern");
   factorized_ = false;
   failed_ = false;
@@ -383,7 +401,39 @@ bool MultifrontalLu::factorize(const Eigen::SparseMatrix<double>& A) {
 
 void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
   require(factorized_ && B.rows() == n_, "MultifrontalLu::solve", "not factorised, or wrong number of rows");
+  // L L': column by column, each column of a node's L read once per sweep as a contiguous run
+  // (the nodes are a few columns wide: a dense kernel per node costs more than it does).
+  auto one_symmetric = [&](Eigen::Index col) {
+    std::vector<double> y(static_cast<size_t>(n_));
+    for (int k = 0; k < n_; ++k) y[static_cast<size_t>(k)] = B(perm_[static_cast<size_t>(k)], col);
+    for (const Node& d : nodes_) {  // forward: L y = P b
+      const int m = d.n_rows, nc = d.n_cols;
+      const double* L = values_.data() + d.l_at;
+      const int* rows = rows_.data() + d.rows_at;
+      double* ys = y.data() + d.first_col;
+      for (int c = 0; c < nc; ++c, L += m) {
+        const double x = ys[c] /= L[c];
+        for (int i = c + 1; i < nc; ++i) ys[i] -= L[i] * x;
+        for (int a = nc; a < m; ++a) y[static_cast<size_t>(rows[a])] -= L[a] * x;
+      }
+    }
+    for (auto it = nodes_.rbegin(); it != nodes_.rend(); ++it) {  // backward: L' x = y
+      const Node& d = *it;
+      const int m = d.n_rows, nc = d.n_cols;
+      const int* rows = rows_.data() + d.rows_at;
+      double* ys = y.data() + d.first_col;
+      for (int c = nc - 1; c >= 0; --c) {
+        const double* L = values_.data() + d.l_at + static_cast<long long>(c) * m;
+        double x = ys[c];
+        for (int i = c + 1; i < nc; ++i) x -= L[i] * ys[i];
+        for (int a = nc; a < m; ++a) x -= L[a] * y[static_cast<size_t>(rows[a])];
+        ys[c] = x / L[c];
+      }
+    }
+    for (int k = 0; k < n_; ++k) B(perm_[static_cast<size_t>(k)], col) = y[static_cast<size_t>(k)];
+  };
   auto one = [&](Eigen::Index col) {
+    if (symmetric_) return one_symmetric(col);
     Eigen::VectorXd y(n_);
     for (int k = 0; k < n_; ++k) y(k) = B(perm_[static_cast<size_t>(k)], col);
     Eigen::VectorXd t;

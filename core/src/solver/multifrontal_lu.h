@@ -78,6 +78,7 @@ class MultifrontalLu {
   void factor_subtree(int s, const double* Ax, std::vector<std::vector<double>>& contribution, double grain);
 
   int n_ = -1;
+  Eigen::Index nnz_ = 0;                  // nonzeros of the analysed A
   std::vector<int> perm_;                 // perm_[k] = original index of permuted index k
   std::vector<Node> nodes_;
   std::vector<int> rows_;                 // per node: its rows (permuted), own columns first

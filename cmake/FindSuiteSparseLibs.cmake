@@ -1,6 +1,7 @@
-# Debian ships SuiteSparse without CMake config files: find the libraries we use by hand.
+# Debian ships SuiteSparse without CMake config files: find the libraries we use by hand. LAPACK and
+# BLAS are SuiteSparse's own, and the multifrontal solver calls them for its larger fronts.
 find_path(SUITESPARSE_INCLUDE_DIR umfpack.h PATH_SUFFIXES suitesparse)
-foreach(lib umfpack klu btf cholmod amd colamd camd ccolamd suitesparseconfig)
+foreach(lib umfpack klu btf cholmod amd colamd camd ccolamd suitesparseconfig lapack blas)
   find_library(SUITESPARSE_${lib}_LIBRARY NAMES ${lib})
   list(APPEND SUITESPARSE_LIBRARIES ${SUITESPARSE_${lib}_LIBRARY})
   list(APPEND _ss_required SUITESPARSE_${lib}_LIBRARY)

@@ -13,10 +13,27 @@
 
 #include "uvbrush/errors.h"
 
+// The Fortran BLAS / LAPACK that SuiteSparse links (OpenBLAS on Debian by setup.sh: kernels chosen
+// for the CPU at run time, which a portable build of Eigen cannot do).
+extern "C" {
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
+            const double* alpha, const double* a, const int* lda, double* b, const int* ldb);
+void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
+            const int* lda, const double* beta, double* c, const int* ldc);
+void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
+            const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c, const int* ldc);
+}
+
 namespace uvbrush::detail {
 namespace {
 
 using Strided = Eigen::Map<Eigen::MatrixXd, 0, Eigen::OuterStride<>>;
+
+// Fronts (rows x eliminated columns) from this size on go to the BLAS, smaller ones stay with
+// Eigen, whose calls cost less: on fandisk's Newton systems the factorisation took 18 % less time
+// with the BLAS from 4096 than with Eigen alone (2048: 14 %, 16384: 9 %; README "Performance").
+constexpr long long kBlasFrom = 4096;
 
 // In-place LU without pivoting of the n x n block at A (leading dimension ld): unit lower L below
 // the diagonal, U on and above it. Recursive halving, so that nearly all the work is Eigen's
@@ -40,14 +57,22 @@ bool lu_in_place(double* A, int n, int ld, double floor) {
   }
   const int n1 = n / 2, n2 = n - n1;
   if (!lu_in_place(A, n1, ld, floor)) return false;
-  Strided A11(A, n1, n1, Eigen::OuterStride<>(ld));
-  Strided A12(A + static_cast<long long>(n1) * ld, n1, n2, Eigen::OuterStride<>(ld));
-  Strided A21(A + n1, n2, n1, Eigen::OuterStride<>(ld));
-  Strided A22(A + n1 + static_cast<long long>(n1) * ld, n2, n2, Eigen::OuterStride<>(ld));
-  A11.triangularView<Eigen::UnitLower>().solveInPlace(A12);
-  A11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(A21);
-  A22.noalias() -= A21 * A12;
-  return lu_in_place(A22.data(), n2, ld, floor);
+  double* A12 = A + static_cast<long long>(n1) * ld;
+  double* A21 = A + n1;
+  double* A22 = A + n1 + static_cast<long long>(n1) * ld;
+  if (static_cast<long long>(n) * n1 >= kBlasFrom) {
+    const double one = 1, minus_one = -1;
+    dtrsm_("L", "L", "N", "U", &n1, &n2, &one, A, &ld, A12, &ld);
+    dtrsm_("R", "U", "N", "N", &n2, &n1, &one, A, &ld, A21, &ld);
+    dgemm_("N", "N", &n2, &n2, &n1, &minus_one, A21, &ld, A12, &ld, &one, A22, &ld);
+  } else {
+    Strided M11(A, n1, n1, Eigen::OuterStride<>(ld)), M12(A12, n1, n2, Eigen::OuterStride<>(ld)),
+        M21(A21, n2, n1, Eigen::OuterStride<>(ld)), M22(A22, n2, n2, Eigen::OuterStride<>(ld));
+    M11.triangularView<Eigen::UnitLower>().solveInPlace(M12);
+    M11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(M21);
+    M22.noalias() -= M21 * M12;
+  }
+  return lu_in_place(A22, n2, ld, floor);
 }
 
 struct CholmodCommon {
@@ -295,19 +320,34 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
   if (symmetric_) {
     // L11 L11' = F11, L21 = F21 L11'^-1, the contribution F22 - L21 L21' (lower half only).
     Eigen::Ref<Eigen::MatrixXd> F11(front_m.topLeftCorner(nc, nc));
-    Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(F11);
-    if (llt.info() != Eigen::Success || !(F11.diagonal().array().square() > pivot_floor_).all() || !F11.diagonal().allFinite()) {
+    const bool blas = static_cast<long long>(m) * nc >= kBlasFrom;
+    bool ok;
+    if (blas) {
+      int info = 0;
+      dpotrf_("L", &nc, F, &m, &info);
+      ok = info == 0;
+    } else {
+      Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(F11);
+      ok = llt.info() == Eigen::Success;
+    }
+    if (!ok || !(F11.diagonal().array().square() > pivot_floor_).all() || !F11.diagonal().allFinite()) {
       failed_ = true;
       return;
     }
     if (r > 0) {
       auto F21 = front_m.bottomLeftCorner(r, nc);
-      F11.triangularView<Eigen::Lower>().adjoint().solveInPlace<Eigen::OnTheRight>(F21);
       std::vector<double>& cb = contribution[static_cast<size_t>(s)];
       cb.resize(static_cast<size_t>(r) * r);
       Eigen::Map<Eigen::MatrixXd> C(cb.data(), r, r);
       C.triangularView<Eigen::Lower>() = front_m.bottomRightCorner(r, r);
-      C.selfadjointView<Eigen::Lower>().rankUpdate(F21, -1.0);
+      if (blas) {
+        const double one = 1, minus_one = -1;
+        dtrsm_("R", "L", "T", "N", &r, &nc, &one, F, &m, F + nc, &m);
+        dsyrk_("L", "N", &r, &nc, &minus_one, F + nc, &m, &one, cb.data(), &r);
+      } else {
+        F11.triangularView<Eigen::Lower>().adjoint().solveInPlace<Eigen::OnTheRight>(F21);
+        C.selfadjointView<Eigen::Lower>().rankUpdate(F21, -1.0);
+      }
     }
     Eigen::Map<Eigen::MatrixXd>(values_.data() + d.l_at, m, nc) = front_m.leftCols(nc);
     return;
@@ -320,13 +360,20 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
     auto F11 = front_m.topLeftCorner(nc, nc);
     auto F12 = front_m.topRightCorner(nc, r);
     auto F21 = front_m.bottomLeftCorner(r, nc);
-    F11.triangularView<Eigen::UnitLower>().solveInPlace(F12);
-    F11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(F21);
     std::vector<double>& cb = contribution[static_cast<size_t>(s)];
     cb.resize(static_cast<size_t>(r) * r);
     Eigen::Map<Eigen::MatrixXd> C(cb.data(), r, r);
     C = front_m.bottomRightCorner(r, r);
-    C.noalias() -= F21 * F12;
+    if (static_cast<long long>(m) * nc >= kBlasFrom) {
+      const double one = 1, minus_one = -1;
+      dtrsm_("L", "L", "N", "U", &nc, &r, &one, F, &m, F12.data(), &m);
+      dtrsm_("R", "U", "N", "N", &r, &nc, &one, F, &m, F21.data(), &m);
+      dgemm_("N", "N", &r, &r, &nc, &minus_one, F21.data(), &m, F12.data(), &m, &one, cb.data(), &r);
+    } else {
+      F11.triangularView<Eigen::UnitLower>().solveInPlace(F12);
+      F11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(F21);
+      C.noalias() -= F21 * F12;
+    }
     Eigen::Map<Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) = F12;
   }
   Eigen::Map<Eigen::MatrixXd>(values_.data() + d.l_at, m, nc) = front_m.leftCols(nc);

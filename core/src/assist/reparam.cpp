@@ -130,9 +130,11 @@ class NewtonPhase {
       h = std::max(h, 0.0) + floor;
       scale_[static_cast<size_t>(i)] = 1 / std::sqrt(h);
     }
-    for (int j = 0; j < 2 * n_; ++j)
-      for (int k = H_.outerIndexPtr()[j]; k < H_.outerIndexPtr()[j + 1]; ++k)
-        val[k] *= scale_[static_cast<size_t>(H_.innerIndexPtr()[k])] * scale_[static_cast<size_t>(j)];
+    tbb::parallel_for(tbb::blocked_range<int>(0, 2 * n_, 1024), [&](const tbb::blocked_range<int>& rg) {
+      for (int j = rg.begin(); j != rg.end(); ++j)
+        for (int k = H_.outerIndexPtr()[j]; k < H_.outerIndexPtr()[j + 1]; ++k)
+          val[k] *= scale_[static_cast<size_t>(H_.innerIndexPtr()[k])] * scale_[static_cast<size_t>(j)];
+    });
     if (!std::isfinite(trace) || !lu_.factorize(H_)) return false;
     const int nv = disk_.n_vertices();
     Eigen::MatrixXd x(2 * n_, 1);

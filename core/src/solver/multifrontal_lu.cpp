@@ -98,22 +98,42 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   // Upper triangle of the pattern of A + A' with the whole diagonal, on the graph of the
   // block x block blocks: CHOLMOD analyses it as the pattern of a symmetric matrix, and the
   // structure of the scalar factor is its expansion (each block row and column becomes `block`).
-  std::vector<std::vector<int>> upper(static_cast<size_t>(nb));
-  for (int j = 0; j < n; ++j) {
-    const int jb = j / block;
-    upper[static_cast<size_t>(jb)].push_back(jb);
-    for (Eigen::SparseMatrix<double>::InnerIterator it(A, j); it; ++it) {
-      const int ib = static_cast<int>(it.row()) / block;
-      if (ib < jb) upper[static_cast<size_t>(jb)].push_back(ib);
-      else if (ib > jb) upper[static_cast<size_t>(ib)].push_back(jb);
+  // Two passes into one CSR with repeats (no list per column: their allocations cost more than the
+  // rest of the loop), then each short column sorted and made unique in place.
+  std::vector<int> up_at(static_cast<size_t>(nb) + 1, 0), up;
+  for (int pass = 0; pass < 2; ++pass) {
+    std::vector<int> put;
+    if (pass == 1) {
+      for (int b = 0; b < nb; ++b) up_at[static_cast<size_t>(b) + 1] += up_at[static_cast<size_t>(b)];
+      up.resize(static_cast<size_t>(up_at[static_cast<size_t>(nb)]));
+      put.assign(up_at.begin(), up_at.end() - 1);
+    }
+    auto add = [&](int col, int row) {
+      if (pass == 0) ++up_at[static_cast<size_t>(col) + 1];
+      else up[static_cast<size_t>(put[static_cast<size_t>(col)]++)] = row;
+    };
+    for (int j = 0; j < n; ++j) {
+      const int jb = j / block;
+      if (j % block == 0) add(jb, jb);
+      for (Eigen::SparseMatrix<double>::InnerIterator it(A, j); it; ++it) {
+        const int ib = static_cast<int>(it.row()) / block;
+        if (ib < jb) add(jb, ib);
+        else if (ib > jb) add(ib, jb);
+      }
     }
   }
   size_t nnz = 0;
-  for (auto& col : upper) {
-    std::sort(col.begin(), col.end());
-    col.erase(std::unique(col.begin(), col.end()), col.end());
-    nnz += col.size();
+  for (int b = 0; b < nb; ++b) {
+    int* first = up.data() + up_at[static_cast<size_t>(b)];
+    int* last = up.data() + up_at[static_cast<size_t>(b) + 1];
+    std::sort(first, last);
+    last = std::unique(first, last);
+    const int kept = static_cast<int>(last - first);
+    std::copy(first, last, up.data() + nnz);
+    up_at[static_cast<size_t>(b)] = static_cast<int>(nnz);
+    nnz += static_cast<size_t>(kept);
   }
+  up_at[static_cast<size_t>(nb)] = static_cast<int>(nnz);
   CholmodCommon cc;
   cholmod_common* c = &cc.c;
   c->supernodal = CHOLMOD_SUPERNODAL;
@@ -126,16 +146,10 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   cholmod_sparse* S = cholmod_allocate_sparse(static_cast<size_t>(nb), static_cast<size_t>(nb), nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
   if (!S) throw SolverFailure("multifrontal LU: out of memory in the analysis");
   {
-    int* Sp = static_cast<int*>(S->p);
-    int* Si = static_cast<int*>(S->i);
-    size_t at = 0;
-    for (int j = 0; j < nb; ++j) {
-      Sp[j] = static_cast<int>(at);
-      for (int i : upper[static_cast<size_t>(j)]) Si[at++] = i;
-    }
-    Sp[nb] = static_cast<int>(at);
+    std::copy(up_at.begin(), up_at.end(), static_cast<int*>(S->p));
+    std::copy(up.begin(), up.begin() + static_cast<long long>(nnz), static_cast<int*>(S->i));
   }
-  upper = {};
+  up = {};
   cholmod_factor* L = cholmod_analyze(S, c);
   cholmod_free_sparse(&S, c);
   if (!L || !L->is_super) {

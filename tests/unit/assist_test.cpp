@@ -267,3 +267,24 @@ TEST(Assist, NewtonStepsDoNotDependOnTheThreadCount) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+TEST(Assist, AllFacesPaintedIsSaidNotSilentlyDensityOne) {
+  const TriMesh cube = generate_cube(6);
+  Project project(cube);
+  project.map();
+  RegionSets all;
+  for (int f = 0; f < cube.n_faces(); ++f) (f % 7 == 0 ? all.fixed : all.adjust).push_back(f);
+  const auto r = project.assist(all, {});
+  ASSERT_FALSE(r->warnings.empty());
+  EXPECT_THAT(r->warnings.front(), ::testing::HasSubstr("every face is in R_a or R_f"));
+  EXPECT_NEAR(r->adjust.density_after, r->adjust.density_before, 1e-9);
+  RegionSets most = all;
+  most.adjust.pop_back();  // one free face
+  for (const std::string& w : project.assist(most, {})->warnings) EXPECT_THAT(w, ::testing::Not(::testing::HasSubstr("every face")));
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -530,6 +530,10 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
   }
   if (const int both = count_both(sets); both > 0)
     ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
+  // Density is a share of UV area over a share of 3D area, and R_f's UV area is frozen: with no free
+  // face left, R_a's share (hence its density) cannot change whatever the solver does.
+  if (ar.adjust.faces > 0 && ar.adjust.faces + ar.fixed.faces >= init->mesh.n_faces())
+    ar.warnings.insert(ar.warnings.begin(), "every face is in R_a or R_f: no free face is left to give up texels, so R_a's density cannot rise");
   auto r = std::make_shared<const AssistResult>(std::move(ar));
   std::lock_guard lock(impl_->mutex);
   impl_->assisted[slot_of(o.solver)] = r;

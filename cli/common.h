@@ -13,6 +13,7 @@
 
 #include <functional>
 #include <memory>
+#include <sstream>
 #include <iostream>
 #include <string>
 
@@ -81,6 +82,30 @@ std::string hint_text(Hint h);
 
 /// Prints one JSON object on stdout (and nothing else there).
 /// Objects carry "uvbrush_version".
+inline std::string short_double(double x) {
+  std::ostringstream s;
+  s << x;
+  return s.str();
+}
+
+/// CLI::Range for doubles that also refuses nan (CLI11's Range compares, and nan compares false).
+inline CLI::Validator finite_range(double lo, double hi) {
+  return CLI::Validator(
+      [lo, hi](std::string& text) -> std::string {
+        double x = 0;
+        try {
+          size_t used = 0;
+          x = std::stod(text, &used);
+          if (used != text.size()) return "not a number: " + text;
+        } catch (const std::exception&) {
+          return "not a number: " + text;
+        }
+        if (!(x >= lo && x <= hi)) return "Value " + text + " not in range " + short_double(lo) + " to " + short_double(hi);
+        return {};
+      },
+      "FLOAT in [" + short_double(lo) + " - " + short_double(hi) + "]");
+}
+
 inline void print_json(nlohmann::json j) {
   if (j.is_object() && !j.contains("uvbrush_version")) j["uvbrush_version"] = version();
   std::cout << j.dump(2) << "\n";

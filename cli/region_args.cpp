@@ -1,5 +1,7 @@
 #include "region_args.h"
 
+#include "common.h"
+
 #include <algorithm>
 #include <cmath>
 #include <sstream>
@@ -46,7 +48,7 @@ void RegionArgs::add_to(CLI::App* cmd) {
   cmd->add_option("--adjust-labels", adjust_labels, "labels that mean R_a (default: every other label >= 0)")->delimiter(',');
   cmd->add_option("--fixed-labels", fixed_labels, "labels that mean R_f")->delimiter(',');
   cmd->add_option("--adjust-sharp", adjust_sharp, "R_a += faces at edges whose normals turn by more than DEG degrees")
-      ->check(CLI::Range(0.0, 180.0));
+      ->check(finite_range(0, 180));
   cmd->add_option("--adjust-sphere", adjust_spheres, "R_a += faces with centroid in the ball x,y,z,r (repeatable)");
   cmd->add_option("--fixed-sphere", fixed_spheres, "R_f += faces with centroid in the ball x,y,z,r (repeatable)");
   cmd->add_option("--group-sphere", group_spheres,

@@ -3,7 +3,6 @@
 #include <unistd.h>
 
 #include <chrono>
-#include <sstream>
 
 #include "common.h"
 #include "region_args.h"
@@ -13,14 +12,6 @@
 #include "uvbrush/pipeline/project.h"
 
 namespace uvbrush::cli {
-namespace {
-// As the stream prints a double (6 significant digits).
-std::string short_number(double x) {
-  std::ostringstream s;
-  s << x;
-  return s.str();
-}
-}  // namespace
 
 
 
@@ -111,7 +102,7 @@ void add_assist(CLI::App& app, Action& action) {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
                   << r->adjust.density_before << " -> " << r->adjust.density_after
-                  << (r->ratio.whole > 0 ? " (x" + short_number(r->ratio.whole) + " the rest's" : std::string(" (no other face"))
+                  << (r->ratio.whole > 0 ? " (x" + short_double(r->ratio.whole) + " the rest's" : std::string(" (no other face"))
                   << (r->ratio.requested <= 0 ? std::string()
                       : r->ratio.groups.empty()
                           ? ", asked " + io::format_double(r->ratio.requested)

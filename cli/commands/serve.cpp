@@ -26,18 +26,18 @@ void add_serve(CLI::App& app, Action& action) {
   cmd->add_flag("--allow-remote", a->allow_remote, "allow --host other than loopback (the API has no authentication)");
   cmd->add_flag("--open", a->open, "open the page in the default browser (xdg-open)");
   cmd->add_option("--web-dir", a->web_dir, "built front end to serve (default: the build tree's web/dist)");
-  cmd->add_option("--max-upload-mb", a->max_upload_mb, "largest mesh upload")->check(CLI::Range(0.001, 16384.0));
+  cmd->add_option("--max-upload-mb", a->max_upload_mb, "largest mesh upload")->check(finite_range(0.001, 16384));
   cmd->add_option("--max-faces", a->max_faces, "largest mesh (faces) a tab may load")->check(CLI::Range(1, 100'000'000));
   cmd->add_option("--max-sessions", a->max_sessions, "browser tabs kept at once")->check(CLI::Range(1, 100000));
   cmd->add_option("--allow-host", a->allow_hosts,
                   "with --allow-remote: a name the server may be reached by (besides IP addresses and --host); repeatable");
   cmd->add_option("--head-timeout", a->head_timeout, "seconds a request head may take to arrive (slow clients get 408)")
-      ->check(CLI::Range(0.1, 3600.0));
+      ->check(finite_range(0.1, 3600));
   cmd->add_option("--memory-budget-mb", a->memory_budget_mb,
                   "estimated peak memory of all requests, tabs and jobs at once (beyond it: 429 or 413); 0 = half the RAM")
-      ->check(CLI::Range(0.0, 1e9));
+      ->check(finite_range(0, 1e9));
   cmd->add_option("--max-jobs", a->max_jobs, "jobs running at once (more get 429)")->check(CLI::Range(1, 256));
-  cmd->add_option("--job-time-limit", a->job_time_limit, "seconds after which a job is cancelled")->check(CLI::Range(0.1, 1e6));
+  cmd->add_option("--job-time-limit", a->job_time_limit, "seconds after which a job is cancelled")->check(finite_range(0.1, 1e6));
   cmd->add_option("--threads", a->threads, "HTTP request threads")->check(CLI::Range(2, 1024));
   cmd->callback([&action, a] {
     action = [a] {

@@ -164,6 +164,14 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
     EXPECT_THAT(err, HasSubstr("units across"));
     EXPECT_THAT(err, Not(HasSubstr("zero-area")));
   }
+  // A nan angle is not "no selector" (it read as unset: "selection is empty"), nor is a nan limit no limit.
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp nan -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("--adjust-sharp: Value nan not in range 0 to 180"));
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp 30deg -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("not a number: 30deg"));
+  EXPECT_EQ(test::run(cli() + " serve --job-time-limit nan 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("--job-time-limit: Value nan"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/a.obj"));
   // A face id of 2^64 - 1 is reported as itself, not as -1.
   std::ofstream(dir + "/sel.json") << R"({"adjust": [18446744073709551615]})";
   EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --selection " + dir + "/sel.json -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 3);

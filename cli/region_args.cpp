@@ -78,6 +78,9 @@ RegionSets RegionArgs::resolve(const Project& project) const {
     project.check_regions(sets);
   }
   if (!labels.empty()) {
+    for (int l : adjust_labels)
+      if (std::find(fixed_labels.begin(), fixed_labels.end(), l) != fixed_labels.end())
+        throw InvalidOption("label " + std::to_string(l) + " is in both --adjust-labels and --fixed-labels");
     const std::vector<int> vl = io::read_vertex_labels(labels, mesh.n_vertices());
     std::vector<int> adjust = adjust_labels;
     if (adjust.empty())

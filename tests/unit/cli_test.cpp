@@ -171,6 +171,17 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
   EXPECT_THAT(err, HasSubstr("not a number: 30deg"));
   EXPECT_EQ(test::run(cli() + " serve --job-time-limit nan 2>&1 >/dev/null", &err), 2);
   EXPECT_THAT(err, HasSubstr("--job-time-limit: Value nan"));
+  // A label in both lists is refused (its faces went to R_f without a word).
+  {
+    std::ofstream dmat(dir + "/l.dmat");
+    dmat << "1 " << cube.n_vertices() << "\n";
+    for (int v = 0; v < cube.n_vertices(); ++v) dmat << (v % 3) << "\n";
+  }
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --labels " + dir + "/l.dmat --adjust-labels 1,2 --fixed-labels 2 -o " + dir +
+                          "/a.obj 2>&1 >/dev/null",
+                      &err),
+            2);
+  EXPECT_THAT(err, HasSubstr("label 2 is in both --adjust-labels and --fixed-labels"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/a.obj"));
   // A face id of 2^64 - 1 is reported as itself, not as -1.
   std::ofstream(dir + "/sel.json") << R"({"adjust": [18446744073709551615]})";

@@ -80,8 +80,7 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
 /// The CLI's wording of a core error hint: the flag that helps (empty for Hint::None).
 std::string hint_text(Hint h);
 
-/// Prints one JSON object on stdout (and nothing else there).
-/// Objects carry "uvbrush_version".
+/// A double as a stream prints it (6 significant digits).
 inline std::string short_double(double x) {
   std::ostringstream s;
   s << x;
@@ -106,6 +105,8 @@ inline CLI::Validator finite_range(double lo, double hi) {
       "FLOAT in [" + short_double(lo) + " - " + short_double(hi) + "]");
 }
 
+/// Prints one JSON object on stdout (and nothing else there).
+/// Objects carry "uvbrush_version".
 inline void print_json(nlohmann::json j) {
   if (j.is_object() && !j.contains("uvbrush_version")) j["uvbrush_version"] = version();
   std::cout << j.dump(2) << "\n";

@@ -13,8 +13,6 @@
 
 namespace uvbrush::cli {
 
-
-
 void add_assist_flags(CLI::App* cmd, AssistFlags& f) {
   AssistOptions& o = f.options;
   cmd->add_option("--solver", f.solver, "descent or spring (fast); both keep R_f bit-identical");
@@ -102,7 +100,8 @@ void add_assist(CLI::App& app, Action& action) {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
                   << r->adjust.density_before << " -> " << r->adjust.density_after
-                  << (r->ratio.whole > 0 ? " (x" + short_double(r->ratio.whole) + " the rest's" : std::string(" (no other face"))
+                  << (r->ratio.whole > 0 ? " (x" + short_double(r->ratio.whole) + " the rest's"
+                      : r->adjust.faces == 0 ? std::string(" (no R_a face") : std::string(" (no other face"))
                   << (r->ratio.requested <= 0 ? std::string()
                       : r->ratio.groups.empty()
                           ? ", asked " + io::format_double(r->ratio.requested)

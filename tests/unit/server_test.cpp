@@ -341,8 +341,8 @@ TEST(Server, EachTabKeepsItsOwnState) {
   EXPECT_EQ(body_json(c.Get(("/api/state?session=" + b).c_str()))["model"]["faces"], 108);
 }
 
-// A 180k-face torus: its map takes about 2 s here, well past the 0.3 s and 0.2 s of this test
-// (the 51k-face torus of before now maps in about 0.2 s).
+// A 320k-face torus: its map takes several seconds here, well past the 0.3 s and 0.2 s of this
+// test even on a machine several times faster (the 51k-face torus of before maps in about 0.2 s).
 TEST(Server, LongJobsCanBeCancelledAndAreTimeLimited) {
   uvbrush::server::ApiOptions o;
   o.max_jobs = 1;

@@ -8,21 +8,24 @@
 
 #include <algorithm>
 #include <climits>
+#include <cstddef>
 #include <cmath>
 #include <memory>
 
 #include "uvbrush/errors.h"
 
 // The Fortran BLAS / LAPACK that SuiteSparse links (OpenBLAS on Debian by setup.sh: kernels chosen
-// for the CPU at run time, which a portable build of Eigen cannot do).
+// for the CPU at run time, which a portable build of Eigen cannot do). The trailing lengths are
+// gfortran's hidden arguments of the character flags (one character each).
 extern "C" {
-void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info);
+void dpotrf_(const char* uplo, const int* n, double* a, const int* lda, int* info, size_t uplo_len);
 void dtrsm_(const char* side, const char* uplo, const char* transa, const char* diag, const int* m, const int* n,
-            const double* alpha, const double* a, const int* lda, double* b, const int* ldb);
+            const double* alpha, const double* a, const int* lda, double* b, const int* ldb, size_t, size_t, size_t, size_t);
 void dsyrk_(const char* uplo, const char* trans, const int* n, const int* k, const double* alpha, const double* a,
-            const int* lda, const double* beta, double* c, const int* ldc);
+            const int* lda, const double* beta, double* c, const int* ldc, size_t, size_t);
 void dgemm_(const char* transa, const char* transb, const int* m, const int* n, const int* k, const double* alpha,
-            const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c, const int* ldc);
+            const double* a, const int* lda, const double* b, const int* ldb, const double* beta, double* c, const int* ldc,
+            size_t, size_t);
 }
 
 namespace uvbrush::detail {
@@ -62,9 +65,9 @@ bool lu_in_place(double* A, int n, int ld, double floor) {
   double* A22 = A + n1 + static_cast<long long>(n1) * ld;
   if (static_cast<long long>(n) * n1 >= kBlasFrom) {
     const double one = 1, minus_one = -1;
-    dtrsm_("L", "L", "N", "U", &n1, &n2, &one, A, &ld, A12, &ld);
-    dtrsm_("R", "U", "N", "N", &n2, &n1, &one, A, &ld, A21, &ld);
-    dgemm_("N", "N", &n2, &n2, &n1, &minus_one, A21, &ld, A12, &ld, &one, A22, &ld);
+    dtrsm_("L", "L", "N", "U", &n1, &n2, &one, A, &ld, A12, &ld, 1, 1, 1, 1);
+    dtrsm_("R", "U", "N", "N", &n2, &n1, &one, A, &ld, A21, &ld, 1, 1, 1, 1);
+    dgemm_("N", "N", &n2, &n2, &n1, &minus_one, A21, &ld, A12, &ld, &one, A22, &ld, 1, 1);
   } else {
     Strided M11(A, n1, n1, Eigen::OuterStride<>(ld)), M12(A12, n1, n2, Eigen::OuterStride<>(ld)),
         M21(A21, n2, n1, Eigen::OuterStride<>(ld)), M22(A22, n2, n2, Eigen::OuterStride<>(ld));
@@ -129,7 +132,7 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
     std::sort(first, last);
     last = std::unique(first, last);
     const int kept = static_cast<int>(last - first);
-    std::copy(first, last, up.data() + nnz);
+    if (up.data() + nnz != first) std::copy(first, last, up.data() + nnz);  // to an earlier place
     up_at[static_cast<size_t>(b)] = static_cast<int>(nnz);
     nnz += static_cast<size_t>(kept);
   }
@@ -338,7 +341,7 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
     bool ok;
     if (blas) {
       int info = 0;
-      dpotrf_("L", &nc, F, &m, &info);
+      dpotrf_("L", &nc, F, &m, &info, 1);
       ok = info == 0;
     } else {
       Eigen::LLT<Eigen::Ref<Eigen::MatrixXd>> llt(F11);
@@ -356,8 +359,8 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
       C.triangularView<Eigen::Lower>() = front_m.bottomRightCorner(r, r);
       if (blas) {
         const double one = 1, minus_one = -1;
-        dtrsm_("R", "L", "T", "N", &r, &nc, &one, F, &m, F + nc, &m);
-        dsyrk_("L", "N", &r, &nc, &minus_one, F + nc, &m, &one, cb.data(), &r);
+        dtrsm_("R", "L", "T", "N", &r, &nc, &one, F, &m, F + nc, &m, 1, 1, 1, 1);
+        dsyrk_("L", "N", &r, &nc, &minus_one, F + nc, &m, &one, cb.data(), &r, 1, 1);
       } else {
         F11.triangularView<Eigen::Lower>().adjoint().solveInPlace<Eigen::OnTheRight>(F21);
         C.selfadjointView<Eigen::Lower>().rankUpdate(F21, -1.0);
@@ -380,9 +383,9 @@ void MultifrontalLu::factor_node(int s, const double* Ax, std::vector<std::vecto
     C = front_m.bottomRightCorner(r, r);
     if (static_cast<long long>(m) * nc >= kBlasFrom) {
       const double one = 1, minus_one = -1;
-      dtrsm_("L", "L", "N", "U", &nc, &r, &one, F, &m, F12.data(), &m);
-      dtrsm_("R", "U", "N", "N", &r, &nc, &one, F, &m, F21.data(), &m);
-      dgemm_("N", "N", &r, &r, &nc, &minus_one, F21.data(), &m, F12.data(), &m, &one, cb.data(), &r);
+      dtrsm_("L", "L", "N", "U", &nc, &r, &one, F, &m, F12.data(), &m, 1, 1, 1, 1);
+      dtrsm_("R", "U", "N", "N", &r, &nc, &one, F, &m, F21.data(), &m, 1, 1, 1, 1);
+      dgemm_("N", "N", &r, &r, &nc, &minus_one, F21.data(), &m, F12.data(), &m, &one, cb.data(), &r, 1, 1);
     } else {
       F11.triangularView<Eigen::UnitLower>().solveInPlace(F12);
       F11.triangularView<Eigen::Upper>().solveInPlace<Eigen::OnTheRight>(F21);
@@ -493,7 +496,7 @@ void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
     }
     for (int k = 0; k < n_; ++k) B(perm_[static_cast<size_t>(k)], col) = y[static_cast<size_t>(k)];
   };
-  auto one = [&](Eigen::Index col) {
+  auto one = [&](Eigen::Index col) {  // LU: dense kernels per node
     if (symmetric_) return one_symmetric(col);
     Eigen::VectorXd y(n_);
     for (int k = 0; k < n_; ++k) y(k) = B(perm_[static_cast<size_t>(k)], col);
@@ -502,8 +505,7 @@ void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
       const int m = d.n_rows, nc = d.n_cols, r = m - nc;
       Eigen::Map<const Eigen::MatrixXd> Lm(values_.data() + d.l_at, m, nc);
       auto ys = y.segment(d.first_col, nc);
-      if (symmetric_) Lm.topRows(nc).triangularView<Eigen::Lower>().solveInPlace(ys);
-      else Lm.topRows(nc).triangularView<Eigen::UnitLower>().solveInPlace(ys);
+      Lm.topRows(nc).triangularView<Eigen::UnitLower>().solveInPlace(ys);
       if (r == 0) continue;
       t.noalias() = Lm.bottomRows(r) * ys;
       const int* rows = rows_.data() + d.rows_at + nc;
@@ -518,11 +520,9 @@ void MultifrontalLu::solve_in_place(Eigen::MatrixXd& B) const {
         const int* rows = rows_.data() + d.rows_at + nc;
         t.resize(r);
         for (int a = 0; a < r; ++a) t(a) = y(rows[a]);
-        if (symmetric_) ys.noalias() -= Lm.bottomRows(r).transpose() * t;
-        else ys.noalias() -= Eigen::Map<const Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) * t;
+        ys.noalias() -= Eigen::Map<const Eigen::MatrixXd>(values_.data() + d.u_at, nc, r) * t;
       }
-      if (symmetric_) Lm.topRows(nc).triangularView<Eigen::Lower>().adjoint().solveInPlace(ys);
-      else Lm.topRows(nc).triangularView<Eigen::Upper>().solveInPlace(ys);
+      Lm.topRows(nc).triangularView<Eigen::Upper>().solveInPlace(ys);
     }
     for (int k = 0; k < n_; ++k) B(perm_[static_cast<size_t>(k)], col) = y(k);
   };

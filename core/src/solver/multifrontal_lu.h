@@ -39,8 +39,11 @@ struct UninitAllocator : std::allocator<T> {
 /// elimination keeps every Schur complement an M-matrix, so the pivots stay positive and the growth
 /// bounded). The symbolic part is CHOLMOD's (fill-reducing ordering, supernodes, elimination tree)
 /// on the pattern of A + A'; L has that pattern and U its transpose. Independent subtrees of the
-/// elimination tree are factorised on all cores (TBB); the dense kernels are Eigen's. Results do not
-/// depend on the number of threads (every front is assembled in a fixed order).
+/// elimination tree are factorised on all cores (TBB); the dense kernels are Eigen's for small
+/// fronts and the BLAS's (OpenBLAS) for large ones. Results do not depend on the number of TBB
+/// threads (every front is assembled in a fixed order); with OpenBLAS on more than one thread of
+/// its own the last bits can change with that count, so the CLI and tune_allocator_for_factorizations()
+/// run it on one (it also shares the cores with TBB better).
 class MultifrontalLu {
  public:
   /// Reads the pattern of A (square, compressed, column-major). `block` > 1: A's pattern is made of

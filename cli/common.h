@@ -11,6 +11,8 @@
 #include "uvbrush/version.h"
 #include <nlohmann/json.hpp>
 
+#include <cctype>
+#include <filesystem>
 #include <functional>
 #include <memory>
 #include <sstream>
@@ -79,6 +81,17 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
 
 /// The CLI's wording of a core error hint: the flag that helps (empty for Hint::None).
 std::string hint_text(Hint h);
+
+/// Throws InvalidInput unless `in` has UV coordinates on every face; the message says why for the
+/// formats whose UVs uvbrush does not read yet (glTF, PLY, ...: only OBJ's vt are read).
+inline void require_uv(const io::LoadedMesh& in, const std::string& path) {
+  if (in.uv) return;
+  std::string ext = std::filesystem::path(path).extension().string();
+  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
+  if (ext != ".obj")
+    throw InvalidInput(path + ": UV coordinates are read from OBJ files only (vt and f v/vt); write the map as .obj");
+  throw InvalidInput(path + ": has no UV coordinates on every face (need vt and f v/vt)");
+}
 
 /// A double as a stream prints it (6 significant digits).
 inline std::string short_double(double x) {

@@ -68,6 +68,8 @@ bool RegionArgs::given() const {
 
 RegionSets RegionArgs::resolve(const Project& project) const {
   const TriMesh& mesh = project.mesh();
+  if (labels.empty() && (!adjust_labels.empty() || !fixed_labels.empty()))
+    throw InvalidOption(std::string(adjust_labels.empty() ? "--fixed-labels" : "--adjust-labels") + " needs --labels FILE");
   RegionSets sets;  // input-as-loaded face ids
   auto add_prepared = [&](const std::vector<int>& faces, std::vector<int>& to) {
     const std::vector<int> ids = project.input_faces_of(faces);
@@ -82,6 +84,11 @@ RegionSets RegionArgs::resolve(const Project& project) const {
       if (std::find(fixed_labels.begin(), fixed_labels.end(), l) != fixed_labels.end())
         throw InvalidOption("label " + std::to_string(l) + " is in both --adjust-labels and --fixed-labels");
     const std::vector<int> vl = io::read_vertex_labels(labels, mesh.n_vertices());
+    for (const std::vector<int>* list : {&adjust_labels, &fixed_labels})
+      for (int l : *list)
+        if (std::find(vl.begin(), vl.end(), l) == vl.end())
+          throw InvalidOption("label " + std::to_string(l) + " (" + (list == &adjust_labels ? "--adjust-labels" : "--fixed-labels") +
+                              ") is on no vertex of " + labels);
     std::vector<int> adjust = adjust_labels;
     if (adjust.empty())
       for (int l : vl)

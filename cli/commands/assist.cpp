@@ -21,7 +21,7 @@ void add_assist_flags(CLI::App* cmd, AssistFlags& f) {
   cmd->add_option("--direction", f.direction, "descent line-search direction: gradient (default) or random (the thesis's)");
   cmd->add_option("--sweeps", o.descent.max_sweeps, "descent passes at most")->capture_default_str();
   cmd->add_option("--global-steps", o.descent.global_steps,
-                  "descent: preconditioned whole-map steps before the sweeps (0 = sweeps only)")->capture_default_str();
+                  "descent: projected Newton steps on the whole map before the sweeps (0 = sweeps only)")->capture_default_str();
   cmd->add_option("--seed", o.descent.seed, "random seed of the descent directions")->capture_default_str();
   cmd->add_option("--adjust-ratio", o.adjust_ratio,
                   "target: R_a's texel density R times the rest's (the strength is searched; 0 = off)")->capture_default_str();
@@ -69,12 +69,13 @@ void add_assist(CLI::App& app, Action& action) {
       Project& project = *input.project;
       const RegionSets sets = a->regions.resolve(project);
       if (sets.adjust.empty() && sets.fixed.empty())
-        throw InvalidInput("selection is empty: give --selection, --labels or a selector (--adjust-sharp, --adjust-sphere, --fixed-sphere)");
+        throw InvalidInput(a->regions.given() ? "selection is empty: the regions given match no face"
+                                              : "selection is empty: give --selection, --labels or a selector (--adjust-sharp, --adjust-sphere, --fixed-sphere)");
 
       // The initial map: the given one, or exactly what `uvbrush param` computes.
       if (!a->init.empty()) {
         const io::LoadedMesh init = io::load_mesh(a->init);
-        if (!init.uv) throw InvalidInput(a->init + ": has no UV coordinates on every face");
+        require_uv(init, a->init);
         project.adopt_map(init.mesh, *init.uv);
       } else {
         project.map(project.seam_options({}, sets));  // what `uvbrush param` (with --seams) computes

@@ -14,7 +14,7 @@ void add_metrics(CLI::App& app, Action& action) {
   cmd->callback([&action, path, json] {
     action = [path, json] {
       const io::LoadedMesh in = io::load_mesh(*path);
-      if (!in.uv) throw InvalidInput(*path + ": has no UV coordinates on every face (need vt and f v/vt)");
+      require_uv(in, *path);
       const UvMetrics m = uv_metrics(in.mesh, *in.uv);
       const nlohmann::json j = io::to_json(m);
       if (*json) {

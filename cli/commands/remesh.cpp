@@ -35,7 +35,7 @@ void add_remesh(CLI::App& app, Action& action) {
       for (const std::string& out : {a->out, a->raw}) io::check_writable_mesh_path(out);
       for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
       const io::LoadedMesh in = io::load_mesh(a->path);
-      if (!in.uv) throw InvalidInput(a->path + ": has no UV coordinates on every face");
+      require_uv(in, a->path);
       Project project(in.mesh);
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);

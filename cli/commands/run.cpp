@@ -90,10 +90,10 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
   maps["initial"] = io::to_json(initial.metrics);
   maps["initial"]["grid_intervals"] = initial.grid_intervals;
   for (const auto& [slot, ar] : r.assisted) {
-    nlohmann::json j = io::to_json(ar->metrics);
-    j["adjust"] = io::to_json(ar->adjust);
-    j["fixed"] = io::to_json(ar->fixed);
-    j["max_fixed_uv_change"] = ar->fixed.max_uv_change;
+    // assist's own report (metrics, regions, density_ratio, adjust_ratio with its groups, warnings,
+    // and the options it ran with: a selection's adjust_ratio included), as `uvbrush assist --json`.
+    nlohmann::json j = io::to_json(*ar, initial, ar->options);
+    j.erase("initial");  // maps["initial"] has it
     j["time_ms"] = ar->time_ms;
     maps[to_string(slot)] = j;
   }
@@ -184,6 +184,8 @@ void add_common(CLI::App* cmd, RunArgs& a) {
       ->delimiter(',')
       ->capture_default_str();
   cmd->add_option("--strength", a.assist.options.strength, "multiplies the R_a weight")->capture_default_str();
+  cmd->add_option("--adjust-ratio", a.assist.options.adjust_ratio,
+                  "target: R_a's texel density R times the rest's (the strength is searched; 0 = off)")->capture_default_str();
   cmd->add_option("--grid", a.map.options.grid, "geometry-image size n the initial map's boundary is quantised for")
       ->capture_default_str();
   cmd->add_flag("!--no-pictures", a.pictures, "skip the PNG pictures");

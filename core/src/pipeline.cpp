@@ -573,7 +573,14 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       throw InvalidInput("selection: group '" + names[static_cast<size_t>(p)] +
                          "' has no R_a faces (it is empty, misses the mesh, or all its faces are fixed)");
   std::vector<std::string> early;  // warnings about the request itself
+  const bool any_fixed = std::any_of(labels.begin(), labels.end(), [](Region l) { return l == Region::Fixed; });
+  if (area_share == 0 && !any_fixed)
+    early.push_back(o.solver == AssistSolver::Spring ? "no face is painted (R_a and R_f are empty): the spring re-solve keeps the initial map"
+                                                     : "no face is painted (R_a and R_f are empty): the descent only lowers the plain stretch");
+  if (o.solver == AssistSolver::Descent && o.descent.global_steps == 0 && o.descent.max_sweeps == 0)
+    early.push_back("the descent has no Newton steps and no sweeps (global_steps 0, sweeps 0): the map is the initial one");
   if (o.adjust_ratio > 0 && area_share == 0) early.push_back("adjust_ratio: there are no R_a faces to adjust");
+  if (o.adjust_ratio > 0 && area_share >= 1) early.push_back("adjust_ratio: every face is in R_a, there is no rest to compare with");
   if (o.adjust_ratio > 0 && !groups.empty() && faces_of[static_cast<size_t>(ungrouped)] == 0 && area_share > 0) {
     early.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) +
                     " applies to the R_a faces in no group, and every R_a face is in a group: give each group its own");
@@ -641,6 +648,9 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       if (!r.ratio.met)
         warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
                            std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength));
+    } else if (o.adjust_ratio > 0) {  // asked, but there is no ratio (warned above): reported as not met
+      r.ratio.requested = o.adjust_ratio;
+      r.ratio.met = false;
     }
   } else {
     // Each part's weight is eq. 3.4's at strength 1 times its own strength; the parts with a
@@ -716,7 +726,10 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     if (faces_of[static_cast<size_t>(ungrouped)] > 0) ungrouped_ratio = best_ratios[static_cast<size_t>(ungrouped)];
     strength = part_strength[static_cast<size_t>(ungrouped)];
     r.ratio.requested = goals[static_cast<size_t>(ungrouped)];
-    r.ratio.met = !targets.empty() && std::exp(best_err) - 1 <= o.ratio_tolerance;
+    // Met: every target within the tolerance (no target: nothing was missed), and a global target
+    // was not left without faces to apply to.
+    const bool global_ignored = o.adjust_ratio > 0 && goals[static_cast<size_t>(ungrouped)] == 0;
+    r.ratio.met = !global_ignored && (targets.empty() || std::exp(best_err) - 1 <= o.ratio_tolerance);
     for (int p = 0; p < np; ++p) {
       if (faces_of[static_cast<size_t>(p)] == 0 && p == ungrouped) continue;  // every R_a face is in a group
       GroupRatioReport g;
@@ -725,7 +738,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       g.requested = goals[static_cast<size_t>(p)];
       g.achieved = best_ratios[static_cast<size_t>(p)];
       g.strength = part_strength[static_cast<size_t>(p)];
-      g.met = g.requested > 0 && g.faces > 0 && std::exp(error_of(best_ratios, p)) - 1 <= o.ratio_tolerance;
+      g.met = g.requested == 0 || (g.faces > 0 && std::exp(error_of(best_ratios, p)) - 1 <= o.ratio_tolerance);
       if (g.requested > 0 && !g.met)
         warnings.push_back("group '" + g.name + "': adjust_ratio " + std::to_string(g.requested) + " not reached: the closest was " +
                            std::to_string(g.achieved) + " at strength " + std::to_string(g.strength));

@@ -284,6 +284,30 @@ TEST(Assist, AllFacesPaintedIsSaidNotSilentlyDensityOne) {
   RegionSets most = all;
   most.adjust.pop_back();  // one free face
   for (const std::string& w : project.assist(most, {})->warnings) EXPECT_THAT(w, ::testing::Not(::testing::HasSubstr("every face")));
+  // A target with no rest to compare with is reported, not met (it vanished from the report).
+  RegionSets every;
+  for (int f = 0; f < cube.n_faces(); ++f) every.adjust.push_back(f);
+  AssistOptions ratio;
+  ratio.adjust_ratio = 2;
+  const auto t = project.assist(every, ratio);
+  EXPECT_EQ(t->ratio.requested, 2);
+  EXPECT_FALSE(t->ratio.met);
+  EXPECT_THAT(t->warnings, ::testing::Contains(::testing::HasSubstr("there is no rest to compare with")));
+  // Nothing painted, or a descent with nothing to do, is said.
+  EXPECT_THAT(project.assist(RegionSets{}, {})->warnings, ::testing::Contains(::testing::HasSubstr("no face is painted")));
+  AssistOptions idle;
+  idle.descent.global_steps = 0;
+  idle.descent.max_sweeps = 0;
+  const auto i = project.assist(most, idle);
+  EXPECT_THAT(i->warnings, ::testing::Contains(::testing::HasSubstr("no Newton steps and no sweeps")));
+  EXPECT_TRUE(i->uv.uv == project.initial()->uv.uv);
+  // A group without a target has missed nothing.
+  RegionSets grouped;
+  grouped.groups.push_back({"g", std::vector<int>(most.adjust.begin(), most.adjust.begin() + 20), 0});
+  const auto g = project.assist(grouped, {});
+  ASSERT_FALSE(g->ratio.groups.empty());
+  EXPECT_TRUE(g->ratio.groups.front().met);
+  EXPECT_TRUE(g->ratio.met);
 }
 
 }  // namespace

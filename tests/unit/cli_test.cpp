@@ -183,6 +183,29 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
             2);
   EXPECT_THAT(err, HasSubstr("label 2 is in both --adjust-labels and --fixed-labels"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/a.obj"));
+  // Selectors that match nothing are told apart from no selector; label lists need their file.
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sphere 100,100,100,1 -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("the regions given match no face"));
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --fixed-labels 2 -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("--fixed-labels needs --labels FILE"));
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --labels " + dir + "/l.dmat --fixed-labels 7 -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("label 7 (--fixed-labels) is on no vertex"));
+  // A map in a format whose UVs are not read says so (it said "no UV coordinates").
+  ASSERT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp 30 -o " + dir + "/m.glb 2>/dev/null >/dev/null"), 0);
+  EXPECT_EQ(test::run(cli() + " remesh " + dir + "/m.glb --grid 33 -o " + dir + "/r.obj 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("UV coordinates are read from OBJ files only"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/a.obj"));
+  // `run` takes a ratio target and its report keeps assist's (options, adjust_ratio, warnings).
+  std::string out;
+  ASSERT_EQ(test::run(cli() + " run " + dir + "/c.obj --adjust-sharp 30 --adjust-ratio 1.5 --solver spring --grids 17 --no-pictures --out " +
+                          dir + "/run --json 2>/dev/null",
+                      &out),
+            0);
+  const nlohmann::json run_report = nlohmann::json::parse(out);
+  const nlohmann::json& spring = run_report["maps"]["spring"];
+  EXPECT_EQ(spring["options"]["adjust_ratio"], 1.5);
+  EXPECT_EQ(spring["adjust_ratio"]["requested"], 1.5);
+  EXPECT_TRUE(spring.contains("density_ratio") && spring.contains("warnings"));
   // A face id of 2^64 - 1 is reported as itself, not as -1.
   std::ofstream(dir + "/sel.json") << R"({"adjust": [18446744073709551615]})";
   EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --selection " + dir + "/sel.json -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 3);

@@ -120,7 +120,7 @@ struct GroupRatioReport {
   double requested = 0;  ///< 0: no target
   double achieved = 0;
   double strength = 0;   ///< its weight's strength in the returned map
-  bool met = false;      ///< within the tolerance (false without a target)
+  bool met = false;      ///< within the tolerance (true without a target: nothing was missed)
 };
 
 /// How the target density ratio was met (AssistOptions::adjust_ratio).

@@ -457,7 +457,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
     warnings.push_back("the cut still crosses " + std::to_string(r->cut.avoided_cut) +
                        " edge(s) of the faces it should keep off (no_seam, or R_a with seams_avoid_adjust): " +
                        (r->options.cut.avoid_soft > 0 ? std::string("the loops pay more for them but may take them")
-                                                      : std::string("the topology needs them, e.g. a handle inside the region must be cut")));
+                                                      : std::string("the cut needs them: a handle inside the region, or a point the cut must reach that the region surrounds")));
   impl_->publish_initial(r, std::move(warnings));
   return r;
 }
@@ -532,7 +532,9 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
     ar.warnings.insert(ar.warnings.begin(), std::to_string(both) + " face(s) are in both regions; they are fixed");
   // Density is a share of UV area over a share of 3D area, and R_f's UV area is frozen: with no free
   // face left, R_a's share (hence its density) cannot change whatever the solver does.
-  if (ar.adjust.faces > 0 && ar.adjust.faces + ar.fixed.faces >= init->mesh.n_faces())
+  if (ar.adjust.faces == 0 && ar.fixed.faces >= init->mesh.n_faces())
+    ar.warnings.insert(ar.warnings.begin(), "every face is in R_f: the map cannot change");
+  else if (ar.adjust.faces > 0 && ar.adjust.faces + ar.fixed.faces >= init->mesh.n_faces())
     ar.warnings.insert(ar.warnings.begin(), "every face is in R_a or R_f: no free face is left to give up texels, so R_a's density cannot rise");
   auto r = std::make_shared<const AssistResult>(std::move(ar));
   std::lock_guard lock(impl_->mutex);

@@ -20,21 +20,21 @@ Eigen::Vector4d parse_sphere(const std::string& s, const char* flag) {
   char extra = 0;
   if (!(ss >> v(0) >> c1 >> v(1) >> c2 >> v(2) >> c3 >> v(3)) || c1 != ',' || c2 != ',' || c3 != ',' || !v.allFinite() ||
       v(3) <= 0 || (ss >> extra))
-    throw InvalidInput(std::string(flag) + ": expected x,y,z,r with r > 0, got '" + s + "'");
+    throw InvalidOption(std::string(flag) + ": expected x,y,z,r with r > 0, got '" + s + "'");
   return v;
 }
 
 // NAME:RATIO:x,y,z,r (RATIO 0: no target).
 AdjustGroup parse_group_sphere(const std::string& s, Eigen::Vector4d* ball) {
   const size_t a = s.find(':'), b = a == std::string::npos ? a : s.find(':', a + 1);
-  const auto bad = [&] { return InvalidInput("--group-sphere: expected NAME:RATIO:x,y,z,r (RATIO 0 or above 1), got '" + s + "'"); };
+  const auto bad = [&] { return InvalidOption("--group-sphere: expected NAME:RATIO:x,y,z,r (RATIO 0, or in [1.01, 100]), got '" + s + "'"); };
   if (b == std::string::npos || a == 0) throw bad();
   AdjustGroup g;
   g.name = s.substr(0, a);
   check_group_name(g.name);
   std::stringstream rs(s.substr(a + 1, b - a - 1));
   char rest = 0;
-  if (!(rs >> g.adjust_ratio) || (rs >> rest) || !std::isfinite(g.adjust_ratio) || !(g.adjust_ratio == 0 || g.adjust_ratio > 1))
+  if (!(rs >> g.adjust_ratio) || (rs >> rest) || !std::isfinite(g.adjust_ratio) || !(g.adjust_ratio == 0 || (g.adjust_ratio >= 1.01 && g.adjust_ratio <= 100)))
     throw bad();
   *ball = parse_sphere(s.substr(b + 1), "--group-sphere");
   return g;

@@ -174,7 +174,7 @@ TEST(AssistCli, BadSelectionsFailWithoutOutput) {
   EXPECT_THAT(err, HasSubstr("malformed JSON"));
   EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj 2>&1", &err), 3);
   EXPECT_THAT(err, HasSubstr("selection is empty"));
-  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --adjust-sphere 1,2 2>&1", &err), 3);
+  EXPECT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --adjust-sphere 1,2 2>&1", &err), 2);  // a bad option value
   EXPECT_FALSE(std::filesystem::exists(dir + "/o.obj"));
   std::string out;
   ASSERT_EQ(test::run(cli + " assist " + dir + "/g.obj -o " + dir + "/o.obj --adjust-sphere 0.5,0.5,0,0.2 --json", &out), 0);

@@ -34,7 +34,7 @@ struct RunArgs {
   ParamFlags map;
   AssistFlags assist;
   PipelineOptions pipeline;
-  bool json = false, pictures = true;
+  bool json = false, no_pictures = false;
 };
 
 int run_command(const RunArgs& a, const TriMesh* generated, const std::string& name) {
@@ -111,7 +111,7 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
     remeshes.push_back(io::to_json(*rm));
     const std::string label = to_string(rm->slot), tag = label + "_" + std::to_string(rm->n);
     io::write_obj(a.out + "/remesh_" + tag + ".obj", rm->remesh.stitched, &rm->remesh.stitched_uv);
-    if (rm->n == n_pics && a.pictures) {
+    if (rm->n == n_pics && !a.no_pictures) {
       if (rm->slot == MapSlot::Initial) io::write_geometry_image(a.out + "/geometry_image_initial.png", rm->remesh.image);
       io::write_png(a.out + "/remesh_" + tag + ".png", io::render_mesh(rm->remesh.stitched, {.wireframe = true}, 600, 600));
     }
@@ -120,7 +120,7 @@ int run_command(const RunArgs& a, const TriMesh* generated, const std::string& n
 
   // Pictures of the maps (the remesh pictures above are of the largest grid).
   std::vector<std::pair<std::string, std::string>> pictures;  // caption, file
-  if (a.pictures) {
+  if (!a.no_pictures) {
     const Eigen::MatrixX3i rc = io::region_colors(project.map_labels(sets));
     auto add = [&](const std::string& caption, const std::string& file, const io::Image& im) {
       io::write_png(a.out + "/" + file, im);
@@ -188,7 +188,7 @@ void add_common(CLI::App* cmd, RunArgs& a) {
                   "target: R_a's texel density R times the rest's (the strength is searched; 0 = off)")->capture_default_str();
   cmd->add_option("--grid", a.map.options.grid, "geometry-image size n the initial map's boundary is quantised for")
       ->capture_default_str();
-  cmd->add_flag("!--no-pictures", a.pictures, "skip the PNG pictures");
+  cmd->add_flag("--no-pictures", a.no_pictures, "skip the PNG pictures");
   cmd->add_flag("--json", a.json, "print report.json on stdout");
 }
 

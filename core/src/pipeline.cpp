@@ -577,6 +577,9 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   if (area_share == 0 && !any_fixed)
     early.push_back(o.solver == AssistSolver::Spring ? "no face is painted (R_a and R_f are empty): the spring re-solve keeps the initial map"
                                                      : "no face is painted (R_a and R_f are empty): the descent only lowers the plain stretch");
+  if (const DescentOptions d; o.solver == AssistSolver::Spring &&
+      (o.descent.global_steps != d.global_steps || o.descent.max_sweeps != d.max_sweeps || o.descent.gradient_direction != d.gradient_direction))
+    early.push_back("the spring solver does not use the descent's settings (global_steps, sweeps, direction)");
   if (o.solver == AssistSolver::Descent && o.descent.global_steps == 0 && o.descent.max_sweeps == 0)
     early.push_back("the descent has no Newton steps and no sweeps (global_steps 0, sweeps 0): the map is the initial one");
   if (o.adjust_ratio > 0 && area_share == 0) early.push_back("adjust_ratio: there are no R_a faces to adjust");

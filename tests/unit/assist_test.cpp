@@ -301,6 +301,8 @@ TEST(Assist, AllFacesPaintedIsSaidNotSilentlyDensityOne) {
   const auto i = project.assist(most, idle);
   EXPECT_THAT(i->warnings, ::testing::Contains(::testing::HasSubstr("no Newton steps and no sweeps")));
   EXPECT_TRUE(i->uv.uv == project.initial()->uv.uv);
+  idle.solver = AssistSolver::Spring;  // the descent's settings do not apply: said
+  EXPECT_THAT(project.assist(most, idle)->warnings, ::testing::Contains(::testing::HasSubstr("does not use the descent's settings")));
   // A group without a target has missed nothing.
   RegionSets grouped;
   grouped.groups.push_back({"g", std::vector<int>(most.adjust.begin(), most.adjust.begin() + 20), 0});

@@ -501,6 +501,10 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   const std::vector<int> fixed = fixed_wedges(disk, labels);
   std::unique_ptr<SpringReparameterizer> spring;  // built once, re-solved per strength
   bool spring_failed = false;
+  // The rounds of the first spring solve, which every later solve of a ratio search takes too:
+  // stopped by its tolerance, the round count jumps with the strength and so does the ratio
+  // (armadillo head ball: 1.79 at strength 0.55, 2.34 at 0.6, so 2 +- 5 % did not exist).
+  int spring_rounds = 0;
   // One solve with face weights `w`, from `start`; sets r.iterations and the warnings of that solve.
   auto solve = [&](const Eigen::VectorXd& w, const Eigen::MatrixX2d& start, std::vector<std::string>& warnings) {
     if (o.solver == AssistSolver::Spring && !spring_failed) {
@@ -511,8 +515,9 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
         if (!spring)
           spring = std::make_unique<SpringReparameterizer>(disk, dconn, initial.disk.loop, initial.weights, initial.disk_uv,
                                                            o.spring, fixed);
-        Eigen::MatrixX2d uv = spring->run(w);
+        Eigen::MatrixX2d uv = spring->run(w, spring_rounds);
         r.iterations = spring->last_iterations();
+        if (spring_rounds == 0) spring_rounds = r.iterations;
         if (spring->last_shortened_steps() > 0)
           warnings.push_back("R_f's constraints shortened " + std::to_string(spring->last_shortened_steps()) +
                              " spring step(s) to keep every triangle (less density than without R_f)");

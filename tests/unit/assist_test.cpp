@@ -11,6 +11,8 @@
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/io/selection.h"
+#include "uvbrush/assist/regions.h"
+#include "uvbrush/assist/reparam.h"
 #include "uvbrush/pipeline/project.h"
 #include "uvbrush/mesh/connectivity.h"
 #include "uvbrush/mesh/generate.h"
@@ -188,6 +190,48 @@ TEST(AssistCli, BadSelectionsFailWithoutOutput) {
 
 namespace uvbrush {
 namespace {
+
+// A ratio search's spring solves take the first solve's round count: stopped by the tolerance
+// (or a rise), the count jumped with the strength and so did the ratio (armadillo's head ball:
+// 1.79 at strength 0.55, 2.34 at 0.6, so R = 2 was not met). run(w, k) takes exactly k rounds.
+TEST(Assist, SpringRunTakesExactlyTheRoundsAsked) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  const ParamResult p = parameterize(in.mesh);
+  const Connectivity dconn(p.disk.mesh.F, p.disk.mesh.n_vertices());
+  SpringReparameterizer spring(p.disk.mesh, dconn, p.disk.loop, p.weights, p.disk_uv);
+  Eigen::VectorXd w = Eigen::VectorXd::Ones(p.mesh.n_faces());
+  for (int f : faces_at_sharp_edges(p.mesh, Connectivity(p.mesh.F, p.mesh.n_vertices()), 30)) w(f) = 40;
+  const Eigen::MatrixX2d free_run = spring.run(w);
+  const int by_tolerance = spring.last_iterations();
+  EXPECT_GE(by_tolerance, 1);
+  EXPECT_EQ((spring.run(w, by_tolerance) - free_run).cwiseAbs().maxCoeff(), 0.0);  // the same rounds, the same map
+  for (int k : {3, 6}) {
+    ASSERT_LT(by_tolerance, k);
+    const Eigen::MatrixX2d u = spring.run(w, k);
+    EXPECT_EQ(spring.last_iterations(), k);  // neither the tolerance nor a rise stopped it
+    EXPECT_EQ(count_invalid_faces(p.disk.mesh, u), 0) << k;
+  }
+}
+
+// assist() wiring: where the first solve runs several rounds (the knight's ball: 3), the search's
+// returned solve took exactly the rounds of a plain solve at the starting strength.
+TEST(Assist, SpringRatioSearchKeepsTheFirstSolvesRounds) {
+  UVBRUSH_LOAD_SHARED(in, "decimated-knight.off");
+  Project project(in.mesh);
+  project.map();
+  RegionSets sets;
+  sets.adjust = project.sphere_faces({0.587367, 0.735233, 0.400981}, 0.1);
+  AssistOptions o;
+  o.solver = AssistSolver::Spring;
+  const auto plain = project.assist(sets, o);
+  ASSERT_GT(plain->iterations, 1);
+  o.adjust_ratio = 1.5;
+  const auto searched = project.assist(sets, o);
+  EXPECT_TRUE(searched->ratio.met) << searched->ratio.achieved;
+  EXPECT_GT(searched->ratio.solves, 1);
+  EXPECT_EQ(searched->iterations, plain->iterations);
+  EXPECT_EQ(searched->metrics.flipped, 0);
+}
 
 // Issue 20 (spring with R_f): the spring re-solve and the live preview keep every R_f wedge
 // bit-identical (constrained like the boundary), flip-free, with no warning.

@@ -636,13 +636,13 @@ SpringReparameterizer& SpringReparameterizer::operator=(SpringReparameterizer&&)
 int SpringReparameterizer::last_iterations() const { return impl_->iterations; }
 int SpringReparameterizer::last_shortened_steps() const { return impl_->shortened_steps; }
 
-Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
+Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w, int rounds) {
   Impl& m = *impl_;
   m.iterations = 0;
   m.shortened_steps = 0;
   if ((w.array() == 1.0).all()) return m.U0;  // empty R_a: continuing Yoshizawa would undo its stop
   Eigen::MatrixX2d U = m.U0;
-  const int K = m.options.max_iterations;
+  const int K = rounds > 0 ? std::min(rounds, m.options.max_iterations) : m.options.max_iterations;
   if (K > 1) m.D = m.D0;  // the live preview (one step) never needs the running constants
   WeightedStretch current = weighted_stretch(*m.disk, U, w);
   Eigen::VectorXd trial(m.D0.size());
@@ -674,15 +674,16 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w) {
                             " flipped triangle(s): the fixed region's constraints fold the map");
       ++m.shortened_steps;
     }
-    if (K == 1) {  // one step (the live preview) is always taken: no need to measure it
+    if (K == 1) {  // one round (the live preview, or a search after a one-round first solve) is always taken
       U = std::move(U2);
       m.iterations = k;
       break;
     }
     WeightedStretch next = weighted_stretch(*m.disk, U2, w);
-    if (k > 1 && !(next.mesh < current.mesh)) break;  // a rise: keep the previous map
+    if (rounds <= 0 && k > 1 && !(next.mesh < current.mesh)) break;  // a rise: keep the previous map
     // A shortened step is no sign of convergence: the next solve starts from a better map.
-    const bool small_gain = !(next.mesh < current.mesh * (1 - m.options.relative_tolerance)) && shortened_before == m.shortened_steps;
+    const bool small_gain = rounds <= 0 && !(next.mesh < current.mesh * (1 - m.options.relative_tolerance)) &&
+                            shortened_before == m.shortened_steps;
     U = std::move(U2), current = std::move(next), m.D = trial;
     m.iterations = k;
     if (small_gain) break;  // the next round would not pay (measured), so it is not solved

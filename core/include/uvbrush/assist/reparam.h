@@ -76,7 +76,8 @@ struct SpringOptions {
   /// A re-solve that raises Lw(M) is dropped and ends the loop; one that lowers it by less than
   /// this fraction is kept and ends it too. 0.03 by measurement: the round after such a gain was
   /// a rise on every case measured (fandisk, bunny, armadillo creases; the scale bench's tori), so
-  /// this saves that solve without changing a result (README "Performance").
+  /// this saves that solve without changing a result (README "Performance"). A search on the
+  /// strength (adjust_ratio) stops its later solves by neither: they take the first solve's rounds.
   double relative_tolerance = 0.03;
   LuBackend backend = LuBackend::Auto;
 };
@@ -97,8 +98,12 @@ class SpringReparameterizer {
 
   /// The re-solved map for these face weights (all 1: returns the initial map unchanged). A solve
   /// that folds a triangle (the fixed wedges are no convex boundary) is shortened to the longest
-  /// flip-free step from the current map; SolverFailure if even 1/1024 of it folds.
-  Eigen::MatrixX2d run(const Eigen::VectorXd& face_weight);
+  /// flip-free step from the current map; SolverFailure if even 1/1024 of it folds. `rounds` > 0
+  /// takes exactly that many rounds (at most SpringOptions::max_iterations), stopping neither on the
+  /// relative tolerance nor on a round that raises the energy: the map is then a continuous
+  /// function of the weights (except where R_f's constraints shorten a step), as a search on the
+  /// strength needs.
+  Eigen::MatrixX2d run(const Eigen::VectorXd& face_weight, int rounds = 0);
   int last_iterations() const;
   /// Steps of the last run() shortened to keep every triangle (the R_f constraints can fold one).
   int last_shortened_steps() const;

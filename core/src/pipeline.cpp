@@ -761,6 +761,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   r.ratio.whole = area_share > 0 && area_share < 1 ? ratio_of(uv) : 0;
   r.ratio.strength = strength;
   r.ratio.solves = solves;
+  if (o.solver == AssistSolver::Spring && !spring_failed) r.spring_weights = w;  // every solve was a spring solve
   r.weighted_before = weighted_stretch(disk, initial.disk_uv, w).mesh;
   r.weighted_after = weighted_stretch(disk, uv, w).mesh;
   r.uv.uv = uv;

@@ -199,6 +199,7 @@ json to_json(const RemeshReport& r) {
          {"requantized", r.fit == GridFit::Requantize},
          {"max_uv_displacement", r.max_uv_displacement},
          {"moved_nodes", r.moved_nodes},
+         {"requantized_by", r.requantized_by.empty() ? nlohmann::json() : nlohmann::json(r.requantized_by)},
          {"raw_vertices", m.raw.n_vertices()},
          {"raw_faces", m.raw.n_faces()},
          {"vertices", m.stitched.n_vertices()},

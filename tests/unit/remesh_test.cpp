@@ -117,6 +117,45 @@ TEST_P(SharedRequantize, OneMapServesEveryGrid) {
   }
 }
 
+// A spring map at a size it does not fit is solved again on the initial map re-quantised for
+// that size (same weights, rounds and R_f): it matches the spring map of a map built for the size,
+// where re-embedding the 257-map put fandisk's Hausdorff max at n = 45 6.3 % above it. The
+// descent's map (no linear solve to repeat) is re-embedded.
+TEST(Requantize, SpringMapIsSolvedAgainOnTheRequantisedInitialMap) {
+  UVBRUSH_LOAD_SHARED(in, "fandisk.obj");
+  RegionSets sets;
+  auto spring_remesh = [&](int built_for, int n) {
+    Project project(in.mesh);
+    ParamOptions po;
+    po.grid = built_for;
+    project.map(po);
+    sets.adjust = project.sharp_faces(30);
+    sets.fixed = project.sphere_faces({2.6, 15, -0.9}, 1.5);
+    project.assist(sets, {.solver = AssistSolver::Spring});
+    return project.remesh(MapSlot::Spring, {.grid = n}, sets);
+  };
+  const auto one = spring_remesh(257, 45), per = spring_remesh(45, 45);
+  EXPECT_EQ(one->requantized_by, "spring re-solve");
+  EXPECT_EQ(one->fit, GridFit::Requantize);
+  EXPECT_TRUE(one->warnings.empty()) << one->warnings.front();
+  EXPECT_EQ(per->requantized_by, "");
+  EXPECT_EQ(per->max_uv_displacement, 0);
+  expect_closed_with_genus(one->remesh.stitched, 0, "spring n=45");
+  ASSERT_TRUE(one->hausdorff && per->hausdorff && one->hausdorff_adjust && per->hausdorff_adjust);
+  std::cout << "[fandisk spring, n = 45] one 257-map: max " << one->hausdorff->max << " mean " << one->hausdorff->mean
+            << "; map built for 45: max " << per->hausdorff->max << " mean " << per->hausdorff->mean << "\n";
+  EXPECT_NEAR(one->hausdorff->max / per->hausdorff->max, 1.0, 0.05);
+  EXPECT_NEAR(one->hausdorff->mean / per->hausdorff->mean, 1.0, 0.02);
+  EXPECT_NEAR(one->hausdorff_adjust->mean / per->hausdorff_adjust->mean, 1.0, 0.02);
+  // The descent's map is re-embedded; the initial map too; an exact size needs neither.
+  Project project(in.mesh);
+  project.map();
+  project.assist(sets);
+  EXPECT_EQ(project.remesh(MapSlot::Descent, {.grid = 45, .evaluate = false})->requantized_by, "re-embedding");
+  EXPECT_EQ(project.remesh(MapSlot::Initial, {.grid = 45, .evaluate = false})->requantized_by, "re-embedding");
+  EXPECT_EQ(project.remesh(MapSlot::Descent, {.grid = 257, .evaluate = false})->requantized_by, "");
+}
+
 INSTANTIATE_TEST_SUITE_P(Meshes, SharedRequantize,
                          ::testing::Values(std::pair{"fandisk.obj", 0}, std::pair{"rocker-arm.obj", 1},
                                            std::pair{"3holes.off", 3}),

@@ -149,6 +149,10 @@ struct AssistResult {
   AssistOptions options;          ///< what it ran with (callbacks dropped; a preview: spring, one iteration)
   RatioReport ratio;              ///< the density ratio R_a / rest (requested when adjust_ratio > 0)
   RegionSets regions;             ///< the regions as given (input face ids), when run through a Project
+  /// Face weights of the spring solve that gave `uv` (its rounds: `iterations`); empty when `uv`
+  /// is no spring solution (the descent, or the descent after a spring that folded). A remesh at a
+  /// size the map does not fit re-solves the spring from these on the re-quantised initial map.
+  Eigen::VectorXd spring_weights;
 };
 
 AssistOptions without_callbacks(AssistOptions o);

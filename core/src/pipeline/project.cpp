@@ -571,6 +571,7 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
   try {
     r->uv.uv = impl_->preview_spring->run(w);
     r->iterations = impl_->preview_spring->last_iterations();
+    r->spring_weights = w;
     if (impl_->preview_spring->last_shortened_steps() > 0)
       r->warnings.push_back("R_f's constraints shortened the spring step to keep every triangle (less density than without R_f)");
   } catch (const SolverFailure& e) {
@@ -618,7 +619,9 @@ GridSupport Project::grid_support() const {
 std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOptions& o, const RegionSets& sets) {
   const auto t0 = std::chrono::steady_clock::now();
   const auto init = impl_->require_initial();
-  const UvMap map_uv = uv(slot);
+  const std::shared_ptr<const AssistResult> a = slot == MapSlot::Initial ? nullptr : assisted(slot);
+  if (slot != MapSlot::Initial && !a) throw InvalidInput(std::string("project: no ") + to_string(slot) + " map yet");
+  const UvMap& map_uv = a ? a->uv : init->uv;
   auto progress = [&](const char* stage, double f) {
     if (o.on_progress) o.on_progress(stage, f);
   };
@@ -628,7 +631,30 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   r->options = o;
   r->options.on_progress = {};
   progress("re-quantization", 0.0);
-  const RequantizeResult q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
+  RequantizeResult q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
+  if (q.changed) r->requantized_by = "re-embedding";
+  if (q.changed && a && a->spring_weights.size() == init->mesh.n_faces()) {
+    // A spring map is the spring system's solution for its boundary: solved again, with the same
+    // weights, rounds and R_f, on the initial map re-quantised for n, it is the map the spring
+    // gives at that size (fandisk creases at n = 45: Hausdorff max 0.1098, as for a map built for
+    // 45; re-embedding the 257-map's spring map gave 0.1167, +6.3 %). A re-solve that folds keeps
+    // the re-embedding.
+    try {
+      const RequantizeResult q0 = requantize_square_map(init->mesh, init->uv, o.grid, o.backend);
+      const TriMesh& disk = init->disk.mesh;
+      const Connectivity dconn(disk.F, disk.n_vertices());
+      SpringReparameterizer spring(disk, dconn, init->disk.loop, init->weights, q0.uv.uv, a->options.spring,
+                                   fixed_wedges(disk, map_labels(a->regions)));
+      RequantizeResult again = q0;
+      again.uv.uv = spring.run(a->spring_weights, a->iterations);
+      again.max_uv_displacement = (again.uv.uv - map_uv.uv).rowwise().norm().maxCoeff();
+      q = std::move(again);
+      r->requantized_by = "spring re-solve";
+    } catch (const SolverFailure& e) {
+      r->warnings.push_back(std::string("the spring re-solve for grid ") + std::to_string(o.grid) + " failed (" + e.what() +
+                            "); the map was re-embedded instead");
+    }
+  }
   r->fit = q.changed ? GridFit::Requantize : GridFit::Exact;
   r->max_uv_displacement = q.max_uv_displacement;
   r->moved_nodes = q.moved_nodes;

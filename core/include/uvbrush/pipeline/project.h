@@ -44,6 +44,10 @@ struct RemeshReport {
   GridFit fit = GridFit::Exact;      ///< how the map served n
   double max_uv_displacement = 0;    ///< of the re-quantization (0 when exact)
   int moved_nodes = 0;               ///< cut-nodes the re-quantization moved onto the n-grid
+  /// How a map that does not fit n was re-quantised: "re-embedding" (mean value weights of its UV
+  /// triangulation, ALGORITHMS.md 7.3) or "spring re-solve" (a spring map: its solve repeated, same
+  /// weights and rounds, on the re-quantised initial map); empty when the map fits.
+  std::string requantized_by;
   MeshReport check;                  ///< validate() of the stitched remesh
   std::optional<int> input_genus;    ///< of the project's mesh
   std::optional<HausdorffResult> hausdorff;         ///< input vs remesh (when evaluated)

@@ -456,10 +456,16 @@ class RatioSearch {
       if (slope > 1e-3) step = std::clamp((goal_ - r_now_) / slope, -3.0, 3.0);
       if (step * dir < 0.5) step = 0.5 * dir;
     }
-    const double next = std::clamp(s_now_ + step, kMinLogStrength, kMaxLogStrength);
+    double next = std::clamp(s_now_ + step, kMinLogStrength, kMaxLogStrength);
+    if (next >= cap_) {  // past a degenerate solve: bisect towards it
+      if (cap_ - s_now_ < 0.02) return std::nullopt;
+      next = (s_now_ + cap_) / 2;
+    }
     if (next == s_now_) return std::nullopt;  // at the end of the strength range
     return next;
   }
+  /// A solve at `log_s` gave a degenerate map: no strength from there up is tried.
+  void record_degenerate(double log_s) { cap_ = std::min(cap_, log_s); }
   /// A solve at log strength `log_s` gave log ratio `log_r`; true when it is this search's best.
   bool record(double log_s, double log_r) {
     prev_ = {s_now_, r_now_}, has_prev_ = true;
@@ -480,6 +486,7 @@ class RatioSearch {
     if (lr >= goal_ && (!has_hi_ || ls < hi_.first)) hi_ = {ls, lr}, has_hi_ = true;
   }
   double goal_, s_now_, r_now_, best_err_, best_s_;
+  double cap_ = std::numeric_limits<double>::infinity();
   std::pair<double, double> lo_{0, 0}, hi_{0, 0};  // plain pairs and flags: GCC 12 flags optionals here
   bool has_lo_ = false, has_hi_ = false;
   std::pair<double, double> prev_{0, 0};  // the solve before the last (a plain pair: GCC 12 flags an optional here)
@@ -505,6 +512,16 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
   // stopped by its tolerance, the round count jumps with the strength and so does the ratio
   // (armadillo head ball: 1.79 at strength 0.55, 2.34 at 0.6, so 2 +- 5 % did not exist).
   int spring_rounds = 0;
+  // A search never returns a degenerate map: a solve whose L2 stretch is over 4x the initial
+  // map's is no candidate, and no larger strength is tried (the spring's ratio on the knight's
+  // labels still crept up at strength 1e6, with L2 1.4e6; the targets met on fandisk and
+  // armadillo stay within 1.8x).
+  const double degenerate_l2 = 4 * initial.metrics.l2_stretch;
+  auto degenerate = [&](const Eigen::MatrixX2d& m) {
+    UvMap u = initial.uv;
+    u.uv = m;
+    return !(l2_stretch(mesh, u) <= degenerate_l2);
+  };
   // One solve with face weights `w`, from `start`; sets r.iterations and the warnings of that solve.
   auto solve = [&](const Eigen::VectorXd& w, const Eigen::MatrixX2d& start, std::vector<std::string>& warnings) {
     if (o.solver == AssistSolver::Spring && !spring_failed) {
@@ -635,6 +652,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       // back down and the ratio would depend on the path.
       const double goal = std::log(o.adjust_ratio);
       RatioSearch search(goal, std::log(strength), std::log(ratio_of(uv)));
+      bool capped = false;  // a strength gave a degenerate map
       Eigen::MatrixX2d best_uv = uv;
       Eigen::VectorXd best_w = w;
       double best_strength = strength;  // as solved (exp(log(s)) may differ from s in the last bit)
@@ -646,6 +664,11 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
         Eigen::VectorXd w1 = face_weights(mesh, conn, labels, s1, n_input_vertices);
         Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
         ++solves;
+        if (degenerate(uv1)) {
+          search.record_degenerate(*next);
+          capped = true;
+          continue;
+        }
         if (search.record(*next, std::log(ratio_of(uv1))))
           best_uv = std::move(uv1), best_w = std::move(w1), warnings = wn, best_strength = s1, best_counts = counts();
       }
@@ -655,7 +678,8 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       r.ratio.met = std::exp(search.best_error()) - 1 <= o.ratio_tolerance;
       if (!r.ratio.met)
         warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
-                           std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength));
+                           std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength) +
+                           (capped ? " (larger strengths stretch the map over 4x the initial L2 stretch)" : ""));
     } else if (o.adjust_ratio > 0) {  // asked, but there is no ratio (warned above): reported as not met
       r.ratio.requested = o.adjust_ratio;
       r.ratio.met = false;
@@ -708,10 +732,11 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
     std::vector<double> best_strength = part_strength, best_ratios = ratios;
     std::vector<double> now = part_strength;
     const double lo_s = std::log(1e-6), hi_s = std::log(1e6);
+    double max_step = 2;  // in log strength; halved after a degenerate solve
     while (k > 0 && solves < o.ratio_solves && std::exp(best_err) - 1 > o.ratio_tolerance) {
       Eigen::VectorXd dx = J.fullPivLu().solve(-F);
       if (!dx.allFinite()) J = Eigen::MatrixXd::Identity(k, k), dx = -F;  // a singular estimate starts over
-      if (const double m = dx.cwiseAbs().maxCoeff(); m > 2) dx *= 2 / m;
+      if (const double m = dx.cwiseAbs().maxCoeff(); m > max_step) dx *= max_step / m;
       const Eigen::VectorXd x1 = (x + dx).cwiseMax(lo_s).cwiseMin(hi_s);
       dx = x1 - x;
       if (dx.cwiseAbs().maxCoeff() < 1e-9) break;  // at the ends of the strength range
@@ -720,6 +745,10 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       Eigen::VectorXd w1 = weights_of(now);
       Eigen::MatrixX2d uv1 = solve(w1, initial.disk_uv, wn);
       ++solves;
+      if (degenerate(uv1)) {  // no candidate: a shorter step from the same point
+        max_step = dx.cwiseAbs().maxCoeff() / 2;
+        continue;
+      }
       ratios = part_ratios(uv1);
       Eigen::VectorXd F1(k);
       residual(ratios, F1);

@@ -123,7 +123,7 @@ std::string report_html(const json& report, const std::vector<std::pair<std::str
   }
   h << "</table><p>Distances in model units; the bounding-box diagonal is " << fmt(report["input"]["bbox_diagonal"])
     << ". &ldquo;mean&rdquo; is the larger one-sided area-weighted mean; &ldquo;mean R_a&rdquo; samples only the original's "
-       "R_a faces; &ldquo;max UV shift&rdquo; is the re-quantization's largest UV move for that size.</p>";
+       "R_a faces; &ldquo;max UV shift&rdquo; is the re-quantization's largest UV move for that size (for a spring map: the spring re-solved on the re-quantised initial map, against the map itself).</p>";
   h << "<h2>Pictures</h2>";
   for (const auto& [caption, file] : pictures) {
     std::ifstream f(file, std::ios::binary);

@@ -200,7 +200,7 @@ TEST(Assist, SpringRunTakesExactlyTheRoundsAsked) {
   const Connectivity dconn(p.disk.mesh.F, p.disk.mesh.n_vertices());
   SpringReparameterizer spring(p.disk.mesh, dconn, p.disk.loop, p.weights, p.disk_uv);
   Eigen::VectorXd w = Eigen::VectorXd::Ones(p.mesh.n_faces());
-  for (int f : faces_at_sharp_edges(p.mesh, Connectivity(p.mesh.F, p.mesh.n_vertices()), 30)) w(f) = 40;
+  for (int f : faces_at_sharp_edges(p.mesh, Connectivity(p.mesh.F, p.mesh.n_vertices()), 30)) w(f) = 4;
   const Eigen::MatrixX2d free_run = spring.run(w);
   const int by_tolerance = spring.last_iterations();
   EXPECT_GE(by_tolerance, 1);
@@ -208,7 +208,7 @@ TEST(Assist, SpringRunTakesExactlyTheRoundsAsked) {
   for (int k : {3, 6}) {
     ASSERT_LT(by_tolerance, k);
     const Eigen::MatrixX2d u = spring.run(w, k);
-    EXPECT_EQ(spring.last_iterations(), k);  // neither the tolerance nor a rise stopped it
+    EXPECT_EQ(spring.last_iterations(), k);  // neither the tolerance nor a slight rise stopped it
     EXPECT_EQ(count_invalid_faces(p.disk.mesh, u), 0) << k;
   }
 }

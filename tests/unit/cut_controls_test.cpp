@@ -287,6 +287,35 @@ TEST(AdjustRatio, FandiskCreasesReachTheAskedRatio) {
   EXPECT_THROW(project.assist(sets, bad), InvalidOption);
 }
 
+// A target the spring cannot reach on the knight's labels: the search reported 1.128 at strength
+// 1e6 with an L2 stretch of 1.4e6 (its ratio still crept up); now no map over 4x the initial L2
+// is a candidate, and the warning says why the search stopped. The descent meets it.
+TEST(AdjustRatio, UnreachableTargetNeverReturnsADegenerateMap) {
+  UVBRUSH_LOAD_SHARED(in, "decimated-knight.off");
+  const std::vector<int> labels =
+      io::read_vertex_labels(test::shared_mesh_path("decimated-knight-selection.dmat"), in.mesh.n_vertices());
+  Project project(in.mesh);
+  const auto init = project.map();
+  RegionSets sets;
+  for (int f = 0; f < in.mesh.n_faces(); ++f) {
+    const int l = labels[static_cast<size_t>(in.mesh.F(f, 0))];
+    if (l >= 0 && l == labels[static_cast<size_t>(in.mesh.F(f, 1))] && l == labels[static_cast<size_t>(in.mesh.F(f, 2))])
+      sets.adjust.push_back(f);
+  }
+  ASSERT_FALSE(sets.adjust.empty());
+  AssistOptions o;
+  o.solver = AssistSolver::Spring;
+  o.adjust_ratio = 2;
+  const auto r = project.assist(sets, o);
+  EXPECT_FALSE(r->ratio.met);
+  EXPECT_LE(r->metrics.l2_stretch, 4 * init->metrics.l2_stretch);
+  EXPECT_EQ(r->metrics.flipped, 0);
+  EXPECT_THAT(r->warnings, testing::Contains(testing::HasSubstr("over 4x the initial L2 stretch")));
+  o.solver = AssistSolver::Descent;
+  const auto d = project.assist(sets, o);
+  EXPECT_TRUE(d->ratio.met) << d->ratio.achieved;
+}
+
 // Two named groups of fandisk's creases (split at the median centroid x) with their own targets:
 // each reaches its ratio, the report names them, and the selection JSON carries them.
 TEST(AdjustRatio, NamedGroupsEachReachTheirRatio) {

@@ -137,7 +137,7 @@ TEST(Requantize, SpringMapIsSolvedAgainOnTheRequantisedInitialMap) {
   const auto one = spring_remesh(257, 45), per = spring_remesh(45, 45);
   EXPECT_EQ(one->requantized_by, "spring re-solve");
   EXPECT_EQ(one->fit, GridFit::Requantize);
-  EXPECT_TRUE(one->warnings.empty()) << one->warnings.front();
+  for (const std::string& w : one->warnings) EXPECT_THAT(w, ::testing::HasSubstr("shortened"));  // R_f's constraints, as in assist()
   EXPECT_EQ(per->requantized_by, "");
   EXPECT_EQ(per->max_uv_displacement, 0);
   expect_closed_with_genus(one->remesh.stitched, 0, "spring n=45");
@@ -147,6 +147,21 @@ TEST(Requantize, SpringMapIsSolvedAgainOnTheRequantisedInitialMap) {
   EXPECT_NEAR(one->hausdorff->max / per->hausdorff->max, 1.0, 0.05);
   EXPECT_NEAR(one->hausdorff->mean / per->hausdorff->mean, 1.0, 0.02);
   EXPECT_NEAR(one->hausdorff_adjust->mean / per->hausdorff_adjust->mean, 1.0, 0.02);
+  // Without R_f the re-embedding is measurably off (0.1167 against 0.1098): the re-solve is not.
+  sets.fixed.clear();
+  auto spring_free = [&](int built_for) {
+    Project project(in.mesh);
+    ParamOptions po;
+    po.grid = built_for;
+    project.map(po);
+    project.assist(sets, {.solver = AssistSolver::Spring});
+    return project.remesh(MapSlot::Spring, {.grid = 45}, sets);
+  };
+  const auto free_one = spring_free(257), free_per = spring_free(45);
+  EXPECT_EQ(free_one->requantized_by, "spring re-solve");
+  std::cout << "[fandisk spring without R_f, n = 45] one 257-map: max " << free_one->hausdorff->max << "; built for 45: "
+            << free_per->hausdorff->max << "\n";
+  EXPECT_NEAR(free_one->hausdorff->max / free_per->hausdorff->max, 1.0, 0.02);
   // The descent's map is re-embedded; the initial map too; an exact size needs neither.
   Project project(in.mesh);
   project.map();

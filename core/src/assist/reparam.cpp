@@ -636,6 +636,10 @@ SpringReparameterizer& SpringReparameterizer::operator=(SpringReparameterizer&&)
 int SpringReparameterizer::last_iterations() const { return impl_->iterations; }
 int SpringReparameterizer::last_shortened_steps() const { return impl_->shortened_steps; }
 
+namespace {
+constexpr double kBlowUp = 2.0;  // with fixed rounds, a round that more than doubles Lw(M) ends the run
+}  // namespace
+
 Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w, int rounds) {
   Impl& m = *impl_;
   m.iterations = 0;
@@ -680,7 +684,9 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w, int rounds
       break;
     }
     WeightedStretch next = weighted_stretch(*m.disk, U2, w);
-    if (rounds <= 0 && k > 1 && !(next.mesh < current.mesh)) break;  // a rise: keep the previous map
+    // A rise keeps the previous map; with the rounds fixed only a blow-up does (a slight rise must
+    // not make the map jump with the weights), or a large strength returns a degenerate map.
+    if (k > 1 && !(next.mesh < (rounds <= 0 ? 1.0 : kBlowUp) * current.mesh)) break;
     // A shortened step is no sign of convergence: the next solve starts from a better map.
     const bool small_gain = rounds <= 0 && !(next.mesh < current.mesh * (1 - m.options.relative_tolerance)) &&
                             shortened_before == m.shortened_steps;

@@ -347,11 +347,12 @@ RegionSets Project::prepared_regions(const RegionSets& sets, int* n_both) const 
   return out;
 }
 
-std::vector<Region> Project::map_labels(const RegionSets& sets) const {
-  const auto init = impl_->require_initial();
+std::vector<Region> Project::map_labels(const RegionSets& sets) const { return map_labels(sets, *impl_->require_initial()); }
+
+std::vector<Region> Project::map_labels(const RegionSets& sets, const ParamResult& init) const {
   const std::vector<Region> base = region_labels(prepared_regions(sets), mesh().n_faces());
-  std::vector<Region> labels(init->mesh.n_faces());
-  for (int f = 0; f < init->mesh.n_faces(); ++f) labels[f] = base[init->face_parent[f]];
+  std::vector<Region> labels(init.mesh.n_faces());
+  for (int f = 0; f < init.mesh.n_faces(); ++f) labels[f] = base[init.face_parent[f]];
   return labels;
 }
 
@@ -644,9 +645,12 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
       const TriMesh& disk = init->disk.mesh;
       const Connectivity dconn(disk.F, disk.n_vertices());
       SpringReparameterizer spring(disk, dconn, init->disk.loop, init->weights, q0.uv.uv, a->options.spring,
-                                   fixed_wedges(disk, map_labels(a->regions)));
+                                   fixed_wedges(disk, map_labels(a->regions, *init)));
       RequantizeResult again = q0;
       again.uv.uv = spring.run(a->spring_weights, a->iterations);
+      if (spring.last_shortened_steps() > 0)
+        r->warnings.push_back("R_f's constraints shortened " + std::to_string(spring.last_shortened_steps()) +
+                              " step(s) of the spring re-solve for grid " + std::to_string(o.grid) + " to keep every triangle");
       again.max_uv_displacement = (again.uv.uv - map_uv.uv).rowwise().norm().maxCoeff();
       q = std::move(again);
       r->requantized_by = "spring re-solve";

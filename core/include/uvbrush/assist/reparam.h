@@ -99,10 +99,10 @@ class SpringReparameterizer {
   /// The re-solved map for these face weights (all 1: returns the initial map unchanged). A solve
   /// that folds a triangle (the fixed wedges are no convex boundary) is shortened to the longest
   /// flip-free step from the current map; SolverFailure if even 1/1024 of it folds. `rounds` > 0
-  /// takes exactly that many rounds (at most SpringOptions::max_iterations), stopping neither on the
-  /// relative tolerance nor on a round that raises the energy: the map is then a continuous
-  /// function of the weights (except where R_f's constraints shorten a step), as a search on the
-  /// strength needs.
+  /// takes that many rounds (at most SpringOptions::max_iterations), stopping neither on the
+  /// relative tolerance nor on a round that raises the energy slightly (one that more than doubles
+  /// it still ends the run): the map is then a continuous function of the weights (except where
+  /// R_f's constraints shorten a step, or at such a blow-up), as a search on the strength needs.
   Eigen::MatrixX2d run(const Eigen::VectorXd& face_weight, int rounds = 0);
   int last_iterations() const;
   /// Steps of the last run() shortened to keep every triangle (the R_f constraints can fold one).

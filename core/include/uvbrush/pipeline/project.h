@@ -110,6 +110,8 @@ class Project {
   /// One label per face of the initial map's mesh (inserted faces inherit their parent's).
   /// Throws InvalidInput before map() or on a bad id.
   std::vector<Region> map_labels(const RegionSets& input_faces) const;
+  /// The same on a given initial map (one the caller holds, should another map() publish a new one).
+  std::vector<Region> map_labels(const RegionSets& input_faces, const ParamResult& initial) const;
   /// The input face of every face of `map`'s mesh, or of the repaired mesh when `map` is null
   /// (take `map` from initial() once, so that mesh and ids stay of one map).
   std::vector<int> input_faces_of_map(const ParamResult* map) const;

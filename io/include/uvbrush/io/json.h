@@ -42,7 +42,7 @@ nlohmann::json to_json(const HausdorffResult& r);
 nlohmann::json to_json(const ParamResult& r, const ParamOptions& options);
 
 /// JSON of a remesh report (the one every front end sends): map, n, grid, fit, requantized,
-/// max_uv_displacement, moved_nodes, raw_vertices, raw_faces, vertices, faces, dropped_faces,
+/// requantized_by, max_uv_displacement, moved_nodes, raw_vertices, raw_faces, vertices, faces, dropped_faces,
 /// tips, fallback_samples, manifold, components, boundary_loops, genus, input_genus, problems,
 /// hausdorff and hausdorff_adjust (when measured), adjust_faces, time_ms, stage_ms.
 nlohmann::json to_json(const RemeshReport& r);

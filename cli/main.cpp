@@ -2,6 +2,7 @@
 // the documented exit codes. All decisions live in the libraries; this only translates.
 #include <unistd.h>
 
+#include <algorithm>
 #include <filesystem>
 #include <iostream>
 
@@ -90,7 +91,16 @@ int main(int argc, char** argv) {
   try {
     return action ? action() : kUsage;
   } catch (const uvbrush::InvalidOption& e) {
-    std::cerr << "uvbrush: " << e.what() << " (see --help)\n";
+    // Core names the option's field ("adjust_ratio: ..."); the CLI adds the flag that sets it.
+    std::string flag;
+    if (const std::string w = e.what(); w.find(':') != std::string::npos) {
+      std::string field = w.substr(0, w.find(':'));
+      std::replace(field.begin(), field.end(), '_', '-');
+      if (field.find_first_of(" '") == std::string::npos)
+        for (const CLI::App* sub : app.get_subcommands())
+          if (sub->get_option_no_throw("--" + field)) flag = "--" + field;
+    }
+    std::cerr << "uvbrush: " << e.what() << (flag.empty() ? "" : " (flag " + flag + ")") << " (see --help)\n";
     return kUsage;
   } catch (const uvbrush::InvalidInput& e) {
     std::cerr << "uvbrush: invalid input: " << e.what() << hint_text(e.hint) << "\n";

@@ -63,7 +63,7 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial) {
 nlohmann::json to_json(const AssistResult& r, const ParamResult& initial, const AssistOptions& o) {
   nlohmann::json j = to_json(r, initial);
   j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
-  j["strength"] = o.strength;
+  j["strength"] = r.ratio.requested > 0 ? r.ratio.strength : o.strength;  // what the map was solved with
   j["options"] = to_json(o);
   j["warnings"] = r.warnings;
   return j;

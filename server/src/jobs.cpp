@@ -168,12 +168,7 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
 
 json Api::Impl::assist_summary(const AssistResult& r, const ParamResult& initial,
                                const AssistOptions& o) {
-  json j = io::to_json(r, initial);  // the CLI's `assist --json` keys
-  j["solver"] = o.solver == AssistSolver::Descent ? "descent" : "spring";
-  j["strength"] = o.strength;
-  j["warnings"] = r.warnings;
-  j["options"] = io::to_json(o);
-  return j;
+  return io::to_json(r, initial, o);  // the CLI's `assist --json` keys
 }
 
 json Api::Impl::assist_job(const std::shared_ptr<Session>& s, json body) {

@@ -117,6 +117,28 @@ TEST_P(SharedRequantize, OneMapServesEveryGrid) {
   }
 }
 
+// A size whose remesh cannot fit in memory is refused before any of it is spent (n = 5000 was
+// killed by the kernel at 23.6 GB on this 24 GB machine).
+TEST(Remesh, SizeThatCannotFitInMemoryIsRefusedFirst) {
+  std::ifstream meminfo("/proc/meminfo");
+  std::string key, unit;
+  double kb = 0, available = 0;
+  while (meminfo >> key >> kb >> unit)
+    if (key == "MemAvailable:") available = kb * 1024;
+  if (available <= 0 || available > 80e9) GTEST_SKIP() << "needs /proc/meminfo and under 80 GB available";
+  Project project(generate_cube(4));
+  project.map();
+  EXPECT_THAT([&] { project.remesh(MapSlot::Initial, {.grid = kMaxGrid}); },
+              ::testing::ThrowsMessage<InvalidInput>(::testing::HasSubstr("GB of memory")));
+  const std::string dir = test::temp_dir("remesh-memory");
+  ASSERT_EQ(test::run(test::cli_path() + " generate cube --n 4 -o " + dir + "/c.obj > /dev/null 2>&1"), 0);
+  ASSERT_EQ(test::run(test::cli_path() + " param " + dir + "/c.obj -o " + dir + "/m.obj > /dev/null 2>&1"), 0);
+  std::string err;
+  EXPECT_EQ(test::run(test::cli_path() + " remesh " + dir + "/m.obj --grid 8193 -o " + dir + "/r.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, ::testing::HasSubstr("more than the"));
+  EXPECT_FALSE(std::filesystem::exists(dir + "/r.obj"));
+}
+
 // A spring map at a size it does not fit is solved again on the initial map re-quantised for
 // that size (same weights, rounds and R_f): it matches the spring map of a map built for the size,
 // where re-embedding the 257-map put fandisk's Hausdorff max at n = 45 6.3 % above it. The

@@ -1,12 +1,14 @@
 #include "uvbrush/pipeline/project.h"
 
 #include <algorithm>
+#include <cmath>
 #include <chrono>
 #include <mutex>
 #include <numeric>
 #include <optional>
 #include <tuple>
 #include <iterator>
+#include <fstream>
 #include <sstream>
 #include <utility>
 
@@ -86,10 +88,22 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
 
 constexpr size_t kMaxGroups = 256;  ///< named R_a groups in one selection
 
-void in_range(double v, double lo, double hi, const std::string& name) {
+// MemAvailable of /proc/meminfo in bytes; 0 when unknown.
+double available_memory_bytes() {
+  std::ifstream in("/proc/meminfo");
+  std::string key;
+  double kb = 0;
+  std::string unit;
+  while (in >> key >> kb >> unit)
+    if (key == "MemAvailable:") return kb * 1024;
+  return 0;
+}
+
+void in_range(double v, double lo, double hi, const std::string& name, const char* also = "") {
   if (!(v >= lo && v <= hi)) {
     std::ostringstream m;
-    m << name << ": " << v << " is outside [" << lo << ", " << hi << "]";
+    if (std::isnan(v)) m << name << ": not a number (expected [" << lo << ", " << hi << "]" << also << ")";
+    else m << name << ": " << v << " is outside [" << lo << ", " << hi << "]" << also;
     throw InvalidOption(m.str());
   }
 }
@@ -118,7 +132,7 @@ void check_options(const AssistOptions& o) {
   in_range(o.descent.max_evaluations, 1, 1000, "max_evaluations");
   in_range(o.spring.eta, 1e-3, 1, "spring_eta");
   in_range(o.spring.max_iterations, 1, 1000, "spring_iterations");
-  if (o.adjust_ratio != 0) in_range(o.adjust_ratio, 1.01, 100, "adjust_ratio");
+  if (o.adjust_ratio != 0) in_range(o.adjust_ratio, 1.01, 100, "adjust_ratio", " (or 0: no target)");
   in_range(o.ratio_tolerance, 1e-3, 0.5, "ratio_tolerance");
   in_range(o.ratio_solves, 1, 50, "ratio_solves");
 }
@@ -507,7 +521,7 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
     std::vector<int> group_of(static_cast<size_t>(mesh().n_faces()), -1);
     for (size_t g = 0; g < sets.groups.size(); ++g) {
       const AdjustGroup& ag = sets.groups[g];
-      if (ag.adjust_ratio != 0) in_range(ag.adjust_ratio, 1.01, 100, "group '" + ag.name + "' adjust_ratio");
+      if (ag.adjust_ratio != 0) in_range(ag.adjust_ratio, 1.01, 100, "group '" + ag.name + "' adjust_ratio", " (or 0: no target)");
       for (int f : prepared_faces_of(ag.faces)) group_of[static_cast<size_t>(f)] = static_cast<int>(g);
       groups.push_back({ag.name, {}, ag.adjust_ratio});
     }
@@ -626,6 +640,18 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   auto progress = [&](const char* stage, double f) {
     if (o.on_progress) o.on_progress(stage, f);
   };
+  // Peak memory grows with n^2: measured on fandisk, 1230 bytes per sample with the distances
+  // and 615 without (n = 1025: 1.31 / 0.64 GB; 2049: 5.16 / 2.58 GB). A size that cannot fit is
+  // refused before any of it is spent (n = 5000 was killed by the kernel at 23.6 GB).
+  check_options(o);
+  if (const double need = (o.evaluate ? 1300.0 : 650.0) * o.grid * o.grid, have = available_memory_bytes(); have > 0 && need > have) {
+    std::ostringstream m;
+    m.setf(std::ios::fixed);
+    m.precision(1);
+    m << "remesh: grid " << o.grid << " needs about " << need / 1e9 << " GB of memory"
+      << (o.evaluate ? " (half of it for the Hausdorff distance)" : "") << ", more than the " << have / 1e9 << " GB available";
+    throw InvalidInput(m.str());
+  }
   auto r = std::make_shared<RemeshReport>();
   r->slot = slot;
   r->n = o.grid;

@@ -41,12 +41,14 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
       throw IoError(output + ": is the input " + in + "; refusing to overwrite it (--force overwrites)");
 }
 
-std::string hint_text(Hint h) {
+std::string hint_text(Hint h, const CLI::App& app) {
+  bool grids = false;  // `run` sets its sizes with --grids (its --grid is the initial map's quantum)
+  for (const CLI::App* sub : app.get_subcommands()) grids = grids || sub->get_option_no_throw("--grids") != nullptr;
   switch (h) {
     case Hint::None: return "";
     case Hint::CircleDomain: return " (try --domain circle)";
     case Hint::AllowInsertion: return " (drop --no-insert to let uvbrush split such edges)";
-    case Hint::LargerGrid: return " (use a larger --grid)";
+    case Hint::LargerGrid: return grids ? " (use larger --grids sizes)" : " (use a larger --grid)";
     case Hint::AutoLuBackend: return " (use --lu auto)";
   }
   return "";
@@ -103,13 +105,13 @@ int main(int argc, char** argv) {
     std::cerr << "uvbrush: " << e.what() << (flag.empty() ? "" : " (flag " + flag + ")") << " (see --help)\n";
     return kUsage;
   } catch (const uvbrush::InvalidInput& e) {
-    std::cerr << "uvbrush: invalid input: " << e.what() << hint_text(e.hint) << "\n";
+    std::cerr << "uvbrush: invalid input: " << e.what() << hint_text(e.hint, app) << "\n";
     return kInvalidInput;
   } catch (const uvbrush::IoError& e) {
     std::cerr << "uvbrush: " << e.what() << "\n";
     return kIoError;
   } catch (const uvbrush::SolverFailure& e) {
-    std::cerr << "uvbrush: solver failure: " << e.what() << hint_text(e.hint) << "\n";
+    std::cerr << "uvbrush: solver failure: " << e.what() << hint_text(e.hint, app) << "\n";
     return kFailure;
   } catch (const std::bad_alloc&) {
     std::cerr << "uvbrush: out of memory\n";

@@ -154,6 +154,15 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
   // A bad input creates no --out folder.
   EXPECT_EQ(test::run(cli() + " run " + dir + "/absent.obj --out " + dir + "/made 2>&1 >/dev/null", &err), 4);
   EXPECT_FALSE(std::filesystem::exists(dir + "/made"));
+  // A size below the cut's minimum is refused after the initial map, before the assisted maps, and
+  // the hint names run's own flag (--grids, not --grid).
+  EXPECT_EQ(test::run(cli() + " run " + dir + "/c.obj --adjust-sharp 30 --grids 2,17 --no-pictures --out " + dir + "/g 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("too coarse"));
+  EXPECT_THAT(err, HasSubstr("--grids"));
+  EXPECT_THAT(err, testing::Not(HasSubstr("assisted")));
+  // A core option out of range names the CLI flag that sets it.
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp 30 --adjust-ratio 0.5 -o " + dir + "/a.obj 2>&1", &err), 2);
+  EXPECT_THAT(err, HasSubstr("(flag --adjust-ratio)"));
   // Coordinates of 1e+150 are not "zero-area faces".
   const TriMesh cube = io::load_mesh(dir + "/c.obj").mesh;
   for (double scale : {1e150, 1e-150}) {

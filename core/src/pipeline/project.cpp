@@ -757,6 +757,14 @@ PipelineResult run_pipeline(Project& project, const RegionSets& input_faces, con
   out.initial = project.map(project.seam_options(o.map, input_faces));
   out.initial_maps = 1;
   progress("initial map");
+  if (o.map.domain == Domain::Square) {  // every size checked before the assisted maps are spent on it
+    const GridSupport g = project.grid_support();
+    for (int n : o.grids)
+      if (g.fit(n) == GridFit::TooCoarse)
+        throw InvalidInput("grid " + std::to_string(n) + " is too coarse for this cut: the smallest size this map supports is " +
+                               std::to_string(g.min_grid),
+                           Hint::LargerGrid);
+  }
   std::vector<MapSlot> slots{MapSlot::Initial};
   if (painted)
     for (AssistSolver s : o.solvers) {

@@ -42,13 +42,14 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
 }
 
 std::string hint_text(Hint h, const CLI::App& app) {
-  bool grids = false;  // `run` sets its sizes with --grids (its --grid is the initial map's quantum)
+  bool grids = false;  // `run` sets its remesh sizes with --grids (its --grid is the initial map's boundary)
   for (const CLI::App* sub : app.get_subcommands()) grids = grids || sub->get_option_no_throw("--grids") != nullptr;
   switch (h) {
     case Hint::None: return "";
     case Hint::CircleDomain: return " (try --domain circle)";
     case Hint::AllowInsertion: return " (drop --no-insert to let uvbrush split such edges)";
-    case Hint::LargerGrid: return grids ? " (use larger --grids sizes)" : " (use a larger --grid)";
+    case Hint::LargerGrid: return " (use a larger --grid)";
+    case Hint::LargerRemeshGrid: return grids ? " (use larger --grids sizes)" : " (use a larger --grid)";
     case Hint::AutoLuBackend: return " (use --lu auto)";
   }
   return "";

@@ -439,8 +439,29 @@ class RatioSearch {
     bracket(log_s, log_r);
     tried_.emplace_back(log_s, log_r);
   }
-  /// The next log strength to solve at; nullopt: nothing left to try.
+  /// The next log strength to solve at; nullopt: nothing left to try. Never at or above the
+  /// strength of a degenerate solve: a proposal there bisects between the best solve and it.
   std::optional<double> propose() const {
+    const double ref = std::min(best_s_, s_now_);
+    if (capped() && !(ref < cap_)) {  // the start was degenerate: strength 1, then down by e^3 a step
+      if (cap_ > 0) return 0.0;
+      return cap_ - 3 > kMinLogStrength ? std::optional<double>(cap_ - 3) : std::nullopt;
+    }
+    const std::optional<double> p = propose_free();
+    if (!p || *p < cap_) return p;
+    if (cap_ - ref < 0.02) return std::nullopt;
+    return (ref + cap_) / 2;
+  }
+  /// A solve at `log_s` gave a degenerate map: no strength from there up is tried. The first solve
+  /// (the constructor's) too: then any sane solve is better.
+  void record_degenerate(double log_s) {
+    cap_ = std::min(cap_, log_s);
+    if (tried_.size() == 1 && tried_.front().first == log_s) best_err_ = std::numeric_limits<double>::infinity();
+  }
+  bool capped() const { return cap_ < std::numeric_limits<double>::infinity(); }
+
+ private:
+  std::optional<double> propose_free() const {
     if (has_lo_ && has_hi_) {
       const double t = std::clamp((goal_ - lo_.second) / (hi_.second - lo_.second), 0.1, 0.9);
       return lo_.first + t * (hi_.first - lo_.first);
@@ -456,16 +477,12 @@ class RatioSearch {
       if (slope > 1e-3) step = std::clamp((goal_ - r_now_) / slope, -3.0, 3.0);
       if (step * dir < 0.5) step = 0.5 * dir;
     }
-    double next = std::clamp(s_now_ + step, kMinLogStrength, kMaxLogStrength);
-    if (next >= cap_) {  // past a degenerate solve: bisect towards it
-      if (cap_ - s_now_ < 0.02) return std::nullopt;
-      next = (s_now_ + cap_) / 2;
-    }
+    const double next = std::clamp(s_now_ + step, kMinLogStrength, kMaxLogStrength);
     if (next == s_now_) return std::nullopt;  // at the end of the strength range
     return next;
   }
-  /// A solve at `log_s` gave a degenerate map: no strength from there up is tried.
-  void record_degenerate(double log_s) { cap_ = std::min(cap_, log_s); }
+
+ public:
   /// A solve at log strength `log_s` gave log ratio `log_r`; true when it is this search's best.
   bool record(double log_s, double log_r) {
     prev_ = {s_now_, r_now_}, has_prev_ = true;
@@ -652,7 +669,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       // back down and the ratio would depend on the path.
       const double goal = std::log(o.adjust_ratio);
       RatioSearch search(goal, std::log(strength), std::log(ratio_of(uv)));
-      bool capped = false;  // a strength gave a degenerate map
+      if (degenerate(uv)) search.record_degenerate(std::log(strength));
       Eigen::MatrixX2d best_uv = uv;
       Eigen::VectorXd best_w = w;
       double best_strength = strength;  // as solved (exp(log(s)) may differ from s in the last bit)
@@ -666,7 +683,6 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
         ++solves;
         if (degenerate(uv1)) {
           search.record_degenerate(*next);
-          capped = true;
           continue;
         }
         if (search.record(*next, std::log(ratio_of(uv1))))
@@ -679,7 +695,7 @@ AssistResult assist(const ParamResult& initial, const std::vector<Region>& label
       if (!r.ratio.met)
         warnings.push_back("adjust_ratio " + std::to_string(o.adjust_ratio) + " not reached: the closest was " +
                            std::to_string(ratio_of(uv)) + " at strength " + std::to_string(strength) +
-                           (capped ? " (larger strengths stretch the map over 4x the initial L2 stretch)" : ""));
+                           (search.capped() ? " (larger strengths stretch the map over 4x the initial L2 stretch)" : ""));
     } else if (o.adjust_ratio > 0) {  // asked, but there is no ratio (warned above): reported as not met
       r.ratio.requested = o.adjust_ratio;
       r.ratio.met = false;

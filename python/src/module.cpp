@@ -168,7 +168,8 @@ std::string python_hint(Hint h) {
     case Hint::None: return "";
     case Hint::CircleDomain: return " (try domain='circle')";
     case Hint::AllowInsertion: return " (drop insert=False to let uvbrush split such edges)";
-    case Hint::LargerGrid: return " (use a larger grid)";
+    case Hint::LargerGrid:
+    case Hint::LargerRemeshGrid: return " (use a larger grid)";
     case Hint::AutoLuBackend: return " (use lu='auto')";
   }
   return "";

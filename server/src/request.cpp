@@ -41,6 +41,7 @@ std::string hint_text(Hint h) {
     case Hint::AllowInsertion:
       return " (allow vertex insertion)";
     case Hint::LargerGrid:
+    case Hint::LargerRemeshGrid:
       return " (choose a larger grid)";
     case Hint::AutoLuBackend:
       return " (use the automatic LU backend)";

@@ -160,6 +160,20 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
   EXPECT_THAT(err, HasSubstr("too coarse"));
   EXPECT_THAT(err, HasSubstr("--grids"));
   EXPECT_THAT(err, testing::Not(HasSubstr("assisted")));
+  EXPECT_EQ(test::run(cli() + " run " + dir + "/c.obj --grid 2 --no-pictures --out " + dir + "/g2 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("(use a larger --grid)"));  // the initial map's boundary: --grid, even in run
+  {
+    std::ifstream meminfo("/proc/meminfo");
+    std::string key, unit;
+    double kb = 0, available = 0;
+    while (meminfo >> key >> kb >> unit)
+      if (key == "MemAvailable:") available = kb * 1024;
+    if (available > 0 && available < 80e9) {  // 8193^2 samples need ~87 GB: refused here, never started
+      EXPECT_EQ(test::run(cli() + " run " + dir + "/c.obj --grids 17,8193 --no-pictures --out " + dir + "/g3 2>&1 >/dev/null", &err), 3);
+      EXPECT_THAT(err, HasSubstr("GB of memory"));  // before any remesh: refused after the initial map
+      EXPECT_THAT(err, testing::Not(HasSubstr("remesh 17")));
+    }
+  }
   // A core option out of range names the CLI flag that sets it.
   EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp 30 --adjust-ratio 0.5 -o " + dir + "/a.obj 2>&1", &err), 2);
   EXPECT_THAT(err, HasSubstr("(flag --adjust-ratio)"));

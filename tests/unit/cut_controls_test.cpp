@@ -311,6 +311,12 @@ TEST(AdjustRatio, UnreachableTargetNeverReturnsADegenerateMap) {
   EXPECT_LE(r->metrics.l2_stretch, 4 * init->metrics.l2_stretch);
   EXPECT_EQ(r->metrics.flipped, 0);
   EXPECT_THAT(r->warnings, testing::Contains(testing::HasSubstr("over 4x the initial L2 stretch")));
+  // A degenerate start (strength 1e6 gave L2 1.9e5) is left: the search restarts at strength 1.
+  o.strength = 1e6;
+  const auto from_top = project.assist(sets, o);
+  EXPECT_LE(from_top->metrics.l2_stretch, 4 * init->metrics.l2_stretch);
+  EXPECT_LT(from_top->ratio.strength, 1e3);
+  o.strength = 1;
   o.solver = AssistSolver::Descent;
   const auto d = project.assist(sets, o);
   EXPECT_TRUE(d->ratio.met) << d->ratio.achieved;

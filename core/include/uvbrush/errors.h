@@ -13,7 +13,8 @@ enum class Hint {
   None,
   CircleDomain,    ///< the circle domain maps this mesh (the square's constraints cannot be met)
   AllowInsertion,  ///< allowing vertex insertion (R4 chord splits) would help
-  LargerGrid,      ///< a larger geometry-image size would fit the cut
+  LargerGrid,      ///< a larger geometry-image size for the map's boundary would fit the cut
+  LargerRemeshGrid,  ///< a larger remesh size would fit the map's cut
   AutoLuBackend    ///< the automatic LU backend choice handles this system
 };
 

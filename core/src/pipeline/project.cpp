@@ -99,6 +99,22 @@ double available_memory_bytes() {
   return 0;
 }
 
+// Peak memory of a remesh grows with n^2: measured on fandisk, 1230 bytes per sample with the
+// distances and 615 without (n = 1025: 1.31 / 0.64 GB; 2049: 5.16 / 2.58 GB). A size that cannot
+// fit is refused before any of it is spent (n = 5000 was killed by the kernel at 23.6 GB). Host
+// memory only: a container's limit or processes running beside this one are not seen.
+void check_remesh_memory(const RemeshOptions& o) {
+  const double need = (o.evaluate ? 1300.0 : 650.0) * o.grid * o.grid, have = available_memory_bytes();
+  if (have > 0 && need > have) {
+    std::ostringstream m;
+    m.setf(std::ios::fixed);
+    m.precision(1);
+    m << "remesh: grid " << o.grid << " needs about " << need / 1e9 << " GB of memory"
+      << (o.evaluate ? " (half of it for the Hausdorff distance)" : "") << ", more than the " << have / 1e9 << " GB available";
+    throw InvalidInput(m.str());
+  }
+}
+
 void in_range(double v, double lo, double hi, const std::string& name, const char* also = "") {
   if (!(v >= lo && v <= hi)) {
     std::ostringstream m;
@@ -511,7 +527,10 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
   const std::vector<Region> labels = map_labels(sets);
   const auto init = o.solver == AssistSolver::Spring ? impl_->initial_with_weights() : impl_->require_initial();
   AssistOptions run = o;
-  if (run.adjust_ratio == 0 && sets.adjust_ratio > 0) run.adjust_ratio = sets.adjust_ratio;  // the selection's target
+  if (run.adjust_ratio == 0 && sets.adjust_ratio > 0) {  // the selection's target, named as such
+    in_range(sets.adjust_ratio, 1.01, 100, "selection adjust_ratio", " (or 0: no target)");
+    run.adjust_ratio = sets.adjust_ratio;
+  }
   check_options(run);
   std::vector<RatioGroup> groups;
   if (sets.groups.size() > kMaxGroups)
@@ -640,18 +659,8 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   auto progress = [&](const char* stage, double f) {
     if (o.on_progress) o.on_progress(stage, f);
   };
-  // Peak memory grows with n^2: measured on fandisk, 1230 bytes per sample with the distances
-  // and 615 without (n = 1025: 1.31 / 0.64 GB; 2049: 5.16 / 2.58 GB). A size that cannot fit is
-  // refused before any of it is spent (n = 5000 was killed by the kernel at 23.6 GB).
   check_options(o);
-  if (const double need = (o.evaluate ? 1300.0 : 650.0) * o.grid * o.grid, have = available_memory_bytes(); have > 0 && need > have) {
-    std::ostringstream m;
-    m.setf(std::ios::fixed);
-    m.precision(1);
-    m << "remesh: grid " << o.grid << " needs about " << need / 1e9 << " GB of memory"
-      << (o.evaluate ? " (half of it for the Hausdorff distance)" : "") << ", more than the " << have / 1e9 << " GB available";
-    throw InvalidInput(m.str());
-  }
+  check_remesh_memory(o);
   auto r = std::make_shared<RemeshReport>();
   r->slot = slot;
   r->n = o.grid;
@@ -759,11 +768,15 @@ PipelineResult run_pipeline(Project& project, const RegionSets& input_faces, con
   progress("initial map");
   if (o.map.domain == Domain::Square) {  // every size checked before the assisted maps are spent on it
     const GridSupport g = project.grid_support();
-    for (int n : o.grids)
+    for (int n : o.grids) {
       if (g.fit(n) == GridFit::TooCoarse)
         throw InvalidInput("grid " + std::to_string(n) + " is too coarse for this cut: the smallest size this map supports is " +
                                std::to_string(g.min_grid),
-                           Hint::LargerGrid);
+                           Hint::LargerRemeshGrid);
+      RemeshOptions ro = o.remesh;
+      ro.grid = n;
+      check_remesh_memory(ro);
+    }
   }
   std::vector<MapSlot> slots{MapSlot::Initial};
   if (painted)

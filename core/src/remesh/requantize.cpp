@@ -227,7 +227,7 @@ RequantizeResult requantize_square_map(const TriMesh& mesh, const UvMap& uv, int
   if (busiest_side(paths) > G)
     throw InvalidInput("requantize: grid " + std::to_string(n) + " is too coarse for this cut (a side of the square has " +
                        std::to_string(busiest_side(paths)) + " cut-paths, so n - 1 must be at least that)",
-                       Hint::LargerGrid);
+                       Hint::LargerRemeshGrid);
   auto path_end = [&](const Path& P) { return P.start + P.edges >= m ? c.T[P.start + P.edges - m] + 4 : c.T[P.start + P.edges]; };
   int n_cls = 0;
   for (const Path& P : paths) n_cls = std::max(n_cls, P.cls + 1);
@@ -238,7 +238,7 @@ RequantizeResult requantize_square_map(const TriMesh& mesh, const UvMap& uv, int
   if (x.empty())
     throw InvalidInput("requantize: grid " + std::to_string(n) +
                        " is too coarse for this cut (no integer path lengths give every side exactly n - 1 intervals)",
-                       Hint::LargerGrid);
+                       Hint::LargerRemeshGrid);
 
   // New perimeter coordinate of every loop position. Paths in loop order starting at the corner
   // (0, 0); a mate path takes the mirror of the earlier path's relative positions exactly.

@@ -43,7 +43,7 @@ struct ApiOptions {
   int max_faces = kDefaultMaxFaces;     ///< faces of an uploaded or generated mesh at most
   int max_sessions = 64;         ///< browser tabs (sessions) kept; the least recently used idle one goes
   long max_samples = 20'000'000;  ///< Metro samples per direction a remesh request may ask for
-  int max_grid = 2049;           ///< remesh size n at most (memory: 2049^2 samples ~ 0.5 GB)
+  int max_grid = 2049;           ///< remesh size n at most (memory: 2049^2 samples, ~5.2 GB with the distances)
   int max_jobs = 2;              ///< jobs running at once over all sessions (429 beyond)
   double job_time_limit_s = 900; ///< a job is cancelled after this long
   double session_idle_s = 3600;  ///< a session unused this long is dropped

@@ -667,16 +667,19 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
   r->options = o;
   r->options.on_progress = {};
   progress("re-quantization", 0.0);
-  RequantizeResult q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
-  if (q.changed) r->requantized_by = "re-embedding";
-  if (q.changed && a && a->spring_weights.size() == init->mesh.n_faces()) {
+  RequantizeResult q;
+  bool resolved = false;  // a spring map solved again for n (then it is not re-embedded as well)
+  // The initial map's re-quantization (a spring map shares its boundary, so both fit or neither).
+  const RequantizeResult q0 = a && a->spring_weights.size() == init->mesh.n_faces()
+                                  ? requantize_square_map(init->mesh, init->uv, o.grid, o.backend)
+                                  : RequantizeResult{};
+  if (q0.changed) {
     // A spring map is the spring system's solution for its boundary: solved again, with the same
     // weights, rounds and R_f, on the initial map re-quantised for n, it is the map the spring
     // gives at that size (fandisk creases at n = 45: Hausdorff max 0.1098, as for a map built for
     // 45; re-embedding the 257-map's spring map gave 0.1167, +6.3 %). A re-solve that folds keeps
     // the re-embedding.
     try {
-      const RequantizeResult q0 = requantize_square_map(init->mesh, init->uv, o.grid, o.backend);
       const TriMesh& disk = init->disk.mesh;
       const Connectivity dconn(disk.F, disk.n_vertices());
       SpringReparameterizer spring(disk, dconn, init->disk.loop, init->weights, q0.uv.uv, a->options.spring,
@@ -689,10 +692,15 @@ std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOp
       again.max_uv_displacement = (again.uv.uv - map_uv.uv).rowwise().norm().maxCoeff();
       q = std::move(again);
       r->requantized_by = "spring re-solve";
+      resolved = true;
     } catch (const SolverFailure& e) {
       r->warnings.push_back(std::string("the spring re-solve for grid ") + std::to_string(o.grid) + " failed (" + e.what() +
                             "); the map was re-embedded instead");
     }
+  }
+  if (!resolved) {
+    q = requantize_square_map(init->mesh, map_uv, o.grid, o.backend);
+    if (q.changed) r->requantized_by = "re-embedding";
   }
   r->fit = q.changed ? GridFit::Requantize : GridFit::Exact;
   r->max_uv_displacement = q.max_uv_displacement;

@@ -36,6 +36,8 @@ void add_param_flags(CLI::App* cmd, ParamFlags& f) {
   cmd->add_option("--initial-cut", f.initial_cut, "closed meshes with handles: auto (the one whose circle map stretches less), peel or loops (shortest system of loops)")
       ->default_str(to_string(o.cut.initial));
   cmd->add_option("--loop-bases", o.cut.loop_bases, "base points tried for the shortest loops")->capture_default_str();
+  cmd->add_option("--homology-bases", o.cut.homology_bases, "base points whose loops compete for the shortest homology basis (0 = off)")->capture_default_str();
+  cmd->add_option("--tighten-steps", o.cut.tighten_steps, "cut-paths replaced at most by the shortest path across their annulus (0 = off)")->capture_default_str();
   cmd->add_flag("--augment", f.augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", f.no_augment, "no cut augmentation");
   cmd->add_flag("--no-insert", f.no_insert, "fail instead of splitting chords the square cannot avoid");

@@ -218,6 +218,9 @@ AssistOptions without_callbacks(AssistOptions o) {
 
 namespace {
 constexpr int kFoldRetryPhases = 8;  ///< corner phases tried when a square map folds
+/// Meshes up to this many faces are also mapped with the untightened cut (detail::parameterize):
+/// 0.1-1 s on the shared meshes with handles; a 284k-face genus-8 slab would pay ~5 s more.
+constexpr int kUntightenedCheckFaces = 200000;
 ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
                               PreparedConvexMap* prepared);
 }  // namespace
@@ -225,7 +228,41 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
 ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
                                  PreparedConvexMap* prepared) {
   try {
-    return parameterize_once(mesh, o, precomputed, prepared);
+    ParamResult r = parameterize_once(mesh, o, precomputed, prepared);
+    // Auto's other candidate cut (CutResult::alternatives) is mapped on the square too; the lower
+    // L2 stretch is kept.
+    std::vector<CutResult> alternatives = std::move(r.cut.alternatives);
+    r.cut.alternatives.clear();
+    if (o.domain == Domain::Square)
+      for (const CutResult& alt : alternatives) {
+        try {
+          ParamResult r2 = parameterize_once(mesh, o, &alt, nullptr);
+          if (r2.metrics.l2_stretch < r.metrics.l2_stretch) {
+            r2.time_ms["cut"] = r.time_ms["cut"];
+            r = std::move(r2);
+          }
+        } catch (const InvalidInput&) {  // the kept map stands
+        } catch (const SolverFailure&) {
+        }
+      }
+    // The tightened cut is shorter, but the square map's stretch follows the cut's layout, not its
+    // length alone (fertility: 1.43 % tightened, L2 1.89; 2.12 % as peeled, L2 1.80). Up to
+    // kUntightenedCheckFaces faces the untightened cut is mapped too and the lower L2 kept.
+    if (o.domain == Domain::Square && o.cut.tighten_steps > 0 && r.cut.tightened_paths > 0 &&
+        mesh.n_faces() <= kUntightenedCheckFaces) {
+      ParamOptions o2 = o;
+      o2.cut.tighten_steps = 0;
+      try {
+        ParamResult r2 = detail::parameterize(mesh, o2, nullptr, nullptr);
+        if (r2.metrics.l2_stretch < r.metrics.l2_stretch) {
+          r2.options = r.options;
+          r = std::move(r2);
+        }
+      } catch (const InvalidInput&) {
+      } catch (const SolverFailure&) {
+      }
+    }
+    return r;
   } catch (const SolverFailure&) {
     // InitialCut::Auto picks the peeling's cut or the shortest loops by their circle maps; when the
     // square map of that cut folds (a pocket with both sides on one side of the square collapses

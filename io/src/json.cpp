@@ -179,6 +179,8 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
     j["cut_nodes"] = r.cut.cut_nodes;
     j["cut_paths"] = r.cut.cut_paths;
     j["augment_iterations"] = r.cut.augment_iterations;
+    j["straightened_paths"] = r.cut.straightened_paths;
+    j["tightened_paths"] = r.cut.tightened_paths;
     j["augment_l2"] = r.cut.augment_l2;
     j["avoided_cut"] = r.cut.avoided_cut;
     j["seams_honoured"] = r.cut.seams_honoured;
@@ -265,6 +267,8 @@ json to_json(const ParamOptions& o) {
           {"augment_rounds", o.cut.circle_rounds},
           {"initial_cut", to_string(o.cut.initial)},
           {"loop_bases", o.cut.loop_bases},
+          {"homology_bases", o.cut.homology_bases},
+          {"tighten_steps", o.cut.tighten_steps},
           {"avoid_soft", o.cut.avoid_soft},
           {"avoid_edges", o.cut.avoid_edges},
           {"seams", o.cut.seams}};
@@ -272,7 +276,7 @@ json to_json(const ParamOptions& o) {
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "avoid_soft", "avoid_edges", "seams"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams"},
             "map options");
   std::string s;
   if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
@@ -283,6 +287,8 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   if (j.contains("lu")) take(j, "lu", s), o.stretch.backend = parse_as_option(parse_lu_backend, s);
   if (j.contains("initial_cut")) take(j, "initial_cut", s), o.cut.initial = parse_as_option(parse_initial_cut, s);
   take(j, "loop_bases", o.cut.loop_bases);
+  take(j, "homology_bases", o.cut.homology_bases);
+  take(j, "tighten_steps", o.cut.tighten_steps);
   take(j, "avoid_soft", o.cut.avoid_soft);
   if (j.contains("augment")) {
     take(j, "augment", s);

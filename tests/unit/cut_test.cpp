@@ -137,18 +137,21 @@ namespace uvbrush {
 namespace {
 
 TEST(ShortestLoops, AGenusSevenSlabGetsAFlipFreeSquareMapWithHalfThePeelingsStretch) {
-  // The peeling's cut of this polycube slab leaves long pockets whose first corner placement folds
-  // (another phase maps it, L2 7.64); the shortest loops give 3.97.
+  // The untightened peeling's cut of this polycube slab leaves long pockets whose first corner
+  // placement folds (another phase maps it, L2 7.64); the shortest loops give 3.97, the tightened
+  // peeling 2.54 (measured).
   const TriMesh slab = generate_holes(7, 7);
   ParamOptions peel;
   peel.cut.initial = InitialCut::Peel;
+  peel.cut.tighten_steps = 0;
   const ParamResult p = parameterize(slab, peel);
   EXPECT_EQ(p.metrics.flipped, 0);
   const ParamResult r = parameterize(slab);
-  EXPECT_EQ(r.cut.initial, InitialCut::Loops);
   EXPECT_EQ(r.metrics.flipped, 0);
-  EXPECT_LT(r.metrics.l2_stretch, 4.5);
-  EXPECT_LT(r.metrics.l2_stretch, 0.6 * p.metrics.l2_stretch);
+  EXPECT_LT(r.metrics.l2_stretch, 3.0);
+  EXPECT_LT(r.metrics.l2_stretch, 0.5 * p.metrics.l2_stretch);
+  EXPECT_GT(r.cut.tightened_paths, 0);
+  EXPECT_LT(r.cut.cut_percent, 0.6 * p.cut.cut_percent);  // measured 1.63 % vs 3.18 %
   const Connectivity conn(slab.F, slab.n_vertices());
   EXPECT_EQ(conn.genus(), 7);
 }
@@ -164,19 +167,45 @@ TEST(ShortestLoops, FoldingCornerPhasesAreRetried) {
 }
 
 TEST(ShortestLoops, AutoKeepsTheCutWhoseMapStretchesLess) {
-  UVBRUSH_LOAD_SHARED(holes, "3holes.off");
-  ParamOptions peel, loops;
+  // Auto maps the peeling's and the loops' cuts on the square (tightened, and untightened too up to
+  // 200k faces) and keeps the lower L2: never above either method alone, and below the maps of
+  // the cuts before tightening (3holes 1.724, fertility 1.804).
+  ParamOptions peel, loops, old;
   peel.cut.initial = InitialCut::Peel;
   loops.cut.initial = InitialCut::Loops;
-  const ParamResult p = parameterize(holes.mesh, peel), l = parameterize(holes.mesh, loops), a = parameterize(holes.mesh);
-  EXPECT_LT(l.cut.cut_percent, p.cut.cut_percent);  // measured 2.06 % vs 2.31 %
-  EXPECT_EQ(a.cut.initial, InitialCut::Loops);
-  EXPECT_LT(a.metrics.l2_stretch, p.metrics.l2_stretch * 0.95);  // measured 1.724 vs 1.881
-  EXPECT_EQ(a.metrics.flipped, 0);
-  UVBRUSH_LOAD_SHARED(fertility, "fertility.off");
-  const ParamResult f = parameterize(fertility.mesh), fp = parameterize(fertility.mesh, peel);
-  EXPECT_LE(f.metrics.l2_stretch, fp.metrics.l2_stretch + 1e-12);  // the loops would give 4.69: peel is kept
-  EXPECT_EQ(f.cut.initial, InitialCut::Peel);
+  old.cut.tighten_steps = 0;
+  old.cut.homology_bases = 0;
+  for (const char* name : {"3holes.off", "fertility.off"}) {
+    UVBRUSH_LOAD_SHARED(in, name);
+    const ParamResult p = parameterize(in.mesh, peel), l = parameterize(in.mesh, loops), a = parameterize(in.mesh),
+                      o = parameterize(in.mesh, old);
+    EXPECT_LE(a.metrics.l2_stretch, p.metrics.l2_stretch + 1e-12) << name;
+    EXPECT_LE(a.metrics.l2_stretch, l.metrics.l2_stretch + 1e-12) << name;
+    EXPECT_LT(a.metrics.l2_stretch, 0.97 * o.metrics.l2_stretch) << name;  // measured 1.308 vs 1.724, 1.679 vs 1.804
+    EXPECT_EQ(a.metrics.flipped, 0) << name;
+  }
+}
+
+// Tightening moves each cut-path onto the shortest path across the annulus it leaves: the cut of
+// every shared mesh with handles gets shorter and stays one disk.
+TEST(ShortestLoops, TighteningShortensTheCut) {
+  for (const char* name : {"3holes.off", "fertility.off"}) {
+    UVBRUSH_LOAD_SHARED(in, name);
+    const Connectivity conn(in.mesh.F, in.mesh.n_vertices());
+    CutOptions o;
+    o.augment = 0;
+    const CutResult t = cut_to_disk(in.mesh, conn, o);
+    o.tighten_steps = 0;
+    const CutResult u = cut_to_disk(in.mesh, conn, o);
+    o.homology_bases = 0;
+    const CutResult before = cut_to_disk(in.mesh, conn, o);  // the cut before this round
+    EXPECT_GT(t.tightened_paths, 0) << name;
+    EXPECT_LT(t.cut_percent, u.cut_percent) << name;  // measured 3holes 1.38 vs 1.50 %, fertility 1.40 vs 1.76 %
+    EXPECT_LT(t.cut_percent, 0.75 * before.cut_percent) << name;  // measured 1.38 vs 2.06 %, 1.40 vs 2.12 %
+    EXPECT_LT(t.cut_percent, 1.45) << name;
+    const Connectivity d(t.disk.mesh.F, t.disk.mesh.n_vertices());
+    EXPECT_TRUE(d.is_disk()) << name;
+  }
 }
 
 }  // namespace

@@ -11,6 +11,8 @@
 #include <queue>
 #include <string>
 #include <tuple>
+#include <set>
+#include <optional>
 
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/geometry.h"
@@ -373,6 +375,483 @@ std::vector<char> shortest_loops_cut(const TriMesh& m, const Connectivity& c, in
   return cut;
 }
 
+// A cut graph from a shortest homology basis (Erickson & Whittlesey 2005, section 5): every base
+// point's greedy system of loops gives 2g candidate cycles (the two tree paths of each loop cancel
+// where they share edges, leaving a simple cycle); the shortest candidates that are independent in
+// Z2 homology are kept, 2g of them, wherever they are based. Their union, joined into one piece by
+// shortest paths, cuts the surface into disks (it carries all of H1 and the intersection form is
+// non-degenerate); the longest cut-paths between two different disks are then dropped, joining
+// them, until one disk is left, and dangling branches are pruned. Homology classes are read by
+// Z2 intersection with the dual loops of the first base's tree-cotree generators. Returns an
+// empty cut when 2g exceeds `max_generators` or the mesh is not closed.
+std::vector<char> homology_basis_cut(const TriMesh& m, const Connectivity& c, const std::vector<int>& bases,
+                                     const std::vector<char>& avoid, double soft, int max_generators) {
+  const int g2 = 2 * c.genus();
+  if (bases.empty() || g2 == 0 || g2 > max_generators || c.n_boundary_loops() > 0) return {};
+  const int W = (g2 + 63) / 64;  // words of a homology class
+  const auto ve = vertex_edges(c);
+  const double penalty = total_edge_length(m, c);
+  const int ne = c.n_edges(), nv = c.n_vertices(), nf = c.n_faces();
+  std::vector<double> len(ne);
+  for (int e = 0; e < ne; ++e)
+    len[e] = !avoid[e] ? edge_length(m, c, e) : soft > 0 ? soft * edge_length(m, c, e) : edge_length(m, c, e) + penalty;
+  auto other = [&](int e, int v) {
+    const int h = c.edge_halfedge(e);
+    return c.from(h) == v ? c.to(h) : c.from(h);
+  };
+  // One base's tree (via, depth) and its 2g generator edges (in neither the tree nor the cotree).
+  struct Tree {
+    std::vector<double> dist;
+    std::vector<int> via, depth, generators;
+    std::vector<std::array<int, 2>> cotree;  // per face: (parent face, dual edge) in the cotree, -1 at roots
+  };
+  auto tree_of = [&](int base, bool want_cotree) {
+    Tree t;
+    t.dist.assign(nv, std::numeric_limits<double>::infinity());
+    t.dist[base] = 0;
+    shortest_path(c, ve, t.dist, t.via, [&](int e) { return len[e]; }, [](int) { return false; });
+    std::vector<int> order(nv);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return t.dist[a] < t.dist[b]; });
+    t.depth.assign(nv, 0);
+    for (int v : order)
+      if (t.via[v] >= 0) t.depth[v] = t.depth[other(t.via[v], v)] + 1;
+    std::vector<char> in_tree(ne, 0);
+    for (int v = 0; v < nv; ++v)
+      if (t.via[v] >= 0) in_tree[t.via[v]] = 1;
+    std::vector<int> others;
+    std::vector<double> loop_len(ne, 0);
+    for (int e = 0; e < ne; ++e) {
+      if (in_tree[e]) continue;
+      const int h = c.edge_halfedge(e);
+      loop_len[e] = t.dist[c.from(h)] + len[e] + t.dist[c.to(h)];
+      others.push_back(e);
+    }
+    std::stable_sort(others.begin(), others.end(), [&](int a, int b) { return loop_len[a] > loop_len[b]; });
+    std::vector<int> parent(nf);
+    std::iota(parent.begin(), parent.end(), 0);
+    auto find = [&](int f) {
+      while (parent[f] != f) f = parent[f] = parent[parent[f]];
+      return f;
+    };
+    std::vector<std::vector<std::array<int, 2>>> adj(want_cotree ? nf : 0);
+    for (int e : others) {
+      const int h = c.edge_halfedge(e);
+      const int fa = Connectivity::face(h), fb = Connectivity::face(c.opposite(h));
+      const int a = find(fa), b = find(fb);
+      if (a != b) {
+        parent[a] = b;
+        if (want_cotree) adj[fa].push_back({fb, e}), adj[fb].push_back({fa, e});
+      } else {
+        t.generators.push_back(e);
+      }
+    }
+    if (want_cotree) {
+      t.cotree.assign(nf, {-1, -1});
+      std::vector<char> seen(nf, 0);
+      std::vector<int> stack{0};
+      seen[0] = 1;
+      while (!stack.empty()) {
+        const int f = stack.back();
+        stack.pop_back();
+        for (const auto& [g, e] : adj[f])
+          if (!seen[g]) seen[g] = 1, t.cotree[g] = {f, e}, stack.push_back(g);
+      }
+    }
+    return t;
+  };
+  // Classes: bit k of an edge is set when the dual loop of generator k crosses it.
+  const Tree ref = tree_of(bases[0], true);
+  if (static_cast<int>(ref.generators.size()) != g2) return {};
+  std::vector<uint64_t> mask(static_cast<size_t>(ne) * W, 0);
+  {
+    std::vector<int> fdepth(nf, -1);
+    std::function<int(int)> depth_of = [&](int f) {
+      int d = 0;
+      for (int x = f; ref.cotree[x][0] >= 0; x = ref.cotree[x][0]) ++d;
+      return d;
+    };
+    for (int k = 0; k < g2; ++k) {
+      const int e = ref.generators[k], h = c.edge_halfedge(e);
+      const uint64_t bit = uint64_t{1} << (k % 64);
+      mask[static_cast<size_t>(e) * W + k / 64] ^= bit;
+      int fa = Connectivity::face(h), fb = Connectivity::face(c.opposite(h));
+      if (fdepth[fa] < 0) fdepth[fa] = depth_of(fa);
+      if (fdepth[fb] < 0) fdepth[fb] = depth_of(fb);
+      int da = fdepth[fa], db = fdepth[fb];
+      while (fa != fb) {
+        if (da >= db) mask[static_cast<size_t>(ref.cotree[fa][1]) * W + k / 64] ^= bit, fa = ref.cotree[fa][0], --da;
+        else mask[static_cast<size_t>(ref.cotree[fb][1]) * W + k / 64] ^= bit, fb = ref.cotree[fb][0], --db;
+      }
+    }
+  }
+  // Candidates: from each base, the simple cycle of every edge off its tree whose class is not
+  // zero (the two tree paths cancel above their lowest common ancestor); a base's own greedy keeps
+  // at most 2g of them (a cycle dependent on shorter cycles of the same base is dependent on the
+  // global greedy's choice too).
+  struct Cycle {
+    double length = 0;
+    std::vector<int> edges;
+    std::vector<uint64_t> cls;
+  };
+  // Z2 elimination: reduces `r` by `basis` and adds it when independent; true when added.
+  auto independent_add = [&](std::vector<std::vector<uint64_t>>& basis, std::vector<int>& lead, std::vector<uint64_t> r) {
+    for (size_t i = 0; i < basis.size(); ++i)
+      if (r[lead[i] / 64] >> (lead[i] % 64) & 1)
+        for (int k = 0; k < W; ++k) r[k] ^= basis[i][k];
+    int top = -1;
+    for (int k = 0; k < g2 && top < 0; ++k)
+      if (r[k / 64] >> (k % 64) & 1) top = k;
+    if (top < 0) return false;
+    basis.push_back(std::move(r));
+    lead.push_back(top);
+    return true;
+  };
+  std::vector<Cycle> cand;
+  for (size_t bi = 0; bi < bases.size(); ++bi) {
+    const Tree t = bi == 0 ? ref : tree_of(bases[bi], false);
+    std::vector<int> order(nv);
+    std::iota(order.begin(), order.end(), 0);
+    std::sort(order.begin(), order.end(), [&](int a, int b) { return t.dist[a] < t.dist[b]; });
+    std::vector<uint64_t> pc(static_cast<size_t>(nv) * W, 0);  // class of the tree path from the base
+    std::vector<char> in_tree(ne, 0);
+    for (int v : order)
+      if (t.via[v] >= 0) {
+        in_tree[t.via[v]] = 1;
+        const int p = other(t.via[v], v);
+        for (int k = 0; k < W; ++k) pc[static_cast<size_t>(v) * W + k] = pc[static_cast<size_t>(p) * W + k] ^ mask[static_cast<size_t>(t.via[v]) * W + k];
+      }
+    std::vector<Cycle> mine;
+    for (int e = 0; e < ne; ++e) {
+      if (in_tree[e]) continue;
+      int u = c.from(c.edge_halfedge(e)), v = c.to(c.edge_halfedge(e));
+      Cycle cy;
+      cy.cls.assign(W, 0);
+      bool zero = true;
+      for (int k = 0; k < W; ++k)
+        zero &= (cy.cls[k] = pc[static_cast<size_t>(u) * W + k] ^ pc[static_cast<size_t>(v) * W + k] ^ mask[static_cast<size_t>(e) * W + k]) == 0;
+      if (zero) continue;
+      cy.edges.push_back(e);
+      while (u != v) {  // climb to the lowest common ancestor
+        int& w = t.depth[u] >= t.depth[v] ? u : v;
+        cy.edges.push_back(t.via[w]);
+        w = other(t.via[w], w);
+      }
+      for (int x : cy.edges) cy.length += len[x];
+      mine.push_back(std::move(cy));
+    }
+    std::stable_sort(mine.begin(), mine.end(), [](const Cycle& a, const Cycle& b) { return a.length < b.length; });
+    std::vector<std::vector<uint64_t>> basis;
+    std::vector<int> lead;
+    for (Cycle& cy : mine) {
+      if (static_cast<int>(basis.size()) == g2) break;
+      if (independent_add(basis, lead, cy.cls)) cand.push_back(std::move(cy));
+    }
+  }
+  std::stable_sort(cand.begin(), cand.end(), [](const Cycle& a, const Cycle& b) { return a.length < b.length; });
+  // Greedy: the shortest candidates independent in Z2.
+  std::vector<std::vector<uint64_t>> basis;
+  std::vector<int> lead;
+  std::vector<char> cut(ne, 0);
+  for (const Cycle& cy : cand) {
+    if (static_cast<int>(basis.size()) == g2) break;
+    if (!independent_add(basis, lead, cy.cls)) continue;
+    for (int x : cy.edges) cut[x] = 1;
+  }
+  if (static_cast<int>(basis.size()) != g2) return {};
+  // Join the union into one piece: repeatedly the shortest path from the piece with the most
+  // edges to any other piece.
+  std::vector<int> vparent(nv);
+  auto vfind = [&](int v) {
+    while (vparent[v] != v) v = vparent[v] = vparent[vparent[v]];
+    return v;
+  };
+  for (;;) {
+    std::iota(vparent.begin(), vparent.end(), 0);
+    std::vector<char> on(nv, 0);
+    for (int e = 0; e < ne; ++e)
+      if (cut[e]) {
+        const int h = c.edge_halfedge(e);
+        on[c.from(h)] = on[c.to(h)] = 1;
+        vparent[vfind(c.from(h))] = vfind(c.to(h));
+      }
+    std::vector<int> size(nv, 0);
+    int roots = 0;
+    for (int v = 0; v < nv; ++v)
+      if (on[v] && size[vfind(v)]++ == 0) ++roots;
+    if (roots <= 1) break;
+    const int main = vfind(static_cast<int>(std::max_element(size.begin(), size.end()) - size.begin()));
+    std::vector<double> dist(nv, std::numeric_limits<double>::infinity());
+    std::vector<int> via;
+    for (int v = 0; v < nv; ++v)
+      if (on[v] && vfind(v) == main) dist[v] = 0;
+    const int hit = shortest_path(c, ve, dist, via, [&](int e) { return len[e]; },
+                                  [&](int v) { return on[v] && vfind(v) != main; });
+    if (hit < 0) return {};
+    for (int v = hit; dist[v] > 0; v = other(via[v], v)) cut[via[v]] = 1;
+  }
+  // Merge the disks: drop the longest cut-path (chain between vertices of cut degree != 2) whose
+  // two sides lie in different disks, prune, repeat.
+  for (;;) {
+    std::vector<int> fparent(nf);
+    std::iota(fparent.begin(), fparent.end(), 0);
+    auto ffind = [&](int f) {
+      while (fparent[f] != f) f = fparent[f] = fparent[fparent[f]];
+      return f;
+    };
+    for (int e = 0; e < ne; ++e)
+      if (!cut[e]) {
+        const int h = c.edge_halfedge(e);
+        fparent[ffind(Connectivity::face(h))] = ffind(Connectivity::face(c.opposite(h)));
+      }
+    std::vector<int> deg(nv, 0);
+    for (int e = 0; e < ne; ++e)
+      if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+    std::vector<char> used(ne, 0);
+    double best = -1;
+    std::vector<int> best_path;
+    auto consider = [&](std::vector<int> path) {
+      const int h = c.edge_halfedge(path.front());
+      if (ffind(Connectivity::face(h)) == ffind(Connectivity::face(c.opposite(h)))) return;
+      double l = 0;
+      for (int x : path) l += len[x];
+      if (l > best) best = l, best_path = std::move(path);
+    };
+    for (int v = 0; v < nv; ++v) {
+      if (deg[v] == 0 || deg[v] == 2) continue;
+      for (int e0 : ve[v]) {
+        if (!cut[e0] || used[e0]) continue;
+        std::vector<int> path{e0};
+        used[e0] = 1;
+        for (int w = other(e0, v); deg[w] == 2;) {
+          int next = -1;
+          for (int x : ve[w])
+            if (cut[x] && !used[x]) next = x;
+          if (next < 0) break;
+          used[next] = 1;
+          path.push_back(next);
+          w = other(next, w);
+        }
+        consider(std::move(path));
+      }
+    }
+    for (int e = 0; e < ne; ++e)  // closed chains without a node (a lone cycle)
+      if (cut[e] && !used[e]) {
+        std::vector<int> path{e};
+        used[e] = 1;
+        for (int w = c.to(c.edge_halfedge(e));;) {
+          int next = -1;
+          for (int x : ve[w])
+            if (cut[x] && !used[x]) next = x;
+          if (next < 0) break;
+          used[next] = 1;
+          path.push_back(next);
+          w = other(next, w);
+        }
+        consider(std::move(path));
+      }
+    if (best < 0) break;
+    for (int x : best_path) cut[x] = 0;
+    prune_dangling(c, cut);
+  }
+  return cut;
+}
+
+// Cut tightening: every cut-path (a chain between cut vertices of degree != 2, no input-boundary
+// edge on it), longest first, is taken off the cut, which leaves an annulus, and replaced by the
+// shortest path across that annulus (from any point of one boundary to any point of the other)
+// when that is shorter and the mesh still slices into one disk. The chain's end nodes may move:
+// the new path starts and ends wherever the annulus is narrowest. Passes over the chains repeat
+// until one replaces nothing; at most `max_steps` replacements. Each trial costs the cut's size plus
+// the Dijkstra ball of the chain's length, not the mesh's size. Returns the replacements.
+int tighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid,
+                double soft, int max_steps) {
+  const int ne = c.n_edges(), nv = c.n_vertices(), nh = 3 * c.n_faces();
+  const auto ve = vertex_edges(c);
+  const double penalty = total_edge_length(m, c);
+  std::vector<double> len(ne);
+  for (int e = 0; e < ne; ++e)
+    len[e] = !avoid[e] ? edge_length(m, c, e) : soft > 0 ? soft * edge_length(m, c, e) : edge_length(m, c, e) + penalty;
+  auto other = [&](int e, int v) {
+    const int h = c.edge_halfedge(e);
+    return c.from(h) == v ? c.to(h) : c.from(h);
+  };
+  std::vector<int> deg(nv, 0);
+  for (int e = 0; e < ne; ++e)
+    if (cut[e]) ++deg[c.from(c.edge_halfedge(e))], ++deg[c.to(c.edge_halfedge(e))];
+  // Changes of a trial, undone when it is refused.
+  std::vector<int> changed;
+  auto set = [&](int e, char v) {
+    if (cut[e] == v) return;
+    cut[e] = v;
+    const int d = v ? 1 : -1;
+    deg[c.from(c.edge_halfedge(e))] += d, deg[c.to(c.edge_halfedge(e))] += d;
+    changed.push_back(e);
+  };
+  auto undo = [&] {
+    for (auto it = changed.rbegin(); it != changed.rend(); ++it) {
+      const int e = *it;
+      const int d = cut[e] ? -1 : 1;
+      cut[e] = !cut[e];
+      deg[c.from(c.edge_halfedge(e))] += d, deg[c.to(c.edge_halfedge(e))] += d;
+    }
+    changed.clear();
+  };
+  auto prune_from = [&](std::vector<int> stack) {  // dangling branches reached from these vertices
+    while (!stack.empty()) {
+      const int v = stack.back();
+      stack.pop_back();
+      if (deg[v] != 1) continue;
+      for (int e : ve[v])
+        if (cut[e] && !c.is_boundary_edge(e)) {
+          set(e, 0);
+          stack.push_back(other(e, v));
+          break;
+        }
+    }
+  };
+  auto chains = [&] {
+    std::vector<char> used(ne, 0);
+    std::vector<std::pair<double, std::vector<int>>> out;
+    for (int v = 0; v < nv; ++v) {
+      if (deg[v] == 0 || deg[v] == 2) continue;
+      for (int e0 : ve[v]) {
+        if (!cut[e0] || used[e0]) continue;
+        std::vector<int> path{e0};
+        used[e0] = 1;
+        for (int w = other(e0, v); deg[w] == 2;) {
+          int next = -1;
+          for (int x : ve[w])
+            if (cut[x] && !used[x]) next = x;
+          if (next < 0) break;
+          used[next] = 1;
+          path.push_back(next);
+          w = other(next, w);
+        }
+        double l = 0;
+        bool boundary = false;
+        for (int x : path) l += len[x], boundary |= c.is_boundary_edge(x);
+        if (!boundary) out.emplace_back(l, std::move(path));
+      }
+    }
+    std::stable_sort(out.begin(), out.end(), [](const auto& a, const auto& b) { return a.first > b.first; });
+    return out;
+  };
+  // The boundary side in face(h) of a cut half-edge h is followed by the first cut half-edge met
+  // turning around to(h) through uncut edges.
+  auto next_side = [&](int h) {
+    int x = Connectivity::next(h);
+    while (!cut[c.edge(x)]) x = Connectivity::next(c.opposite(x));
+    return x;
+  };
+  constexpr int kSource = std::numeric_limits<int>::min();  // via[] of a start corner
+  std::vector<double> dist(nh, std::numeric_limits<double>::infinity());
+  std::vector<int> via(nh, kSource), side(nh, -1), corner(nh, -1), touched;
+  int stamp = 0, replaced = 0;
+  std::set<std::vector<int>> failed;  // chains (sorted edges) that could not be shortened
+  for (bool progress = true; progress && replaced < max_steps;) {
+    progress = false;
+    std::vector<int> edges;  // the cut at the start of the pass; a trial adds only its path
+    for (int e = 0; e < ne; ++e)
+      if (cut[e]) edges.push_back(e);
+    for (const auto& [old_len, path] : chains()) {
+      if (replaced >= max_steps) break;
+      bool whole = true;
+      for (int e : path) whole &= cut[e] != 0;
+      if (!whole) continue;  // an earlier replacement of this pass took it
+      std::vector<int> key = path;
+      std::sort(key.begin(), key.end());
+      if (failed.count(key)) continue;  // tried in an earlier pass (the annulus differs only far away)
+      changed.clear();
+      for (int e : path) set(e, 0);
+      prune_from({c.from(c.edge_halfedge(path.front())), c.to(c.edge_halfedge(path.front())),
+                  c.from(c.edge_halfedge(path.back())), c.to(c.edge_halfedge(path.back()))});
+      double removed = 0;
+      for (int e : changed) removed += len[e];
+      // Trace the boundary loops left; an annulus has two (labels 2 stamp and 2 stamp + 1).
+      ++stamp;
+      int loops = 0;
+      std::vector<int> sides;
+      for (int e : edges) {
+        if (!cut[e]) continue;
+        const int h0 = c.edge_halfedge(e);
+        for (int h : {h0, c.opposite(h0)}) {
+          if (h < 0 || side[h] >> 1 == stamp) continue;
+          if (++loops > 2) break;
+          for (int x = h; side[x] >> 1 != stamp; x = next_side(x)) {
+            side[x] = 2 * stamp + loops - 1;
+            corner[x] = corner[Connectivity::next(x)] = side[x];
+            sides.push_back(x);
+          }
+        }
+        if (loops > 2) break;
+      }
+      if (loops != 2) {
+        undo();
+        failed.insert(std::move(key));
+        continue;
+      }
+      using Item = std::pair<double, int>;
+      std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+      for (int x : sides)
+        if (side[x] == 2 * stamp)
+          for (int y : {x, Connectivity::next(x)})
+            if (dist[y] > 0) dist[y] = 0, pq.push({0, y}), touched.push_back(y);
+      auto relax = [&](int x, double nd, int from) {
+        if (nd < dist[x]) {
+          if (std::isinf(dist[x])) touched.push_back(x);
+          dist[x] = nd, via[x] = from, pq.push({nd, x});
+        }
+      };
+      int hit = -1;
+      while (!pq.empty()) {
+        const auto [d, h] = pq.top();
+        pq.pop();
+        if (d > dist[h]) continue;
+        if (d > 0 && corner[h] == 2 * stamp + 1) { hit = h; break; }
+        if (d >= old_len) break;
+        const int o = c.opposite(h), p = Connectivity::prev(h), op = c.opposite(p);
+        if (o >= 0 && !cut[c.edge(h)]) {
+          relax(Connectivity::next(o), d, -1 - h);             // same wedge, across edge(h)
+          relax(Connectivity::next(h), d + len[c.edge(h)], h);  // along edge(h) to its far end
+        }
+        if (op >= 0 && !cut[c.edge(p)]) relax(op, d, -1 - h);  // same wedge, across edge(prev(h))
+      }
+      double added = 0;
+      if (hit >= 0) {
+        for (int x = hit; via[x] != kSource;) {
+          if (via[x] >= 0) {
+            added += len[c.edge(via[x])], set(c.edge(via[x]), 1), x = via[x];
+          } else {
+            x = -1 - via[x];
+          }
+        }
+      }
+      for (int x : touched) dist[x] = std::numeric_limits<double>::infinity(), via[x] = kSource;
+      touched.clear();
+      bool ok = hit >= 0 && added < removed * (1 - 1e-9);
+      if (ok) {
+        try {
+          slice_along(m, c, cut);
+        } catch (const InvalidInput&) {
+          ok = false;
+        }
+      }
+      if (!ok) {
+        undo();
+        failed.insert(std::move(key));
+        continue;
+      }
+      for (int e : changed)
+        if (cut[e]) edges.push_back(e);
+      changed.clear();
+      ++replaced;
+      progress = true;
+    }
+  }
+  return replaced;
+}
+
 
 // The edges of a requested seam: the edge (a, b), or else the shortest edge path from a to b.
 // Empty when a and b are not connected.
@@ -520,6 +999,10 @@ const char* to_string(InitialCut c) {
   return "auto";
 }
 
+namespace {
+void figures(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& avoid, CutResult& r);
+}  // namespace
+
 CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& o) {
   return detail::cut_to_disk(mesh, conn, o, nullptr);
 }
@@ -540,6 +1023,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     shortcut_cut(conn, r.is_cut, avoid);
     if (g > 0 || b > 1) {
       r.straightened_paths = straighten_cut(mesh, conn, r.is_cut, avoid);
+      shortcut_cut(conn, r.is_cut, avoid);
+      r.tightened_paths = tighten_cut(mesh, conn, r.is_cut, avoid, o.avoid_soft, o.tighten_steps);
       shortcut_cut(conn, r.is_cut, avoid);
     }
   }
@@ -585,15 +1070,22 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     int base = mesh.F(o.seed_face, 0);
     std::vector<char> best;
     double best_len = std::numeric_limits<double>::infinity();
-    int best_straightened = 0;
-    for (int k = 0; k < o.loop_bases && base >= 0; ++k) {
-      if (o.on_progress) o.on_progress("cut", 0.1 * k / o.loop_bases);
-      std::vector<char> cut = shortest_loops_cut(mesh, conn, base, avoid, o.avoid_soft);
-      shortcut_cut(conn, cut, avoid);
-      const int straightened = straighten_cut(mesh, conn, cut, avoid);
-      shortcut_cut(conn, cut, avoid);
-      const double len = length(cut);
-      if (len < best_len) best_len = len, best = std::move(cut), best_straightened = straightened;
+    int best_tightened = 0;
+    std::vector<int> bases;
+    const int n_bases = std::max(o.loop_bases, o.homology_bases);
+    std::vector<char> ew;  // the shortest of the per-base systems
+    double ew_len = std::numeric_limits<double>::infinity();
+    for (int k = 0; k < n_bases && base >= 0; ++k) {
+      if (o.on_progress) o.on_progress("cut", 0.1 * k / n_bases);
+      bases.push_back(base);
+      if (k < o.loop_bases) {
+        std::vector<char> cut = shortest_loops_cut(mesh, conn, base, avoid, o.avoid_soft);
+        shortcut_cut(conn, cut, avoid);
+        straighten_cut(mesh, conn, cut, avoid);
+        shortcut_cut(conn, cut, avoid);
+        const double len = length(cut);
+        if (len < ew_len) ew_len = len, ew = std::move(cut);
+      }
       // Next base: the vertex farthest (by edge paths) from every base so far.
       std::vector<double> d(mesh.n_vertices(), std::numeric_limits<double>::infinity());
       d[base] = 0;
@@ -605,6 +1097,27 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         far[v] = std::min(far[v], d[v]);
         if (std::isfinite(far[v]) && far[v] > farthest) farthest = far[v], base = v;
       }
+    }
+    std::vector<std::vector<char>> candidates;
+    if (!ew.empty()) candidates.push_back(std::move(ew));
+    if (o.homology_bases > 0) {
+      std::vector<char> cut = homology_basis_cut(mesh, conn, bases, avoid, o.avoid_soft, 512);
+      if (!cut.empty()) {
+        shortcut_cut(conn, cut, avoid);
+        straighten_cut(mesh, conn, cut, avoid);
+        shortcut_cut(conn, cut, avoid);
+        candidates.push_back(std::move(cut));
+      }
+    }
+    // The shorter of the two is tightened (tightening both and keeping the shorter gained < 1 %
+    // on the shared meshes with handles at twice the cost).
+    for (auto& cut : candidates) {
+      const double len = length(cut);
+      if (len < best_len) best_len = len, best = std::move(cut);
+    }
+    if (!best.empty()) {
+      best_tightened = tighten_cut(mesh, conn, best, avoid, o.avoid_soft, o.tighten_steps);
+      shortcut_cut(conn, best, avoid);
     }
     // Auto: the loops replace the peeling's cut when their circle map (mean value start, then
     // circle_rounds Yoshizawa rounds, as each augmentation trial) stretches less; a shorter cut
@@ -620,7 +1133,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     };
     if (!best.empty() && best != r.is_cut) {
       loops.is_cut = std::move(best);
-      loops.straightened_paths = best_straightened;
+      loops.tightened_paths = best_tightened;
       loops.initial = InitialCut::Loops;
       have_loops = true;
     }
@@ -712,6 +1225,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     }
     return final_l2;
   };
+  // Auto: the candidate that loses on its circle map; the square map decides (detail::parameterize).
+  std::optional<CutResult> alternative;
   const bool loops_only = have_loops && o.initial == InitialCut::Loops;
   const double peel_l2 = loops_only ? 0.0 : finish(r, keep_solver);
   if (have_loops) {
@@ -727,19 +1242,28 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     }
     const double a = loops_only ? 0.0 : std::isnan(peel_l2) ? circle_proxy(r.is_cut) : peel_l2;
     const double l = std::isnan(loops_l2) ? circle_proxy(loops.is_cut) : loops_l2;
-    if (loops_only) {
+    if (loops_only || l < a) {
+      if (!loops_only) alternative = std::move(r);
       r = std::move(loops);
       if (keep_solver) *keep_solver = std::move(keep_loops);
-    } else
-    if (o.initial == InitialCut::Loops || l < a) {
-      r = std::move(loops);
-      if (keep_solver) *keep_solver = std::move(keep_loops);
+    } else if (std::isfinite(l)) {
+      alternative = std::move(loops);
     }
   } else if (o.initial == InitialCut::Loops && b == 0 && g > 0) {
     r.initial = InitialCut::Loops;  // the loops gave the peeling's own cut
   }
 
-  // Figures: cut edges, cut % (boundary edges excluded), nodes and paths.
+  figures(mesh, conn, avoid, r);
+  if (alternative) {
+    figures(mesh, conn, avoid, *alternative);
+    r.alternatives.push_back(std::move(*alternative));
+  }
+  return r;
+}
+
+namespace {
+// Figures of a cut: cut edges, cut % (boundary edges excluded), nodes and paths.
+void figures(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& avoid, CutResult& r) {
   double cut_len = 0;
   const double total = total_edge_length(mesh, conn);
   std::vector<int> deg(mesh.n_vertices(), 0);
@@ -754,7 +1278,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
   r.cut_percent = total > 0 ? 100 * cut_len / total : 0;
   for (int v = 0; v < mesh.n_vertices(); ++v) r.cut_nodes += deg[v] > 0 && deg[v] != 2;
   for (int w : r.disk.loop) r.cut_paths += deg[r.disk.wedge_vertex[w]] != 2;
-  return r;
 }
+}  // namespace
 
 }  // namespace uvbrush

@@ -42,7 +42,7 @@ int count_both(const RegionSets& s) {
 }
 
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
-  return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.avoid_soft == b.avoid_soft && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
+  return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.homology_bases == b.homology_bases && a.tighten_steps == b.tighten_steps && a.avoid_soft == b.avoid_soft && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
@@ -135,6 +135,8 @@ void check_options(const ParamOptions& o) {
   in_range(o.corner_candidates, 1, 64, "corner_candidates");
   in_range(o.cut.max_augment, 0, 10000, "max_augment");
   in_range(o.cut.loop_bases, 1, 64, "loop_bases");
+  in_range(o.cut.homology_bases, 0, 256, "homology_bases");
+  in_range(o.cut.tighten_steps, 0, 100000, "tighten_steps");
   if (o.cut.avoid_soft != 0) in_range(o.cut.avoid_soft, 1, 1e6, "avoid_soft");  // below 1 would draw the cut onto them
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
@@ -412,8 +414,8 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
         detail::parameterize(m, po, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
     pr->options = without_callbacks(po);
     impl_->cut_solver.reset();  // its factorisation served this map's first solve
-    if (needs_cut && pr->cut.initial != impl_->cut->initial)
-      impl_->cut = std::make_shared<const CutResult>(pr->cut);  // the other initial cut served (detail::parameterize)
+    if (needs_cut && pr->cut.is_cut != impl_->cut->is_cut)
+      impl_->cut = std::make_shared<const CutResult>(pr->cut);  // another candidate cut served (detail::parameterize)
     if (needs_cut) pr->time_ms["cut"] = cut_ms;
     return pr;
   };

@@ -28,6 +28,13 @@ struct CutOptions {
   /// The initial cut of a closed mesh of genus >= 1 (meshes with boundaries and genus 0 peel).
   InitialCut initial = InitialCut::Auto;
   int loop_bases = 4;          ///< base points tried for InitialCut::Loops / Auto (farthest-point order)
+  /// Base points whose loops are candidates for the shortest homology basis (Erickson & Whittlesey
+  /// 2005, section 5: the 2g shortest independent cycles wherever based; farthest-point order, the
+  /// loop_bases first). 0 = off.
+  int homology_bases = 16;
+  /// Cut-paths replaced at most by tightening (each taken off, the annulus it leaves crossed by its
+  /// shortest path; closed meshes with handles and meshes with several boundary loops). 0 = off.
+  int tighten_steps = 64;
   /// How the shortest loops (genus >= 1) treat avoid_edges: 0 = as few as the topology allows (each
   /// costs a whole mesh's edge length more); > 0 = each costs this many times its length.
   double avoid_soft = 0;
@@ -79,11 +86,17 @@ struct CutResult {
   InitialCut initial = InitialCut::Peel;  ///< which initial cut was kept (Peel or Loops)
   int augment_iterations = 0;      ///< accepted augmentation steps
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
+  int tightened_paths = 0;         ///< cut-paths replaced by the shortest path across their annulus
   std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
   int avoided_cut = 0;             ///< CutOptions::avoid_edges edges the topology still needed on the cut
   int seams_honoured = 0;          ///< CutOptions::seams on the cut
   std::vector<int> seams_refused;  ///< indices into CutOptions::seams that would have cut a piece off
+  /// InitialCut::Auto on a closed mesh with handles: the candidate whose circle map stretched
+  /// more (at most one). The circle map does not predict the square map's stretch (fertility:
+  /// circle 3.77 vs 4.03, square 1.94 vs 1.60), so parameterize() maps it too on the square and
+  /// keeps the lower L2; the result it returns carries none.
+  std::vector<CutResult> alternatives;
 };
 
 /// Cuts a connected, manifold, oriented mesh of any genus with any number of boundary loops

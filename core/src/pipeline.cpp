@@ -226,7 +226,7 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
 }  // namespace
 
 ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, const CutResult* precomputed,
-                                 PreparedConvexMap* prepared) {
+                                 PreparedConvexMap* prepared, bool own_cut) {
   try {
     ParamResult r = parameterize_once(mesh, o, precomputed, prepared);
     // Auto's other candidate cut (CutResult::alternatives) is mapped on the square too; the lower
@@ -248,16 +248,13 @@ ParamResult detail::parameterize(const TriMesh& mesh, const ParamOptions& o, con
     // The tightened cut is shorter, but the square map's stretch follows the cut's layout, not its
     // length alone (fertility: 1.43 % tightened, L2 1.89; 2.12 % as peeled, L2 1.80). Up to
     // kUntightenedCheckFaces faces the untightened cut is mapped too and the lower L2 kept.
-    if (o.domain == Domain::Square && o.cut.tighten_steps > 0 && r.cut.tightened_paths > 0 &&
+    if ((own_cut || !precomputed) && o.domain == Domain::Square && o.cut.tighten_steps > 0 && r.cut.tightened_paths > 0 &&
         mesh.n_faces() <= kUntightenedCheckFaces) {
       ParamOptions o2 = o;
       o2.cut.tighten_steps = 0;
       try {
         ParamResult r2 = detail::parameterize(mesh, o2, nullptr, nullptr);
-        if (r2.metrics.l2_stretch < r.metrics.l2_stretch) {
-          r2.options = r.options;
-          r = std::move(r2);
-        }
+        if (r2.metrics.l2_stretch < r.metrics.l2_stretch) r = std::move(r2);
       } catch (const InvalidInput&) {
       } catch (const SolverFailure&) {
       }

@@ -143,8 +143,10 @@ TEST(Param, ReusedCutFactorisationGivesTheSameMap) {
   EXPECT_EQ(a.metrics.l2_stretch, b.metrics.l2_stretch);
   EXPECT_LT((a.uv.uv - b.uv.uv).cwiseAbs().maxCoeff(), 1e-13);
   // The Project hands it on too and keeps no solver in any result: the same map again.
+  // (A Project's own cut may also be mapped untightened: compare with the same rule.)
+  const ParamResult c = detail::parameterize(torus, {}, &cut, nullptr, true);
   Project project(torus);
-  EXPECT_EQ(project.map()->metrics.l2_stretch, a.metrics.l2_stretch);
+  EXPECT_EQ(project.map()->metrics.l2_stretch, c.metrics.l2_stretch);
 }
 
 }  // namespace

@@ -18,9 +18,10 @@ CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOp
                       std::shared_ptr<PreparedConvexMap>* keep_solver);
 
 /// parameterize() with a precomputed cut of `mesh` (may be null) and that cut's prepared system
-/// (may be null; used only while its disk is the one mapped).
+/// (may be null; used only while its disk is the one mapped). `own_cut`: the precomputed cut is
+/// cut_to_disk() of options.cut, so the untightened cut may be tried as well (a null cut may too).
 ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options, const CutResult* cut,
-                         PreparedConvexMap* prepared);
+                         PreparedConvexMap* prepared, bool own_cut = false);
 
 /// Per-edge flags of CutOptions::avoid_edges; throws InvalidInput on a pair that is not an edge.
 std::vector<char> avoid_flags(const Connectivity& conn, const std::vector<std::array<int, 2>>& pairs);

@@ -588,7 +588,7 @@ std::vector<char> homology_basis_cut(const TriMesh& m, const Connectivity& c, co
     const int hit = shortest_path(c, ve, dist, via, [&](int e) { return len[e]; },
                                   [&](int v) { return on[v] && vfind(v) != main; });
     if (hit < 0) return {};
-    for (int v = hit; dist[v] > 0; v = other(via[v], v)) cut[via[v]] = 1;
+    for (int v = hit; via[v] >= 0; v = other(via[v], v)) cut[via[v]] = 1;  // the sources have none
   }
   // Merge the disks: drop the longest cut-path (chain between vertices of cut degree != 2) whose
   // two sides lie in different disks, prune, repeat.
@@ -663,9 +663,11 @@ std::vector<char> homology_basis_cut(const TriMesh& m, const Connectivity& c, co
 // when that is shorter and the mesh still slices into one disk. The chain's end nodes may move:
 // the new path starts and ends wherever the annulus is narrowest. Passes over the chains repeat
 // until one replaces nothing; at most `max_steps` replacements. Each trial costs the cut's size plus
-// the Dijkstra ball of the chain's length, not the mesh's size. Returns the replacements.
+// the Dijkstra ball of the chain's length (an accepted one also slices the mesh once to check the
+// disk). `progress` (may be null, may throw to cancel) is called before each trial. Returns the
+// replacements.
 int tighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut, const std::vector<char>& avoid,
-                double soft, int max_steps) {
+                double soft, int max_steps, const std::function<void(const std::string&, double)>& progress) {
   const int ne = c.n_edges(), nv = c.n_vertices(), nh = 3 * c.n_faces();
   const auto ve = vertex_edges(c);
   const double penalty = total_edge_length(m, c);
@@ -749,8 +751,8 @@ int tighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut,
   std::vector<int> via(nh, kSource), side(nh, -1), corner(nh, -1), touched;
   int stamp = 0, replaced = 0;
   std::set<std::vector<int>> failed;  // chains (sorted edges) that could not be shortened
-  for (bool progress = true; progress && replaced < max_steps;) {
-    progress = false;
+  for (bool moved = true; moved && replaced < max_steps;) {
+    moved = false;
     std::vector<int> edges;  // the cut at the start of the pass; a trial adds only its path
     for (int e = 0; e < ne; ++e)
       if (cut[e]) edges.push_back(e);
@@ -759,6 +761,7 @@ int tighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut,
       bool whole = true;
       for (int e : path) whole &= cut[e] != 0;
       if (!whole) continue;  // an earlier replacement of this pass took it
+      if (progress) progress("cut", 0.1);  // a job's cancellation reaches every trial
       std::vector<int> key = path;
       std::sort(key.begin(), key.end());
       if (failed.count(key)) continue;  // tried in an earlier pass (the annulus differs only far away)
@@ -846,7 +849,7 @@ int tighten_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cut,
         if (cut[e]) edges.push_back(e);
       changed.clear();
       ++replaced;
-      progress = true;
+      moved = true;
     }
   }
   return replaced;
@@ -1024,7 +1027,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     if (g > 0 || b > 1) {
       r.straightened_paths = straighten_cut(mesh, conn, r.is_cut, avoid);
       shortcut_cut(conn, r.is_cut, avoid);
-      r.tightened_paths = tighten_cut(mesh, conn, r.is_cut, avoid, o.avoid_soft, o.tighten_steps);
+      r.tightened_paths = tighten_cut(mesh, conn, r.is_cut, avoid, o.avoid_soft, o.tighten_steps, o.on_progress);
       shortcut_cut(conn, r.is_cut, avoid);
     }
   }
@@ -1116,7 +1119,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       if (len < best_len) best_len = len, best = std::move(cut);
     }
     if (!best.empty()) {
-      best_tightened = tighten_cut(mesh, conn, best, avoid, o.avoid_soft, o.tighten_steps);
+      best_tightened = tighten_cut(mesh, conn, best, avoid, o.avoid_soft, o.tighten_steps, o.on_progress);
       shortcut_cut(conn, best, avoid);
     }
     // Auto: the loops replace the peeling's cut when their circle map (mean value start, then

@@ -411,11 +411,11 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
     }
     const double cut_ms = ms_since(t0);
     auto pr = std::make_shared<ParamResult>(
-        detail::parameterize(m, po, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get()));
+        detail::parameterize(m, po, needs_cut ? impl_->cut.get() : nullptr, impl_->cut_solver.get(), true));
     pr->options = without_callbacks(po);
     impl_->cut_solver.reset();  // its factorisation served this map's first solve
-    if (needs_cut && pr->cut.is_cut != impl_->cut->is_cut)
-      impl_->cut = std::make_shared<const CutResult>(pr->cut);  // another candidate cut served (detail::parameterize)
+    // The cache keeps cut_to_disk()'s result with its alternatives: which candidate serves a map
+    // depends on the map's options (grid, domain), so the next map chooses again.
     if (needs_cut) pr->time_ms["cut"] = cut_ms;
     return pr;
   };

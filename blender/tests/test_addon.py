@@ -240,14 +240,23 @@ def test_errors_are_reports():
     b.select_set(True)
     bpy.ops.object.join()  # one object, two components
     res = run_unwrap()
-    check("ERROR" in res and "component" in res["ERROR"], f"two-part object refused with a report: {res}")
-    check("uvbrush" not in a.data.uv_layers, "no layer written on failure")
+    # two parts are two charts of one atlas: side by side in [0, 1]^2, each in its own box
+    check(res == {"FINISHED"}, f"two-part object: unwrap finished (an atlas of two charts): {res}")
+    uv = layer_uv(a)
+    check(uv.min() >= 0 and uv.max() <= 1, f"two-part object: UVs in [0, 1]^2 ({uv.min():.3f} .. {uv.max():.3f})")
+    me = a.data
+    side = np.array([me.vertices[l.vertex_index].co.x > 1.5 for l in me.loops])
+    box0 = (uv[~side].min(0), uv[~side].max(0))
+    box1 = (uv[side].min(0), uv[side].max(0))
+    apart = (box0[1] <= box1[0]).any() or (box1[1] <= box0[0]).any()
+    check(apart, f"two-part object: each cube in its own region ({box0}, {box1})")
     bpy.ops.object.select_all(action="DESELECT")
     bpy.ops.mesh.primitive_plane_add()
     plane = bpy.context.active_object
     plane.data.vertices[0].co = (float("nan"), 0, 0)
     res = run_unwrap()
     check("ERROR" in res and "nan" in res["ERROR"].lower(), f"a NaN vertex refused with a report: {res}")
+    check("uvbrush" not in plane.data.uv_layers, "no layer written on failure")
 
 
 def test_fandisk(addon, meshes, out):

@@ -444,6 +444,9 @@ nlohmann::json process_batch_item(const BatchItem& item, const BatchOptions& o, 
     stage = "prepare", t0 = Clock::now();
     Project project(std::move(in.mesh));
     line["repairs"] = project.prepared().repairs;
+    if (project.parts() > 1)  // a geometry image is one part's (refused before the work)
+      throw InvalidInput("mesh has " + std::to_string(project.parts()) +
+                         " connected components: a geometry image is made of one part (split the mesh)");
     t["prepare"] = ms_since(t0);
     RegionSets sel;
     if (!item.selection.empty()) {

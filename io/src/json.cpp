@@ -186,6 +186,32 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
     j["seams_honoured"] = r.cut.seams_honoured;
     j["seams_refused"] = r.cut.seams_refused;
   }
+  j["parts"] = r.charts.empty() ? 1 : static_cast<int>(r.charts.size());
+  if (r.charts.empty()) {
+    j["charts"] = nullptr;
+    j["packing_efficiency"] = nullptr;
+  } else {
+    json charts = json::array();
+    for (const ChartReport& c : r.charts) {
+      json cj = to_json(c.metrics);
+      cj["faces"] = c.faces;
+      cj["vertices"] = c.vertices;
+      cj["first_face"] = c.first_face;
+      cj["genus"] = c.genus ? json(*c.genus) : json(nullptr);
+      cj["boundary_loops"] = c.boundary_loops;
+      cj["was_cut"] = c.was_cut;
+      cj["domain"] = to_string(c.domain);
+      cj["cut_percent"] = c.was_cut ? json(c.cut_percent) : json(nullptr);
+      cj["inserted_vertices"] = c.inserted_vertices;
+      cj["uv_box"] = {c.lo.x(), c.lo.y(), c.hi.x(), c.hi.y()};
+      cj["scale"] = c.scale;
+      cj["area_share"] = c.area_share;
+      cj["uv_share"] = c.uv_share;
+      charts.push_back(cj);
+    }
+    j["charts"] = charts;
+    j["packing_efficiency"] = r.packing_efficiency;
+  }
   j["options"] = to_json(o);
   return j;
 }
@@ -271,12 +297,14 @@ json to_json(const ParamOptions& o) {
           {"tighten_steps", o.cut.tighten_steps},
           {"avoid_soft", o.cut.avoid_soft},
           {"avoid_edges", o.cut.avoid_edges},
-          {"seams", o.cut.seams}};
+          {"seams", o.cut.seams},
+          {"texture_size", o.pack.texture_size},
+          {"gutter", o.pack.gutter_texels}};
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams", "texture_size", "gutter"},
             "map options");
   std::string s;
   if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
@@ -305,6 +333,8 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   take(j, "insert", o.allow_insertion);
   take(j, "max_augment", o.cut.max_augment);
   take(j, "augment_rounds", o.cut.circle_rounds);
+  take(j, "texture_size", o.pack.texture_size);
+  take(j, "gutter", o.pack.gutter_texels);
   check_options(o);
   return o;
 }

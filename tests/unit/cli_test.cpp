@@ -72,12 +72,20 @@ TEST(Cli, GenerateThenParamKeepsTheVertexList) {
   std::string metrics;
   ASSERT_EQ(test::run(cli() + " metrics " + dir + "/p.obj --json", &metrics), 0);
   EXPECT_NEAR(nlohmann::json::parse(metrics)["L2_stretch"].get<double>(), j["L2_stretch"].get<double>(), 1e-12);
-  // A mesh with several components is refused: exit 3, clear message, no output file.
+  // A mesh with several components gets one chart per part, packed into the unit square.
   std::ofstream(dir + "/two.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf 1 2 3\nf 4 5 6\n";
-  std::string err;
-  EXPECT_EQ(test::run(cli() + " param " + dir + "/two.obj -o " + dir + "/tp.obj 2>&1", &err), 3);
-  EXPECT_THAT(err, HasSubstr("2 connected components"));
-  EXPECT_FALSE(std::filesystem::exists(dir + "/tp.obj"));
+  std::string two;
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/two.obj -o " + dir + "/tp.obj --json 2>/dev/null", &two), 0);
+  const auto tj = nlohmann::json::parse(two);
+  EXPECT_EQ(tj["parts"], 2);
+  ASSERT_EQ(tj["charts"].size(), 2u);
+  EXPECT_EQ(tj["flipped"], 0);
+  const io::LoadedMesh tp = io::load_mesh(dir + "/tp.obj");
+  ASSERT_TRUE(tp.uv.has_value());
+  EXPECT_GE(tp.uv->uv.minCoeff(), 0.0);
+  EXPECT_LE(tp.uv->uv.maxCoeff(), 1.0);
+  const auto box = [&](int c, int k) { return tj["charts"][c]["uv_box"][k].get<double>(); };
+  EXPECT_TRUE(box(0, 2) <= box(1, 0) || box(1, 2) <= box(0, 0) || box(0, 3) <= box(1, 1) || box(1, 3) <= box(0, 1));
 }
 
 // `param` with its defaults, then `remesh` at any size: re-quantised, watertight, the input genus.

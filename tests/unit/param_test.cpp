@@ -171,8 +171,14 @@ TEST(Numerics, TinyMeshesGiveAMapOrAClearRefusal) {
   EXPECT_EQ(c.metrics.flipped, 0);
   const ParamResult strip = parameterize(from_text("v 0 0 0\nv 1 0 0\nv 1 1 0\nv 0 1 0\nf 1 2 3\nf 1 3 4\n"));
   EXPECT_NEAR(strip.metrics.l2_stretch, 1.0, 1e-12);
-  // a duplicated face makes an edge with three faces: refused by validation
-  EXPECT_THROW(prepare_mesh(from_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf 2 4 3\n")), InvalidInput);
+  // a duplicated face (an edge with three faces) is dropped, or refused with that repair off
+  const TriMesh dup = from_text("v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf 2 4 3\n");
+  const RepairResult dropped = prepare_mesh(dup);
+  EXPECT_EQ(dropped.mesh.n_faces(), 2);
+  ASSERT_EQ(dropped.records.size(), 1u);
+  EXPECT_EQ(dropped.records[0].kind, "duplicate_face");
+  EXPECT_EQ(dropped.records[0].where, std::vector<int>{2});
+  EXPECT_THROW(prepare_mesh(dup, {.drop_degenerate = false, .split_nonmanifold = false}), InvalidInput);
 }
 
 TEST(Numerics, HugeTinyAndSliverInputsStayFinite) {

@@ -1,6 +1,7 @@
 // API tests against a running `uvbrush serve` (the real HTTP server on a loopback port, in this
 // process), plus the hardening rules: limits, malformed bodies, path traversal, sessions per tab,
 // cancel, time limits, clients that disconnect mid-request, and a bounded load test.
+#include <cmath>
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -288,7 +289,21 @@ TEST(Server, RejectsMalformedRequestsWithJsonErrors) {
   expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "", kBin), 422, "empty");
   expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), std::string(300'000, 'v'), kBin), 413, "too large");
   expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "v 0 0 0\nv 1 0 0\nf 1 2 3\n", kBin), 422, "x.obj");
-  expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 1 2 4\nf 1 2 3\n", kBin), 422, "invalid input");
+  {  // what no repair fixes: a Moebius strip (a non-manifold edge would be split and load)
+    std::string moebius;
+    for (int i = 0; i < 5; ++i) {
+      const double a = 2 * 3.14159265358979 * i / 5, w = 0.3 * std::cos(a / 2), h = 0.3 * std::sin(a / 2);
+      moebius += "v " + std::to_string((1 + w) * std::cos(a)) + " " + std::to_string((1 + w) * std::sin(a)) + " " + std::to_string(h) + "\n";
+      moebius += "v " + std::to_string((1 - w) * std::cos(a)) + " " + std::to_string((1 - w) * std::sin(a)) + " " + std::to_string(-h) + "\n";
+    }
+    for (int i = 0; i < 5; ++i) {
+      int a = 2 * i + 1, b = 2 * i + 2, cc = 2 * ((i + 1) % 5) + 1, d = 2 * ((i + 1) % 5) + 2;
+      if (i == 4) std::swap(cc, d);
+      moebius += "f " + std::to_string(a) + " " + std::to_string(b) + " " + std::to_string(d) + "\nf " + std::to_string(a) + " " +
+                 std::to_string(d) + " " + std::to_string(cc) + "\n";
+    }
+    expect_error(c.Post(("/api/load" + q + "&name=x.obj").c_str(), moebius, kBin), 422, "not orientable");
+  }
   auto r = c.Post(("/api/load" + q + "&name=../../etc/cube.obj").c_str(), cube_obj(4), kBin);
   ASSERT_EQ(r->status, 200) << r->body;
   EXPECT_EQ(body_json(r)["model"]["name"], "cube.obj");  // a name, never a path

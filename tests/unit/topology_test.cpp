@@ -1,3 +1,4 @@
+#include <set>
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
@@ -54,24 +55,42 @@ TEST(SharedCounts, FandiskHasTheThesisVertexCount) {
   EXPECT_EQ(in.mesh.n_faces(), 12946);
 }
 
-TEST(SharedCounts, BadInputMeshesAreReportedNonManifold) {
+TEST(SharedCounts, BadInputMeshesAreReportedNonManifoldAndRepaired) {
   {
     UVBRUSH_LOAD_SHARED(in, "suzanne.obj");
     const MeshReport r = validate(in.mesh);
     EXPECT_FALSE(r.manifold);
     EXPECT_EQ(r.components, 3);
-    EXPECT_THROW(prepare_mesh(in.mesh), InvalidInput);
+    const RepairResult fixed = prepare_mesh(in.mesh);
+    EXPECT_TRUE(fixed.report.manifold);
+    EXPECT_EQ(fixed.report.components, 4);  // the split edge was a lone face's hinge
+    std::set<std::string> kinds;
+    for (const RepairRecord& rec : fixed.records) kinds.insert(rec.kind);
+    EXPECT_TRUE(kinds.count("duplicate_face") && kinds.count("non_manifold_edge"));
+    EXPECT_THROW(prepare_mesh(in.mesh, {.drop_degenerate = false, .split_nonmanifold = false}), InvalidInput);
   }
   {
     UVBRUSH_LOAD_SHARED(in, "truck.obj");
     const MeshReport r = validate(in.mesh);
     EXPECT_FALSE(r.manifold);
     EXPECT_EQ(r.components, 50);
+    const RepairResult fixed = prepare_mesh(in.mesh);
+    EXPECT_TRUE(fixed.report.manifold);
+    EXPECT_EQ(fixed.mesh.n_faces(), in.mesh.n_faces());
+    ASSERT_FALSE(fixed.records.empty());
+    EXPECT_EQ(fixed.records[0].kind, "non_manifold_edge");
+    EXPECT_EQ(fixed.records[0].count, 54);
+    // the copies follow the input's vertices, each at its source's position
+    ASSERT_EQ(fixed.vertex_source.size(), static_cast<size_t>(fixed.mesh.n_vertices()));
+    EXPECT_TRUE(fixed.mesh.V.topRows(in.mesh.n_vertices()) == in.mesh.V);
+    for (int v = in.mesh.n_vertices(); v < fixed.mesh.n_vertices(); ++v)
+      EXPECT_TRUE(fixed.mesh.V.row(v) == in.mesh.V.row(fixed.vertex_source[v]));
     try {
-      prepare_mesh(in.mesh);
-      FAIL() << "truck must be refused";
+      prepare_mesh(in.mesh, {.split_nonmanifold = false});
+      FAIL() << "truck must be refused with the split off";
     } catch (const InvalidInput& e) {
       EXPECT_THAT(e.what(), ::testing::HasSubstr("non-manifold edge"));
+      EXPECT_THAT(e.what(), ::testing::HasSubstr("split-non-manifold repair is off"));
     }
   }
 }
@@ -128,7 +147,11 @@ TEST(Validate, NamesEachProblem) {
   TriMesh zero = generate_grid(2);
   zero.V.row(4) = zero.V.row(0);  // collapses faces onto a line
   zero.V.row(4) << 0.0, 0.0, 0.0;
-  EXPECT_THROW(prepare_mesh(zero), InvalidInput);
+  EXPECT_THROW(prepare_mesh(zero, {.drop_degenerate = false}), InvalidInput);
+  const RepairResult no_zero = prepare_mesh(zero);
+  ASSERT_FALSE(no_zero.records.empty());
+  EXPECT_EQ(no_zero.records[0].kind, "zero_area");
+  EXPECT_EQ(no_zero.mesh.n_faces() + no_zero.records[0].count, zero.n_faces());
 
   TriMesh nan = generate_grid(2);
   nan.V(1, 1) = std::numeric_limits<double>::quiet_NaN();

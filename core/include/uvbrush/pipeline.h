@@ -6,11 +6,13 @@
 #include "uvbrush/mesh/tri_mesh.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 #include "uvbrush/param/disk.h"
+#include "uvbrush/param/pack.h"
 #include "uvbrush/param/stretch.h"
 #include "uvbrush/param/uv_map.h"
 
 #include <functional>
 #include <map>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -37,8 +39,26 @@ struct ParamOptions {
   bool allow_insertion = true;   ///< split unavoidable chords (R4) instead of failing
   int grid = 257;                ///< geometry-image size n the square boundary is quantised for
                                  ///< (G = n - 1 intervals per side, ALGORITHMS.md 7.2); >= 2
+  PackOptions pack = {};         ///< atlas of a mesh with several parts (Project::map)
   /// Progress: (stage, fraction done in [0, 1]). Optional; called on the calling thread.
   std::function<void(const std::string&, double)> on_progress = {};
+};
+
+/// One part's chart in an atlas (ParamResult::charts).
+struct ChartReport {
+  int faces = 0, vertices = 0;     ///< of the part (faces of the repaired mesh, before insertion)
+  int first_face = 0;              ///< its lowest face of the repaired mesh (names the part)
+  std::optional<int> genus;
+  int boundary_loops = 0;
+  bool was_cut = false;
+  Domain domain = Domain::Square;  ///< the circle when the square could not take the part
+  double cut_percent = 0;
+  int inserted_vertices = 0;
+  UvMetrics metrics;               ///< of the part's own chart (scale-free)
+  Eigen::Vector2d lo = Eigen::Vector2d::Zero(), hi = Eigen::Vector2d::Zero();  ///< placed UV box
+  double scale = 1;                ///< chart UV -> atlas UV
+  double area_share = 0;           ///< the part's 3D area / the mesh's
+  double uv_share = 0;             ///< its UV area / the charts' UV area
 };
 
 /// A parameterization expressed on the input mesh plus diagnostics.
@@ -61,7 +81,12 @@ struct ParamResult {
   std::vector<int> face_parent;    ///< input face of every face of `mesh`
   std::map<std::string, double> time_ms;  ///< stage timings
   ParamOptions options;            ///< what it ran with (callbacks dropped)
+  /// A mesh with several parts (Project::map): one chart per part, packed into the unit square;
+  /// `disk`, `disk_uv`, `weights` and `cut` are then empty and `uv` is the atlas. Empty for one part.
+  std::vector<ChartReport> charts;
+  double packing_efficiency = 0;   ///< UV area of the charts / 1 (several parts)
 };
+
 
 /// `o` without its callbacks (what results keep of their options).
 ParamOptions without_callbacks(ParamOptions o);

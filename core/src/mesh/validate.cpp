@@ -3,6 +3,7 @@
 #include <sstream>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <numeric>
@@ -158,7 +159,7 @@ MeshReport validate(const TriMesh& mesh) {
       ++n_zero;
     }
   if (n_zero > 0)
-    add(ProblemKind::ZeroArea, true, n_zero,
+    add(ProblemKind::ZeroArea, false, n_zero,
         s(n_zero) + " zero-area face(s), first face " + s(first_zero));
 
   const auto uses = edge_uses(m.F);
@@ -175,7 +176,7 @@ MeshReport validate(const TriMesh& mesh) {
     }
     i = j;
   }
-  if (n_nm > 0) add(ProblemKind::NonManifoldEdge, true, n_nm, s(n_nm) + " non-manifold edge(s), first " + first_nm);
+  if (n_nm > 0) add(ProblemKind::NonManifoldEdge, false, n_nm, s(n_nm) + " non-manifold edge(s), first " + first_nm);
 
   // Components through shared vertices (what a user sees as separate pieces).
   std::vector<int> parent(nv);
@@ -197,8 +198,8 @@ MeshReport validate(const TriMesh& mesh) {
     if (find(parent, v) == v) ++r.components;
   }
   if (r.components > 1)
-    add(ProblemKind::SeveralComponents, true, r.components,
-        "mesh has " + s(r.components) + " connected components (expected 1)");
+    add(ProblemKind::SeveralComponents, false, r.components,
+        "mesh has " + s(r.components) + " connected components (one chart each)");
   if (n_unref > 0)
     add(ProblemKind::UnreferencedVertices, false, n_unref,
         s(n_unref) + " unreferenced vertex(es), first vertex " + s(first_unref) + " (kept, no UV)");
@@ -228,38 +229,212 @@ MeshReport validate(const TriMesh& mesh) {
     std::string msg = e.what();
     const auto pos = msg.find(": ");
     if (pos != std::string::npos) msg = msg.substr(pos + 2);
-    add(ProblemKind::NonManifoldVertex, true, 1, msg);
+    add(ProblemKind::NonManifoldVertex, false, 1, msg);
   }
   return r;
 }
 
-RepairResult prepare_mesh(const TriMesh& mesh) {
+namespace {
+
+constexpr size_t kWhere = 16;  // ids a RepairRecord lists
+
+std::string first_ids(const std::vector<int>& ids, const char* what) {
+  return ids.empty() ? std::string() : std::string(", first ") + what + " " + s(ids.front());
+}
+
+void add_record(RepairResult& out, std::string kind, int count, std::vector<int> where, int added, std::string message) {
+  if (where.size() > kWhere) where.resize(kWhere);
+  out.repairs.push_back(message);
+  out.records.push_back({std::move(kind), count, std::move(where), added, std::move(message)});
+}
+
+}  // namespace
+
+RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
   const MeshReport report = validate(mesh);
+  // What no repair can fix comes first, whatever else the mesh has.
   for (const MeshProblem& p : report.problems)
     if (p.fatal) throw InvalidInput("mesh: " + p.message);
+  auto refuse_unless = [&](bool allowed, ProblemKind k, const char* flag) {
+    if (allowed) return;
+    for (const MeshProblem& p : report.problems)
+      if (p.kind == k) throw InvalidInput("mesh: " + p.message + " (the " + flag + " repair is off)");
+  };
+  refuse_unless(options.drop_degenerate, ProblemKind::ZeroArea, "drop-degenerate");
+  refuse_unless(options.split_nonmanifold, ProblemKind::NonManifoldEdge, "split-non-manifold");
+  refuse_unless(options.split_nonmanifold, ProblemKind::NonManifoldVertex, "split-non-manifold");
+
   RepairResult out;
+  const int nv = mesh.n_vertices(), nf = mesh.n_faces();
   out.mesh.V = mesh.V;
-  for (int f = 0; f < mesh.n_faces(); ++f) {
-    const auto t = mesh.F.row(f);
-    if (t(0) != t(1) && t(1) != t(2) && t(0) != t(2)) out.kept_faces.push_back(f);
+  const bool clean = std::none_of(report.problems.begin(), report.problems.end(), [](const MeshProblem& p) {
+    return p.kind != ProblemKind::UnreferencedVertices && p.kind != ProblemKind::SeveralComponents;
+  });
+  out.vertex_source.resize(static_cast<size_t>(nv));
+  std::iota(out.vertex_source.begin(), out.vertex_source.end(), 0);
+  if (clean) {  // the common case: nothing to repair, one validation
+    out.mesh.F = mesh.F;
+    out.kept_faces.resize(static_cast<size_t>(nf));
+    std::iota(out.kept_faces.begin(), out.kept_faces.end(), 0);
+    out.report = report;
+    return out;
   }
-  out.mesh.F.resize(static_cast<Eigen::Index>(out.kept_faces.size()), 3);
-  for (size_t i = 0; i < out.kept_faces.size(); ++i)
-    out.mesh.F.row(static_cast<Eigen::Index>(i)) = mesh.F.row(out.kept_faces[i]);
-  // validate() has already found the orientation of the kept faces: recompute it only when it
-  // reported faces to reverse.
-  const bool reorient = std::any_of(report.problems.begin(), report.problems.end(),
-                                    [](const MeshProblem& p) { return p.kind == ProblemKind::InconsistentOrientation; });
-  if (reorient) {
+
+  // 1. Faces dropped: a repeated vertex, zero area (scale-free, as validate()), a vertex set seen before.
+  std::vector<int> repeated, zero, duplicate;
+  {
+    const Eigen::RowVector3d lo = mesh.V.colwise().minCoeff(), hi = mesh.V.colwise().maxCoeff();
+    const double extent = (hi - lo).cwiseAbs().maxCoeff();
+    const double unit = extent > 0 && std::isfinite(extent) ? 1 / extent : 1;
+    std::vector<double> area(static_cast<size_t>(nf), 0);
+    double sum = 0;
+    int counted = 0;
+    for (int f = 0; f < nf; ++f) {
+      const auto t = mesh.F.row(f);
+      if (t(0) == t(1) || t(1) == t(2) || t(0) == t(2)) continue;
+      const Eigen::RowVector3d a = (mesh.V.row(t(0)) - lo) * unit, b = (mesh.V.row(t(1)) - lo) * unit,
+                               c = (mesh.V.row(t(2)) - lo) * unit;
+      area[f] = 0.5 * (b - a).cross(c - a).norm();
+      sum += area[f], ++counted;
+    }
+    const double mean_area = counted ? sum / counted : 0;
+    std::vector<std::pair<std::array<int, 3>, int>> sets;
+    sets.reserve(static_cast<size_t>(nf));
+    for (int f = 0; f < nf; ++f) {
+      const auto t = mesh.F.row(f);
+      if (t(0) == t(1) || t(1) == t(2) || t(0) == t(2)) {
+        repeated.push_back(f);
+      } else if (options.drop_degenerate && !(area[f] > 1e-14 * mean_area)) {
+        zero.push_back(f);
+      } else {
+        std::array<int, 3> key{t(0), t(1), t(2)};
+        std::sort(key.begin(), key.end());
+        sets.push_back({key, f});
+      }
+    }
+    std::sort(sets.begin(), sets.end());
+    std::vector<char> dup(static_cast<size_t>(nf), 0);
+    for (size_t i = 1; i < sets.size(); ++i)
+      if (sets[i].first == sets[i - 1].first && options.drop_degenerate) dup[sets[i].second] = 1;
+    for (int f = 0; f < nf; ++f)
+      if (dup[f]) duplicate.push_back(f);
+    std::vector<char> drop(static_cast<size_t>(nf), 0);
+    for (const auto* list : {&repeated, &zero, &duplicate})
+      for (int f : *list) drop[f] = 1;
+    for (int f = 0; f < nf; ++f)
+      if (!drop[f]) out.kept_faces.push_back(f);
+  }
+  if (out.kept_faces.empty()) throw InvalidInput("mesh: no face is left after dropping degenerate faces");
+  if (!repeated.empty())
+    add_record(out, "repeated_vertex", static_cast<int>(repeated.size()), repeated, 0,
+               s(static_cast<long long>(repeated.size())) + " face(s) repeat a vertex" + first_ids(repeated, "face") + " (dropped)");
+  if (!zero.empty())
+    add_record(out, "zero_area", static_cast<int>(zero.size()), zero, 0,
+               s(static_cast<long long>(zero.size())) + " zero-area face(s) dropped" + first_ids(zero, "face"));
+  if (!duplicate.empty())
+    add_record(out, "duplicate_face", static_cast<int>(duplicate.size()), duplicate, 0,
+               s(static_cast<long long>(duplicate.size())) + " duplicate face(s) dropped (the vertices of an earlier face)" +
+                   first_ids(duplicate, "face"));
+  TriMesh& m = out.mesh;
+  m.F.resize(static_cast<Eigen::Index>(out.kept_faces.size()), 3);
+  for (size_t i = 0; i < out.kept_faces.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = mesh.F.row(out.kept_faces[i]);
+  const int mf = m.n_faces();
+
+  // 2. Manifold fans: corners (3 f + k) are joined across every edge with exactly two faces; the
+  // corners of a vertex then fall into one class per fan, and each class after the first (the one
+  // of the vertex's lowest corner) gets a copy of the vertex.
+  {
+    const auto uses = edge_uses(m.F);
+    std::vector<int> nm_edges;  // input vertex of each non-manifold edge's smaller end, for `where`
+    int n_nm = 0;
+    std::string first_nm;
+    std::vector<int> corner(3 * static_cast<size_t>(mf));
+    std::iota(corner.begin(), corner.end(), 0);
+    auto corner_of = [&](int f, int v) {
+      for (int k = 0; k < 3; ++k)
+        if (m.F(f, k) == v) return 3 * f + k;
+      return -1;
+    };
+    for (size_t i = 0; i < uses.size();) {
+      size_t j = i;
+      while (j < uses.size() && uses[j].key == uses[i].key) ++j;
+      const int a = static_cast<int>(uses[i].key >> 32), b = static_cast<int>(uses[i].key & 0xffffffffu);
+      if (j - i == 2) {
+        const int f = uses[i].face, g = uses[i + 1].face;
+        for (int v : {a, b}) {
+          const int x = find(corner, corner_of(f, v)), y = find(corner, corner_of(g, v));
+          if (x != y) corner[std::max(x, y)] = std::min(x, y);
+        }
+      } else if (j - i > 2) {
+        if (n_nm == 0)
+          first_nm = "edge (" + s(a) + ", " + s(b) + ") with " + s(static_cast<long long>(j - i)) + " faces";
+        ++n_nm;
+        nm_edges.push_back(a);
+      }
+      i = j;
+    }
+    // first class seen per vertex keeps it (corners in index order, so the lowest face's fan)
+    std::vector<int> class_vertex(3 * static_cast<size_t>(mf), -1);
+    std::vector<char> has_class(static_cast<size_t>(nv), 0);
+    std::vector<int> split_vertices;
+    std::vector<Eigen::RowVector3d> added;
+    for (int c = 0; c < 3 * mf; ++c) {
+      const int root = find(corner, c), v = m.F(c / 3, c % 3);
+      if (class_vertex[root] < 0) {
+        if (!has_class[v]) {
+          has_class[v] = 1;
+          class_vertex[root] = v;
+        } else {
+          class_vertex[root] = nv + static_cast<int>(added.size());
+          added.push_back(mesh.V.row(v));
+          out.vertex_source.push_back(v);
+          if (split_vertices.empty() || split_vertices.back() != v) split_vertices.push_back(v);
+        }
+      }
+      m.F(c / 3, c % 3) = class_vertex[root];
+    }
+    if (!added.empty()) {
+      m.V.conservativeResize(nv + static_cast<Eigen::Index>(added.size()), 3);
+      for (size_t i = 0; i < added.size(); ++i) m.V.row(nv + static_cast<Eigen::Index>(i)) = added[i];
+      std::sort(split_vertices.begin(), split_vertices.end());
+      split_vertices.erase(std::unique(split_vertices.begin(), split_vertices.end()), split_vertices.end());
+      if (n_nm > 0)
+        add_record(out, "non_manifold_edge", n_nm, nm_edges, static_cast<int>(added.size()),
+                   s(n_nm) + " non-manifold edge(s) split into manifold fans, first " + first_nm + "; " +
+                       s(static_cast<long long>(split_vertices.size())) + " vertex(es) split into " +
+                       s(static_cast<long long>(added.size())) + " appended cop(ies), first vertex " + s(split_vertices.front()));
+      else
+        add_record(out, "non_manifold_vertex", static_cast<int>(split_vertices.size()), split_vertices,
+                   static_cast<int>(added.size()),
+                   s(static_cast<long long>(split_vertices.size())) + " bow-tie vertex(es) split into one vertex per fan (" +
+                       s(static_cast<long long>(added.size())) + " appended cop(ies)), first vertex " + s(split_vertices.front()));
+    }
+  }
+
+  // 3. One orientation per component (its first face's).
+  {
     int conflict = -1;
-    const auto flips = orientation_flips(out.mesh.F, edge_uses(out.mesh.F), &conflict);
-    for (int f = 0; f < out.mesh.n_faces(); ++f)
-      if (flips[f]) std::swap(out.mesh.F(f, 1), out.mesh.F(f, 2));
+    const auto flips = orientation_flips(m.F, edge_uses(m.F), &conflict);
+    if (flips.empty()) {
+      // name the part: its faces are those reached from the conflict over shared vertices
+      throw InvalidInput("mesh: a part is not orientable (a Moebius-like strip), conflict at face " +
+                         s(out.kept_faces[static_cast<size_t>(conflict)]) + ": split or remove that part");
+    }
+    std::vector<int> reversed;
+    for (int f = 0; f < mf; ++f)
+      if (flips[f]) {
+        std::swap(m.F(f, 1), m.F(f, 2));
+        reversed.push_back(out.kept_faces[f]);
+      }
+    if (!reversed.empty())
+      add_record(out, "orientation", static_cast<int>(reversed.size()), reversed, 0,
+                 "inconsistent orientation: " + s(static_cast<long long>(reversed.size())) +
+                     " face(s) reversed (repaired), first face " + s(reversed.front()));
   }
-  for (const MeshProblem& p : report.problems)
-    if (!p.fatal && p.kind != ProblemKind::UnreferencedVertices) out.repairs.push_back(p.message);
-  const bool unchanged = out.kept_faces.size() == static_cast<size_t>(mesh.n_faces()) && !reorient;
-  out.report = unchanged ? report : validate(out.mesh);  // one validation of a clean mesh, not two
+  out.report = validate(m);
+  for (const MeshProblem& p : out.report.problems)  // a repair that left something behind is a bug; say it plainly
+    if (p.kind == ProblemKind::NonManifoldEdge || p.kind == ProblemKind::NonManifoldVertex)
+      throw InvalidInput("mesh: " + p.message + " (left after the repairs)");
   return out;
 }
 

@@ -1,6 +1,7 @@
 #include "uvbrush/pipeline/project.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <chrono>
 #include <mutex>
@@ -13,6 +14,8 @@
 #include <utility>
 
 #include "cut/cut_internal.h"
+#include "uvbrush/metrics/stretch_metrics.h"
+#include "uvbrush/param/pack.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/mesh/connectivity.h"
 
@@ -141,6 +144,8 @@ void check_options(const ParamOptions& o) {
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
   in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");
+  in_range(o.pack.texture_size, 16, 65536, "texture_size");
+  in_range(o.pack.gutter_texels, 0, 64, "gutter");
 }
 
 void check_options(const AssistOptions& o) {
@@ -196,6 +201,23 @@ struct Project::Impl {
   std::vector<int> prepared_of_input;  // -1: dropped by a repair
   std::optional<int> genus;
   double prepare_ms = 0;  // validation + repairs in the constructor; reported by the first map()
+
+  // A mesh with several parts (components after the repairs): one sub-project per part, mapped
+  // one by one and packed into an atlas. Empty for one part.
+  struct Part {
+    std::vector<int> faces;     // faces of the repaired mesh, ascending (= the sub-project's faces)
+    std::vector<int> vertices;  // its vertices of the repaired mesh, ascending (= the sub-project's)
+    std::unique_ptr<Project> project;
+  };
+  std::vector<Part> parts;
+  std::vector<int> local_vertex;  // repaired-mesh vertex -> its index in its part (-1: unreferenced)
+  void make_parts();
+  std::shared_ptr<const ParamResult> map_parts(const ParamOptions& o, std::vector<std::string>* warnings);
+  void require_one_part(const char* what) const {
+    if (parts.empty()) return;
+    throw InvalidInput(std::string("project: the mesh has ") + std::to_string(parts.size()) + " parts, each mapped to its own chart; " +
+                       what + " works on a one-part mesh so far (split the parts, e.g. one file per part)");
+  }
 
   // Caches (private; STYLE.md 9).
   std::shared_ptr<const CutResult> cut;
@@ -261,15 +283,241 @@ struct Project::Impl {
   }
 };
 
-Project::Project(TriMesh input) : impl_(std::make_unique<Impl>()) {
+Project::Project(TriMesh input, const RepairOptions& repairs) : impl_(std::make_unique<Impl>()) {
   const auto t0 = std::chrono::steady_clock::now();
   impl_->input = std::move(input);
-  impl_->prepared = prepare_mesh(impl_->input);
+  impl_->prepared = prepare_mesh(impl_->input, repairs);
   impl_->prepare_ms = ms_since(t0);
   impl_->prepared_of_input.assign(impl_->input.n_faces(), -1);
   for (size_t i = 0; i < impl_->prepared.kept_faces.size(); ++i)
     impl_->prepared_of_input[impl_->prepared.kept_faces[i]] = static_cast<int>(i);
   impl_->genus = impl_->prepared.report.genus;
+  if (impl_->prepared.report.components > 1) impl_->make_parts();
+}
+
+void Project::Impl::make_parts() {
+  const TriMesh& m = prepared.mesh;
+  const int nv = m.n_vertices(), nf = m.n_faces();
+  std::vector<int> root(static_cast<size_t>(nv));
+  std::iota(root.begin(), root.end(), 0);
+  auto find = [&](int x) {
+    while (root[x] != x) x = root[x] = root[root[x]];
+    return x;
+  };
+  for (int f = 0; f < nf; ++f)
+    for (int k = 1; k < 3; ++k) {
+      const int a = find(m.F(f, 0)), b = find(m.F(f, k));
+      if (a != b) root[std::max(a, b)] = std::min(a, b);
+    }
+  std::vector<int> part_of_root(static_cast<size_t>(nv), -1);
+  for (int f = 0; f < nf; ++f) {  // parts in the order of their first face
+    int& p = part_of_root[find(m.F(f, 0))];
+    if (p < 0) {
+      p = static_cast<int>(parts.size());
+      parts.emplace_back();
+    }
+    parts[p].faces.push_back(f);
+  }
+  local_vertex.assign(static_cast<size_t>(nv), -1);
+  std::vector<int> part_of_vertex(static_cast<size_t>(nv), -1);
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) part_of_vertex[m.F(f, k)] = part_of_root[find(m.F(f, 0))];
+  for (int v = 0; v < nv; ++v)
+    if (part_of_vertex[v] >= 0) {
+      Part& part = parts[part_of_vertex[v]];
+      local_vertex[v] = static_cast<int>(part.vertices.size());
+      part.vertices.push_back(v);
+    }
+  for (size_t p = 0; p < parts.size(); ++p) {
+    Part& part = parts[p];
+    TriMesh sub;
+    sub.V.resize(static_cast<Eigen::Index>(part.vertices.size()), 3);
+    for (size_t i = 0; i < part.vertices.size(); ++i) sub.V.row(static_cast<Eigen::Index>(i)) = m.V.row(part.vertices[i]);
+    sub.F.resize(static_cast<Eigen::Index>(part.faces.size()), 3);
+    for (size_t i = 0; i < part.faces.size(); ++i)
+      for (int k = 0; k < 3; ++k) sub.F(static_cast<Eigen::Index>(i), k) = local_vertex[m.F(part.faces[i], k)];
+    part.project = std::make_unique<Project>(std::move(sub));
+    const RepairResult& pr = part.project->prepared();
+    if (pr.kept_faces.size() != part.faces.size() || pr.mesh.n_vertices() != static_cast<int>(part.vertices.size()) ||
+        !pr.repairs.empty())  // a part of a repaired mesh needs no repair of its own
+      throw InvalidInput("mesh: part " + std::to_string(p) + " (first face " + std::to_string(prepared.kept_faces[part.faces[0]]) +
+                         ") changed when validated alone: " + (pr.repairs.empty() ? std::string("?") : pr.repairs[0]));
+  }
+}
+
+std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& o, std::vector<std::string>* warnings) {
+  const TriMesh& m = prepared.mesh;
+  const int n_parts = static_cast<int>(parts.size());
+  auto part_name = [&](int p) {
+    return "part " + std::to_string(p) + " (" + std::to_string(parts[p].faces.size()) + " faces, first face " +
+           std::to_string(prepared.kept_faces[parts[p].faces[0]]) + ")";
+  };
+  std::vector<int> part_of_vertex(static_cast<size_t>(m.n_vertices()), -1);
+  for (int p = 0; p < n_parts; ++p)
+    for (int v : parts[p].vertices) part_of_vertex[v] = p;
+  // vertex pairs (seams, avoided edges) go to the part of their vertices
+  auto split_pairs = [&](const std::vector<std::array<int, 2>>& pairs, const char* what) {
+    std::vector<std::vector<std::array<int, 2>>> out(static_cast<size_t>(n_parts));
+    for (const auto& [a, b] : pairs) {
+      const int pa = a >= 0 && a < m.n_vertices() ? part_of_vertex[a] : -1, pb = b >= 0 && b < m.n_vertices() ? part_of_vertex[b] : -1;
+      if (pa < 0 || pa != pb)
+        throw InvalidInput(std::string(what) + ": vertex pair (" + std::to_string(a) + ", " + std::to_string(b) + ") " +
+                           (pa < 0 || pb < 0 ? "has a vertex of no face" : "joins two parts of the mesh"));
+      out[pa].push_back({local_vertex[a], local_vertex[b]});
+    }
+    return out;
+  };
+  const auto seams = split_pairs(o.cut.seams, "seams");
+  const auto avoid = split_pairs(o.cut.avoid_edges, "avoid_edges");
+  std::vector<std::shared_ptr<const ParamResult>> maps(static_cast<size_t>(n_parts));
+  int circle_count = 0;
+  int* circle_charts = &circle_count;
+  std::string first_circle;
+  std::vector<ChartToPack> boxes(static_cast<size_t>(n_parts));
+  double total_3d = 0;
+  for (int p = 0; p < n_parts; ++p) {
+    ParamOptions po = o;
+    po.cut.seams = seams[p];
+    po.cut.avoid_edges = avoid[p];
+    if (o.on_progress)
+      po.on_progress = [&o, p, n_parts](const std::string& stage, double x) {
+        o.on_progress("part " + std::to_string(p + 1) + "/" + std::to_string(n_parts) + " " + stage, (p + x) / n_parts);
+      };
+    // A part the square cannot take (a lone triangle, a few faces whose every corner placement
+    // folds, a small closed part whose cut-nodes cannot hold the corners) is an atlas chart on the
+    // circle: the atlas packs boxes, either domain fits.
+    std::string square_failure;
+    for (int attempt = 0; !maps[p]; ++attempt) {
+      try {
+        maps[p] = parts[p].project->map(po);
+      } catch (const InvalidOption&) {
+        throw;
+      } catch (const InvalidInput& e) {
+        if (attempt == 0 && po.domain == Domain::Square) square_failure = e.what();
+        else throw InvalidInput(part_name(p) + ": " + e.what(), e.hint);
+      } catch (const SolverFailure& e) {
+        if (attempt == 0 && po.domain == Domain::Square) square_failure = e.what();
+        else throw SolverFailure(part_name(p) + ": " + e.what(), e.hint);
+      }
+      if (!maps[p]) po.domain = Domain::Circle;
+    }
+    // The square's constraints (corners on cut-nodes, mates of equal length) serve a geometry
+    // image, not an atlas chart: a part they distort badly (a small part with many holes: truck's
+    // rims, 14 loops on 145 faces, L2 2e4 on the square, 43 on the circle) takes the circle's map
+    // when that stretches less.
+    constexpr double kAtlasCircleCheck = 2.0;
+    if (square_failure.empty() && po.domain == Domain::Square && !(maps[p]->metrics.l2_stretch <= kAtlasCircleCheck)) {
+      ParamOptions circle = po;
+      circle.domain = Domain::Circle;
+      try {
+        auto square = maps[p];
+        auto on_circle = parts[p].project->map(circle);
+        if (on_circle->metrics.l2_stretch < square->metrics.l2_stretch) {
+          maps[p] = on_circle;
+          ++*circle_charts;
+          if (first_circle.empty()) {
+            std::ostringstream why;
+            why << part_name(p) << " (L2 " << on_circle->metrics.l2_stretch << " against " << square->metrics.l2_stretch << " on the square)";
+            first_circle = why.str();
+          }
+        } else {
+          maps[p] = parts[p].project->map(po);  // the project publishes its last map: the square's again
+        }
+      } catch (const InvalidOption&) {
+        throw;
+      } catch (const InvalidInput&) {
+      } catch (const SolverFailure&) {
+      }
+    }
+    if (!square_failure.empty()) {
+      ++*circle_charts;
+      if (first_circle.empty()) first_circle = part_name(p) + " (" + square_failure + ")";
+    }
+    for (const std::string& w : parts[p].project->warnings()) warnings->push_back(part_name(p) + ": " + w);
+    const ParamResult& r = *maps[p];
+    ChartToPack& box = boxes[p];
+    box.lo = r.uv.uv.colwise().minCoeff().transpose();
+    box.hi = r.uv.uv.colwise().maxCoeff().transpose();
+    const FaceStretch fs = face_stretch(r.mesh, r.uv);
+    box.area_3d = fs.area_3d.sum();
+    box.area_uv = fs.area_uv.cwiseAbs().sum();
+    total_3d += box.area_3d;
+  }
+  if (circle_count > 0)
+    warnings->push_back(std::to_string(circle_count) + " part(s) mapped on the circle, where the square could not take them or stretched them more; first " +
+                        first_circle);
+  const PackResult pack = pack_charts(boxes, o.pack);
+
+  auto out = std::make_shared<ParamResult>();
+  int added_vertices = 0, added_faces = 0;
+  Eigen::Index uv_rows = 0;
+  for (const auto& r : maps) {
+    added_vertices += r->inserted_vertices;
+    uv_rows += r->uv.uv.rows();
+  }
+  for (int p = 0; p < n_parts; ++p) added_faces += maps[p]->mesh.n_faces() - static_cast<int>(parts[p].faces.size());
+  const int nv0 = m.n_vertices(), nf0 = m.n_faces();
+  out->mesh.V.resize(nv0 + added_vertices, 3);
+  out->mesh.V.topRows(nv0) = m.V;
+  out->mesh.F.resize(nf0 + added_faces, 3);
+  out->uv.uv.resize(uv_rows, 2);
+  out->uv.F_uv.resize(nf0 + added_faces, 3);
+  out->face_parent.assign(static_cast<size_t>(nf0 + added_faces), -1);
+  int next_vertex = nv0, next_face = nf0;
+  Eigen::Index next_uv = 0;
+  double uv_total = 0;
+  for (int p = 0; p < n_parts; ++p) uv_total += pack.scale[p] * pack.scale[p] * boxes[p].area_uv;
+  for (int p = 0; p < n_parts; ++p) {
+    const ParamResult& r = *maps[p];
+    const Part& part = parts[p];
+    const int nv_p = static_cast<int>(part.vertices.size()), nf_p = static_cast<int>(part.faces.size());
+    std::vector<int> global(static_cast<size_t>(r.mesh.n_vertices()));
+    for (int j = 0; j < r.mesh.n_vertices(); ++j) {
+      if (j < nv_p) {
+        global[j] = part.vertices[j];
+      } else {
+        global[j] = next_vertex;
+        out->mesh.V.row(next_vertex++) = r.mesh.V.row(j);
+      }
+    }
+    for (int i = 0; i < r.mesh.n_faces(); ++i) {
+      const int g = i < nf_p ? part.faces[i] : next_face++;
+      for (int k = 0; k < 3; ++k) out->mesh.F(g, k) = global[r.mesh.F(i, k)];
+      out->uv.F_uv.row(g) = r.uv.F_uv.row(i).array() + static_cast<int>(next_uv);
+      out->face_parent[g] = part.faces[r.face_parent[i]];
+    }
+    for (Eigen::Index i = 0; i < r.uv.uv.rows(); ++i)
+      out->uv.uv.row(next_uv + i) = (pack.offset[p] + pack.scale[p] * (r.uv.uv.row(i).transpose() - boxes[p].lo)).transpose();
+    next_uv += r.uv.uv.rows();
+
+    ChartReport c;
+    c.faces = nf_p;
+    c.vertices = nv_p;
+    c.first_face = part.faces[0];
+    const RepairResult& pr = part.project->prepared();
+    c.genus = pr.report.genus;
+    c.boundary_loops = pr.report.boundary_loops.value_or(0);
+    c.was_cut = r.was_cut;
+    c.domain = r.options.domain;
+    c.cut_percent = r.was_cut ? r.cut.cut_percent : 0;
+    c.inserted_vertices = r.inserted_vertices;
+    c.metrics = r.metrics;
+    c.scale = pack.scale[p];
+    c.lo = pack.offset[p];
+    c.hi = pack.offset[p] + pack.scale[p] * (boxes[p].hi - boxes[p].lo);
+    c.area_share = boxes[p].area_3d / total_3d;
+    c.uv_share = pack.scale[p] * pack.scale[p] * boxes[p].area_uv / uv_total;
+    out->charts.push_back(c);
+    out->was_cut = out->was_cut || r.was_cut;
+    out->inserted_vertices += r.inserted_vertices;
+    out->chords_on_a_side += r.chords_on_a_side;
+    out->iterations = std::max(out->iterations, r.iterations);
+    for (const auto& [stage, t] : r.time_ms) out->time_ms[stage] += t;
+  }
+  out->packing_efficiency = pack.efficiency;
+  out->metrics = uv_metrics(out->mesh, out->uv);
+  out->options = without_callbacks(o);
+  return out;
 }
 
 Project Project::unmapped_copy() const {
@@ -278,6 +526,9 @@ Project Project::unmapped_copy() const {
   p.impl_->prepared = impl_->prepared;
   p.impl_->prepared_of_input = impl_->prepared_of_input;
   p.impl_->genus = impl_->genus;
+  p.impl_->local_vertex = impl_->local_vertex;
+  for (const Impl::Part& part : impl_->parts)
+    p.impl_->parts.push_back({part.faces, part.vertices, std::make_unique<Project>(part.project->unmapped_copy())});
   return p;
 }
 
@@ -289,6 +540,7 @@ Project& Project::operator=(Project&&) noexcept = default;
 
 const TriMesh& Project::input() const { return impl_->input; }
 const RepairResult& Project::prepared() const { return impl_->prepared; }
+int Project::parts() const { return impl_->parts.empty() ? 1 : static_cast<int>(impl_->parts.size()); }
 
 void Project::check_regions(const RegionSets& sets) const {
   const int n = impl_->input.n_faces();
@@ -396,6 +648,18 @@ std::vector<int> Project::input_faces_of_map(const ParamResult* init) const {
 }
 
 std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
+  if (!impl_->parts.empty()) {
+    check_options(o);
+    const auto t0 = std::chrono::steady_clock::now();
+    std::vector<std::string> warnings;
+    auto r = impl_->map_parts(o, &warnings);
+    auto pr = std::const_pointer_cast<ParamResult>(r);
+    pr->time_ms["total"] = ms_since(t0);
+    if (impl_->prepare_ms > 0) pr->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);
+    impl_->requested_cut.reset();
+    impl_->publish_initial(r, std::move(warnings));
+    return r;
+  }
   const TriMesh& m = mesh();
   const Connectivity conn(m.F, m.n_vertices());
   const CutOptions co = detail::effective_cut_options(o);
@@ -496,6 +760,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
 }
 
 std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, const UvMap& uv) {
+  impl_->require_one_part("adopting a map (--init)");
   const TriMesh& m = mesh();
   const int nv = m.n_vertices(), nf = m.n_faces();
   auto refuse = [&](const std::string& why) {
@@ -526,6 +791,7 @@ std::shared_ptr<const ParamResult> Project::initial() const {
 }
 
 std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, const AssistOptions& o) {
+  impl_->require_one_part("assist");
   const std::vector<Region> labels = map_labels(sets);
   const auto init = o.solver == AssistSolver::Spring ? impl_->initial_with_weights() : impl_->require_initial();
   AssistOptions run = o;
@@ -580,6 +846,7 @@ std::shared_ptr<const AssistResult> Project::assist(const RegionSets& sets, cons
 }
 
 void Project::prepare_preview() {
+  impl_->require_one_part("the live preview");
   const auto init = impl_->initial_with_weights();
   if (impl_->preview_spring) return;
   require(init->metrics.flipped == 0, "preview", "the initial map has flipped triangles");
@@ -648,11 +915,13 @@ UvMap Project::uv(MapSlot slot) const {
 }
 
 GridSupport Project::grid_support() const {
+  impl_->require_one_part("geometry-image remeshing");
   const auto init = impl_->require_initial();
   return uvbrush::grid_support(init->mesh, init->uv);
 }
 
 std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOptions& o, const RegionSets& sets) {
+  impl_->require_one_part("geometry-image remeshing");
   const auto t0 = std::chrono::steady_clock::now();
   const auto init = impl_->require_initial();
   const std::shared_ptr<const AssistResult> a = slot == MapSlot::Initial ? nullptr : assisted(slot);

@@ -23,13 +23,14 @@ enum class ProblemKind {
   Scale,                ///< the bounding box is beyond [kMinExtent, kMaxExtent] (refused)
   IndexOutOfRange,      ///< face index outside [0, #V)
   RepeatedVertex,       ///< a face uses one vertex twice (repaired: face dropped)
-  ZeroArea,             ///< A3 <= 1e-14 * mean A3 (refused)
-  NonManifoldEdge,      ///< an edge with more than two faces (refused)
-  NonManifoldVertex,    ///< a vertex whose faces form several fans (refused)
+  ZeroArea,             ///< A3 <= 1e-14 * mean A3 (repaired: face dropped)
+  NonManifoldEdge,      ///< an edge with more than two faces (repaired: split into manifold fans)
+  NonManifoldVertex,    ///< a vertex whose faces form several fans (repaired: one vertex per fan)
   InconsistentOrientation,  ///< neighbours disagree on orientation (repaired when orientable)
   NonOrientable,        ///< no consistent orientation exists (refused)
-  SeveralComponents,    ///< more than one connected component (refused by param)
-  UnreferencedVertices  ///< vertices without faces (kept, ignored)
+  SeveralComponents,    ///< more than one connected component (mapped as one chart each)
+  UnreferencedVertices, ///< vertices without faces (kept, ignored)
+  DuplicateFace         ///< a face with the vertex set of an earlier one (repaired: dropped)
 };
 
 /// One problem: its class, whether the parameterization pipeline refuses it, and a message that
@@ -55,18 +56,43 @@ struct MeshReport {
 /// Checks a mesh for everything in ProblemKind, cheapest first. Never throws.
 MeshReport validate(const TriMesh& mesh);
 
-/// A mesh ready for the pipeline plus the repairs made.
-struct RepairResult {
-  TriMesh mesh;
-  std::vector<std::string> repairs;  ///< one line per repair (e.g. "reoriented 12 faces")
-  std::vector<int> kept_faces;       ///< input face index of each output face
-  MeshReport report;                 ///< validate() of `mesh` (reused from the input's when nothing was repaired)
+/// Which repairs prepare_mesh() may make; a repair switched off makes its problem fatal.
+struct RepairOptions {
+  /// Zero-area faces (A3 <= 1e-14 * mean A3: slivers whose corners are collinear or coincide) and
+  /// faces repeating an earlier face's vertices are dropped (their ids vanish from kept_faces).
+  bool drop_degenerate = true;
+  /// Non-manifold edges (3+ faces) and bow-tie vertices are split into manifold fans: faces are
+  /// linked only across edges with exactly two faces, and every fan of a vertex after its first
+  /// gets a copy of it, appended after the input's vertices (RepairResult::vertex_source).
+  bool split_nonmanifold = true;
 };
 
-/// Applies the unambiguous repairs (drop faces with a repeated vertex, make the orientation
-/// consistent, choosing the one that keeps face 0 of each component) and throws InvalidInput
-/// naming the first fatal problem otherwise (empty, NaN, index, zero area, non-manifold,
-/// non-orientable, several components). Unreferenced vertices are kept.
-RepairResult prepare_mesh(const TriMesh& mesh);
+/// One repair prepare_mesh() made: what, how many, where.
+struct RepairRecord {
+  std::string kind;        ///< "repeated_vertex", "zero_area", "duplicate_face", "non_manifold_edge",
+                           ///< "non_manifold_vertex", "orientation"
+  int count = 0;           ///< faces dropped / edges or vertices split / faces reversed
+  std::vector<int> where;  ///< the first (at most 16) input face ids, or input vertex ids for the splits
+  int vertices_added = 0;  ///< copies appended by a split
+  std::string message;     ///< the same in one line (also in RepairResult::repairs)
+};
+
+/// A mesh ready for the pipeline plus the repairs made.
+struct RepairResult {
+  TriMesh mesh;                       ///< input vertices in input order, then the copies splits made
+  std::vector<std::string> repairs;   ///< one line per repair (e.g. "reoriented 12 faces")
+  std::vector<RepairRecord> records;  ///< the same, structured
+  std::vector<int> kept_faces;        ///< input face index of each output face
+  std::vector<int> vertex_source;     ///< input vertex of each output vertex (identity for the first #V)
+  MeshReport report;                  ///< validate() of `mesh` (reused from the input's when nothing was repaired)
+};
+
+/// Applies the repairs (drop faces with a repeated vertex; per `options`, drop zero-area and
+/// duplicate faces and split non-manifold edges and bow-tie vertices; make the orientation
+/// consistent, choosing the one that keeps the first face of each component) and throws
+/// InvalidInput naming the first problem it cannot repair (empty, NaN, index, scale, a part that
+/// is not orientable, or one whose repair is switched off). Several components are kept (the
+/// report counts them); unreferenced vertices are kept.
+RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options = {});
 
 }  // namespace uvbrush

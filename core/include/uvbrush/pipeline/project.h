@@ -79,9 +79,9 @@ void check_options(const RemeshOptions& o);
 /// preview, remesh, adopt_map) runs on another; mutating calls must not overlap each other.
 class Project {
  public:
-  /// Validates and repairs `input` (prepare_mesh()); throws InvalidInput naming the first fatal
-  /// problem (several components, non-manifold, ...).
-  explicit Project(TriMesh input);
+  /// Validates and repairs `input` (prepare_mesh() with `repairs`); throws InvalidInput naming
+  /// the first problem it cannot repair (a part that is not orientable, NaN, a repair switched off).
+  explicit Project(TriMesh input, const RepairOptions& repairs = {});
   ~Project();
   Project(Project&&) noexcept;
   Project& operator=(Project&&) noexcept;
@@ -93,6 +93,9 @@ class Project {
   const TriMesh& input() const;          ///< as given
   const RepairResult& prepared() const;  ///< the repaired mesh, its repairs, kept_faces, report
   const TriMesh& mesh() const { return prepared().mesh; }
+  /// Connected parts of the repaired mesh. map() gives each its own chart, packed into the unit
+  /// square (ParamResult::charts); assist, the preview, adopt_map and remesh need one part.
+  int parts() const;
 
   // ---- regions ----
   /// Throws InvalidInput naming the first id outside [0, #input faces).

@@ -17,6 +17,7 @@
 #include <memory>
 #include <sstream>
 #include <iostream>
+#include <map>
 #include <string>
 
 namespace uvbrush::cli {
@@ -42,6 +43,17 @@ nlohmann::json hausdorff_json(const ::uvbrush::HausdorffResult& r);
 void add_demo(CLI::App& app, Action& action);
 void add_serve(CLI::App& app, Action& action);
 void add_batch(CLI::App& app, Action& action);
+
+/// Options of the whole command line (given before or after the subcommand).
+struct GlobalFlags {
+  RepairOptions repairs;          ///< --no-split-nonmanifold, --no-drop-degenerate
+  bool quiet = false;             ///< --quiet: errors, warnings and requested output only
+  bool verbose = false;           ///< --verbose: repairs in full, stage timings, progress also with --json
+  std::string progress = "text";  ///< --progress text|json|none
+};
+GlobalFlags& globals();
+/// Whether a command that prints JSON on stdout also reports progress on stderr.
+inline bool progress_with_json() { return globals().progress == "json" || globals().verbose; }
 
 /// A mesh file as loaded and its Project (repairs said on stderr).
 struct Input {
@@ -125,7 +137,11 @@ inline void print_json(nlohmann::json j) {
   std::cout << j.dump(2) << "\n";
 }
 
-/// A progress line on stderr that rewrites itself when stderr is a terminal.
+/// A progress line on stderr that rewrites itself when stderr is a terminal (one "stage done"
+/// line otherwise); with --progress json one JSON object per call ({"stage", "fraction"}); nothing
+/// with --quiet or --progress none.
 void progress_line(const std::string& stage, double fraction);
+/// Stage timings on stderr with --verbose.
+void verbose_stages(const std::map<std::string, double>& time_ms);
 
 }  // namespace uvbrush::cli

@@ -14,7 +14,18 @@
 
 namespace uvbrush::cli {
 
+GlobalFlags& globals() {
+  static GlobalFlags g;
+  return g;
+}
+
 void progress_line(const std::string& stage, double fraction) {
+  const GlobalFlags& g = globals();
+  if (g.quiet || g.progress == "none") return;
+  if (g.progress == "json") {
+    std::cerr << nlohmann::json{{"stage", stage}, {"fraction", fraction}}.dump() << "\n" << std::flush;
+    return;
+  }
   static const bool tty = ::isatty(2);
   const int pct = static_cast<int>(fraction * 100 + 0.5);
   if (tty) {
@@ -24,10 +35,24 @@ void progress_line(const std::string& stage, double fraction) {
   }
 }
 
+void verbose_stages(const std::map<std::string, double>& time_ms) {
+  if (!globals().verbose) return;
+  for (const auto& [stage, ms] : time_ms) std::cerr << "uvbrush: stage " << stage << " " << ms << " ms\n";
+}
+
 Input prepare_input(io::LoadedMesh loaded) {
   Input in{std::move(loaded), {}};
-  in.project = std::make_shared<Project>(std::move(in.loaded.mesh));  // the project keeps the mesh as given
-  for (const std::string& s : in.prepared().repairs) std::cerr << "uvbrush: repaired: " << s << "\n";
+  in.project = std::make_shared<Project>(std::move(in.loaded.mesh), globals().repairs);  // the project keeps the mesh as given
+  if (!globals().quiet)
+    for (const RepairRecord& r : in.prepared().records) {
+      std::cerr << "uvbrush: repaired: " << r.message << "\n";
+      if (globals().verbose && !r.where.empty()) {
+        std::cerr << "uvbrush:   where (" << (r.kind == "non_manifold_edge" || r.kind == "non_manifold_vertex" ? "vertices" : "faces")
+                  << "):";
+        for (int id : r.where) std::cerr << " " << id;
+        std::cerr << (r.count > static_cast<int>(r.where.size()) ? " ..." : "") << "\n";
+      }
+    }
   return in;
 }
 
@@ -64,6 +89,19 @@ int main(int argc, char** argv) {
   uvbrush::io::install_interrupt_cleanup();
   CLI::App app{"uvbrush: user-assisted parameterization of triangle meshes"};
   app.require_subcommand(1);
+  app.fallthrough();  // the global flags below may follow the subcommand
+  {
+    GlobalFlags& g = globals();
+    app.add_flag("--quiet,-q", g.quiet, "errors, warnings and the requested output only (no progress, no summary lines)");
+    app.add_flag("--verbose", g.verbose, "repairs in full, stage timings, progress also with --json");
+    app.add_option("--progress", g.progress, "progress on stderr: text (a line per stage), json (one JSON object per step) or none")
+        ->check(CLI::IsMember({"text", "json", "none"}))
+        ->capture_default_str();
+    app.add_flag_callback("--no-split-nonmanifold", [] { globals().repairs.split_nonmanifold = false; },
+                          "refuse non-manifold edges and bow-tie vertices instead of splitting them into manifold fans");
+    app.add_flag_callback("--no-drop-degenerate", [] { globals().repairs.drop_degenerate = false; },
+                          "refuse zero-area and duplicate faces instead of dropping them");
+  }
   app.set_version_flag("--version", std::string("uvbrush ") + uvbrush::version());
   Action action;
   add_info(app, action);

@@ -80,7 +80,7 @@ void add_assist(CLI::App& app, Action& action) {
       } else {
         project.map(project.seam_options({}, sets));  // what `uvbrush param` (with --seams) computes
       }
-      static const bool tty = ::isatty(2);
+      static const bool tty = ::isatty(2) && !globals().quiet && globals().progress == "text";
       if (!a->json && tty)
         o.descent.on_sweep = [](int pass, double E) { std::cerr << "\rdescent step " << pass << "  Ew " << E << "      " << std::flush; };
       const auto r = project.assist(sets, o);
@@ -95,9 +95,11 @@ void add_assist(CLI::App& app, Action& action) {
       std::vector<std::string> all = project.warnings();  // the initial map's (cut, recovered weights), then the assist's
       all.insert(all.end(), r->warnings.begin(), r->warnings.end());
       j["warnings"] = all;
+      j["repairs"] = io::repairs_json(input.prepared());
+      j["vertex_list"] = io::vertex_list_json(project.input().n_vertices(), input.prepared(), *initial);
       if (a->json) {
         print_json(j);
-      } else {
+      } else if (!globals().quiet) {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
                   << r->adjust.density_before << " -> " << r->adjust.density_after

@@ -40,7 +40,7 @@ void add_cut(CLI::App& app, Action& action) {
       const Input input = load_input(a->path);
       const RepairResult& prepared = input.prepared();
       const Connectivity conn(prepared.mesh.F, prepared.mesh.n_vertices());
-      if (!a->json) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
+      if (!a->json && !globals().quiet) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
       const CutResult r = cut_to_disk(prepared.mesh, conn, o);
       io::write_mesh(a->out, r.disk.mesh);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
@@ -51,7 +51,7 @@ void add_cut(CLI::App& app, Action& action) {
                        {"time_ms", ms}};
       if (a->json) {
         print_json(j);
-      } else {
+      } else if (!globals().quiet) {
         std::cout << "wrote " << a->out << ": " << r.cut_edges << " cut edges (" << r.cut_percent << "% of edge length), "
                   << r.cut_nodes << " nodes, " << r.cut_paths << " paths, " << r.augment_iterations
                   << " augmentation steps, " << ms << " ms\n";

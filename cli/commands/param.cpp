@@ -104,9 +104,9 @@ void add_param(CLI::App& app, Action& action) {
         seams.adjust.clear(), seams.fixed.clear();  // param paints nothing
         o = input.project->seam_options(o, seams);
       }
-      if (!a->json) o.on_progress = progress_line;
+      if (!a->json || progress_with_json()) o.on_progress = progress_line;
       o.stretch.on_round = [](int round, double l2, bool accepted) {
-        static const bool tty = ::isatty(2);
+        static const bool tty = ::isatty(2) && !globals().quiet && globals().progress == "text";
         if (tty) std::cerr << "\ryoshizawa round " << round << "  L2 " << l2 << (accepted ? "" : " (rejected)") << "      " << std::flush;
       };
       const auto r = input.project->map(o);
@@ -115,10 +115,13 @@ void add_param(CLI::App& app, Action& action) {
       nlohmann::json j = io::to_json(*r, o);
       j["time_ms"] = total;
       j["warnings"] = input.project->warnings();
+      j["repairs"] = io::repairs_json(input.prepared());
+      j["vertex_list"] = io::vertex_list_json(input.project->input().n_vertices(), input.prepared(), *r);
+      verbose_stages(r->time_ms);
       for (const std::string& w : input.project->warnings()) std::cerr << "uvbrush: warning: " << w << "\n";
       if (a->json) {
         print_json(j);
-      } else {
+      } else if (!globals().quiet) {
         std::cout << "wrote " << a->out << "\n  L2 stretch " << r->metrics.l2_stretch << "  Linf " << r->metrics.linf_stretch
                   << "  flipped " << r->metrics.flipped << "  iterations " << r->iterations << "  time " << total << " ms\n";
       }

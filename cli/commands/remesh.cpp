@@ -46,7 +46,7 @@ void add_remesh(CLI::App& app, Action& action) {
       const nlohmann::json j = io::to_json(*r);
       if (a->json) {
         print_json(j);
-      } else {
+      } else if (!globals().quiet) {
         std::cout << "wrote " << a->out << ": raw " << r->remesh.raw.n_vertices() << " V / " << r->remesh.raw.n_faces()
                   << " F, stitched " << r->remesh.stitched.n_vertices() << " V / " << r->remesh.stitched.n_faces()
                   << " F, manifold " << r->check.manifold << ", genus " << j["genus"] << ", "

@@ -22,6 +22,21 @@ nlohmann::json to_json(const UvMetrics& m) {
           {"mips", m.mips}};
 }
 
+nlohmann::json repairs_json(const RepairResult& r) {
+  nlohmann::json a = nlohmann::json::array();
+  for (const RepairRecord& x : r.records)
+    a.push_back({{"kind", x.kind}, {"count", x.count}, {"where", x.where}, {"vertices_added", x.vertices_added}, {"message", x.message}});
+  return a;
+}
+
+nlohmann::json vertex_list_json(int input_vertices, const RepairResult& r, const ParamResult& map) {
+  const int copies = r.mesh.n_vertices() - input_vertices;
+  return {{"input", input_vertices},
+          {"repair_copies", copies},
+          {"inserted", map.mesh.n_vertices() - r.mesh.n_vertices()},
+          {"first_appended", input_vertices}};
+}
+
 nlohmann::json to_json(const RegionReport& r) {
   return {{"faces", r.faces},
           {"L2_stretch", r.l2_stretch},

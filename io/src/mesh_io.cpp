@@ -57,7 +57,9 @@ struct PosHash {
 };
 
 // Builds the mesh from raw arrays, checking values, welding identical positions.
-void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, const std::string& name) {
+// `compact`: drop welded rows (an STL is a triangle soup: three rows per triangle, no vertex list
+// of the user's to keep).
+void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, const std::string& name, bool compact = false) {
   const size_t nv = pos.size() / 3;
   for (size_t v = 0; v < nv; ++v)
     for (int k = 0; k < 3; ++k)
@@ -127,18 +129,21 @@ void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, co
       i = j;
     }
   }
+  // The vertex list stays the file's (a weld only changes connectivity): a welded vertex keeps its
+  // row, unreferenced, and its faces use the vertex it was welded to.
   std::vector<int> remap(nv);
   std::vector<size_t> kept;
+  kept.reserve(nv);
   for (size_t v = 0; v < nv; ++v) {
     const int r = root(static_cast<int>(v));
-    if (r == static_cast<int>(v)) {
+    if (r == static_cast<int>(v) || !compact) {
       remap[v] = static_cast<int>(kept.size());
       kept.push_back(v);
-    } else {
-      remap[v] = remap[r];
     }
   }
-  out.welded_vertices = static_cast<int>(nv - kept.size());
+  for (size_t v = 0; v < nv; ++v) remap[v] = remap[root(static_cast<int>(v))];
+  out.welded_vertices = 0;
+  for (size_t v = 0; v < nv; ++v) out.welded_vertices += root(static_cast<int>(v)) != static_cast<int>(v);
   out.mesh.V.resize(static_cast<Eigen::Index>(kept.size()), 3);
   for (size_t i = 0; i < kept.size(); ++i)
     for (int k = 0; k < 3; ++k) out.mesh.V(static_cast<Eigen::Index>(i), k) = pos[3 * kept[i] + k];
@@ -719,7 +724,7 @@ LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, con
     for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], T);
   };
   visit(scene->mRootNode, aiMatrix4x4());
-  finish(out, pos, tri, path);
+  finish(out, pos, tri, path, ext == "stl");
   return out;
 }
 

@@ -47,7 +47,8 @@ def test_save_and_load_round_trip(tmp_path):
     V2, F2 = uvbrush.load(path)
     assert F2.shape == r.faces.shape
     # positions are written with round-trip precision and seam copies are welded back on load
-    assert V2.shape[0] == V.shape[0]
+    # (their rows stay: the file's vertex list is kept, the faces use the first copy)
+    assert V2.shape[0] == r.vertices.shape[0] and len(np.unique(F2)) == V.shape[0]
     np.testing.assert_array_equal(np.unique(V2, axis=0), np.unique(V, axis=0))
     np.testing.assert_array_equal(V2[F2], r.vertices[r.faces])
     with pytest.raises(uvbrush.InvalidOption, match="cannot write '.stl'"):

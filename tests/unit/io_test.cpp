@@ -15,6 +15,7 @@
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
+#include "uvbrush/mesh/validate.h"
 #include "uvbrush/io/selection.h"
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/remesh/geometry_image.h"
@@ -95,7 +96,8 @@ TEST(Io, SeamSplitObjIsWeldedIntoOneSurface) {
   const std::string text = "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 4 6 5\n";
   const io::LoadedMesh m = io::parse_obj(text);
   EXPECT_EQ(m.welded_vertices, 2);
-  EXPECT_EQ(m.mesh.n_vertices(), 4);
+  EXPECT_EQ(m.mesh.n_vertices(), 6);  // the file's vertex list is kept; the welded rows are unreferenced
+  EXPECT_EQ(validate(m.mesh).referenced_vertices, 4);
   EXPECT_EQ(m.mesh.F(1, 0), 1);
   EXPECT_EQ(m.mesh.F(1, 2), 2);
 }

@@ -18,6 +18,12 @@ namespace uvbrush::io {
 /// JSON of the UV metrics, keys as in the CLI contract: faces, L2_stretch, Linf_stretch,
 /// flipped, degenerate_uv, edge_distortion, angle_distortion, area_distortion, mips.
 nlohmann::json to_json(const UvMetrics& m);
+/// The repairs as a list of {kind, count, where, vertices_added, message}.
+nlohmann::json repairs_json(const RepairResult& r);
+/// Where the vertices of a map's mesh come from: {"input": the input's #V (first, in order),
+/// "repair_copies": copies the splits appended next, "inserted": chord midpoints after those,
+/// "first_appended": the index of the first appended vertex}.
+nlohmann::json vertex_list_json(int input_vertices, const RepairResult& r, const ParamResult& map);
 
 /// JSON of a mesh report: vertices, faces, components, boundary_loops, genus, manifold,
 /// bbox_diagonal, problems (list of strings), plus euler_characteristic and repairs.

@@ -14,13 +14,14 @@ struct LoadedMesh {
   TriMesh mesh;
   std::optional<UvMap> uv;      ///< per-corner UVs when every face has them (OBJ vt)
   std::string format;           ///< "obj", "off", "ply", "stl", "gltf", "glb"
-  int welded_vertices = 0;      ///< vertices merged with an earlier one at the same position
+  int welded_vertices = 0;      ///< vertices whose faces now use an earlier one at the same position (their rows stay, unreferenced)
   int polygons_split = 0;       ///< polygons with more than 3 corners fan-triangulated
 };
 
 /// Reads OBJ, OFF and PLY (ascii, binary) with our own order-preserving readers (the output keeps
 /// the file's vertex order), and STL (ascii, binary), glTF and GLB through Assimp. Vertices at
-/// bitwise-identical positions are welded (first occurrence kept). Throws IoError naming the
+/// bitwise-identical positions along open edges are welded: their faces use the first
+/// occurrence, and every vertex row stays where the file has it (unreferenced when welded). Throws IoError naming the
 /// problem: missing/empty/unreadable file, unknown format, syntax errors with the line, NaN/Inf
 /// coordinates, out-of-range indices, faces with fewer than 3 corners, no faces.
 LoadedMesh load_mesh(const std::string& path);

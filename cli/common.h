@@ -62,6 +62,9 @@ struct Input {
   const RepairResult& prepared() const { return project->prepared(); }
 };
 
+/// The input's normals, objects, groups and materials for a map's mesh (written with the map).
+io::MeshAttributes map_attributes(const Input& in, const ParamResult& map);
+
 /// The flags of `param` (also taken by `run` and `assist` for their initial map), bound to a
 /// ParamOptions whose defaults they show; enumerations come as names.
 struct ParamFlags {
@@ -94,15 +97,13 @@ void require_not_an_input(const std::string& output, const std::vector<std::stri
 /// The CLI's wording of a core error hint: the flag that helps (empty for Hint::None).
 std::string hint_text(Hint h);
 
-/// Throws InvalidInput unless `in` has UV coordinates on every face; the message says why for the
-/// formats whose UVs uvbrush does not read yet (glTF, PLY, ...: only OBJ's vt are read).
+/// Throws InvalidInput unless `in` has UV coordinates on every face (OBJ vt, glTF TEXCOORD_0,
+/// PLY s t / u v; STL and OFF carry none).
 inline void require_uv(const io::LoadedMesh& in, const std::string& path) {
   if (in.uv) return;
-  std::string ext = std::filesystem::path(path).extension().string();
-  for (char& c : ext) c = static_cast<char>(std::tolower(static_cast<unsigned char>(c)));
-  if (ext != ".obj")
-    throw InvalidInput(path + ": UV coordinates are read from OBJ files only (vt and f v/vt); write the map as .obj");
-  throw InvalidInput(path + ": has no UV coordinates on every face (need vt and f v/vt)");
+  if (in.format == "stl" || in.format == "off")
+    throw InvalidInput(path + ": " + in.format + " files carry no UV coordinates; write the map as .obj, .glb, .gltf or .ply");
+  throw InvalidInput(path + ": has no UV coordinates on every face (OBJ vt and f v/vt, glTF TEXCOORD_0, PLY s t)");
 }
 
 /// A double as a stream prints it (6 significant digits).

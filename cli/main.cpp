@@ -56,6 +56,15 @@ Input prepare_input(io::LoadedMesh loaded) {
   return in;
 }
 
+io::MeshAttributes map_attributes(const Input& in, const ParamResult& map) {
+  const io::MeshAttributes& at = in.loaded.attributes;
+  if (at.empty()) return {};
+  const RepairResult& pr = in.prepared();
+  std::vector<int> input_vertex(static_cast<size_t>(map.mesh.n_vertices()), -1);
+  for (size_t v = 0; v < pr.vertex_source.size() && v < input_vertex.size(); ++v) input_vertex[v] = pr.vertex_source[v];
+  return io::attributes_for(at, in.project->input(), map.mesh, in.project->input_faces_of_map(&map), input_vertex);
+}
+
 Input load_input(const std::string& path) { return prepare_input(io::load_mesh(path)); }
 
 void require_not_an_input(const std::string& output, const std::vector<std::string>& inputs, bool force) {

@@ -88,7 +88,8 @@ void add_assist(CLI::App& app, Action& action) {
       for (const std::string& w : project.warnings()) std::cerr << "uvbrush: warning: " << w << "\n";
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
       const auto initial = project.initial();
-      io::write_mesh(a->out, initial->mesh, &r->uv);
+      const io::MeshAttributes attributes = map_attributes(input, *initial);
+      io::write_mesh(a->out, initial->mesh, &r->uv, &attributes);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, *initial, o);
       j["time_ms"] = total;

@@ -220,13 +220,27 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
   out.format = "obj";
   // A UTF-8 byte-order mark is no part of the first statement (it used to swallow the first "v").
   const std::string text = join_continuations(text_in.compare(0, 3, "\xEF\xBB\xBF") == 0 ? text_in.substr(3) : text_in);
-  std::vector<double> pos, tex;
-  std::vector<int> tri, tri_uv;
-  bool all_uv = true;
+  std::vector<double> pos, tex, nor;
+  std::vector<int> tri, tri_uv, tri_n;
+  bool all_uv = true, any_n = false, any_run = false;
   size_t line_no = 0;
   const char* p = text.data();
   const char* end = p + text.size();
-  std::vector<int> fv, ft;
+  std::vector<int> fv, ft, fn;
+  MeshAttributes& at = out.attributes;
+  MeshAttributes::Run run;  // the statements in effect
+  int run_index = -1;
+  auto rest_of = [](const char* q, const char* eol) {  // a statement's argument, trimmed
+    while (q < eol && (*q == ' ' || *q == '\t')) ++q;
+    const char* e = eol;
+    while (e > q && (e[-1] == ' ' || e[-1] == '\t' || e[-1] == '\r')) --e;
+    std::string a(q, static_cast<size_t>(e - q));
+    if (const size_t h = a.find('#'); h != std::string::npos) {  // a trailing comment
+      a.resize(h);
+      while (!a.empty() && (a.back() == ' ' || a.back() == '\t')) a.pop_back();
+    }
+    return a;
+  };
   while (p < end) {
     const char* eol = static_cast<const char*>(std::memchr(p, '\n', static_cast<size_t>(end - p)));
     if (!eol) eol = end;
@@ -248,11 +262,19 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
         if (!parse_number(q, eol, &x)) throw err("texture coordinate needs 2 numbers");
         tex.push_back(x);
       }
+    } else if (q + 2 < eol && q[0] == 'v' && q[1] == 'n' && (q[2] == ' ' || q[2] == '\t')) {
+      q += 3;
+      for (int k = 0; k < 3; ++k) {
+        double x;
+        if (!parse_number(q, eol, &x)) throw err("normal needs 3 numbers");
+        nor.push_back(x);
+      }
     } else if (q + 1 < eol && q[0] == 'f' && (q[1] == ' ' || q[1] == '\t')) {
       q += 2;
       fv.clear();
       ft.clear();
-      const long nv = static_cast<long>(pos.size() / 3), nt = static_cast<long>(tex.size() / 2);
+      fn.clear();
+      const long nv = static_cast<long>(pos.size() / 3), nt = static_cast<long>(tex.size() / 2), nn = static_cast<long>(nor.size() / 3);
       while (true) {
         while (q < eol && (*q == ' ' || *q == '\t' || *q == '\r')) ++q;
         if (q >= eol || *q == '#') break;  // a trailing comment ends the face
@@ -279,15 +301,45 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
         };
         fv.push_back(resolve(idx[0], nv, "vertex"));
         if (has[1]) ft.push_back(resolve(idx[1], nt, "texture"));
+        fn.push_back(has[2] ? resolve(idx[2], nn, "normal") : -1);
       }
       if (fv.size() < 3) throw err("face with " + std::to_string(fv.size()) + " vertices (need at least 3)");
       const bool uv_here = ft.size() == fv.size();
       all_uv = all_uv && uv_here;
       if (fv.size() > 3) ++out.polygons_split;
+      if (any_run && (run_index < 0 || !(at.runs[run_index] == run))) {
+        run_index = static_cast<int>(at.runs.size());
+        at.runs.push_back(run);
+      }
       for (size_t k = 1; k + 1 < fv.size(); ++k) {
         tri.insert(tri.end(), {fv[0], fv[k], fv[k + 1]});
         if (uv_here) tri_uv.insert(tri_uv.end(), {ft[0], ft[k], ft[k + 1]});
+        tri_n.insert(tri_n.end(), {fn[0], fn[k], fn[k + 1]});
+        any_n = any_n || fn[0] >= 0 || fn[k] >= 0 || fn[k + 1] >= 0;
+        if (any_run) {
+          at.face_run.resize(tri.size() / 3 - 1, 0);  // faces before the first statement: run 0 (added below)
+          at.face_run.push_back(run_index);
+        }
       }
+    } else if (q + 1 < eol && (q[0] == 'o' || q[0] == 'g' || q[0] == 's') && (q[1] == ' ' || q[1] == '\t' || q[1] == '\r')) {
+      const std::string arg = rest_of(q + 1, eol);
+      if (!any_run) {  // faces so far had no statement: they keep an empty run 0
+        any_run = true;
+        at.runs.push_back({});
+        run_index = 0;
+        at.face_run.assign(tri.size() / 3, 0);
+      }
+      (q[0] == 'o' ? run.object : q[0] == 'g' ? run.group : run.smoothing) = arg;
+    } else if (eol - q > 6 && std::string_view(q, 6) == "usemtl" && (q[6] == ' ' || q[6] == '\t')) {
+      if (!any_run) {
+        any_run = true;
+        at.runs.push_back({});
+        run_index = 0;
+        at.face_run.assign(tri.size() / 3, 0);
+      }
+      run.material = rest_of(q + 6, eol);
+    } else if (eol - q > 6 && std::string_view(q, 6) == "mtllib" && (q[6] == ' ' || q[6] == '\t')) {
+      at.mtllib.push_back(rest_of(q + 6, eol));
     } else if (q < eol && *q != '#' && *q != '\r') {
       const char* k = q;
       while (k < eol && !(*k == ' ' || *k == '\t' || *k == '\r')) ++k;
@@ -301,6 +353,17 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
     p = eol + 1;
   }
   finish(out, pos, tri, name);
+  if (any_n) {
+    at.normals.resize(static_cast<Eigen::Index>(nor.size() / 3), 3);
+    for (size_t i = 0; i < nor.size() / 3; ++i) {
+      Eigen::Vector3d n(nor[3 * i], nor[3 * i + 1], nor[3 * i + 2]);
+      if (!n.allFinite()) throw IoError(name + ": normal " + std::to_string(i) + " is NaN or Inf");
+      at.normals.row(static_cast<Eigen::Index>(i)) = n.transpose();
+    }
+    at.F_normal.resize(out.mesh.F.rows(), 3);
+    for (size_t i = 0; i < tri_n.size(); ++i) at.F_normal(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = tri_n[i];
+  }
+  if (any_run) at.face_run.resize(static_cast<size_t>(out.mesh.n_faces()), 0);
   if (all_uv && !tex.empty()) {
     UvMap uv;
     uv.uv.resize(static_cast<Eigen::Index>(tex.size() / 2), 2);
@@ -575,7 +638,7 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
   if (need > bytes.size() - pos + elements.size()) throw IoError(name + ": PLY body is shorter than its header declares (truncated)");
   LoadedMesh out;
   out.format = "ply";
-  std::vector<double> vpos;
+  std::vector<double> vpos, vtex, vnor;
   std::vector<int> tri, fv;
   PlyReader in(bytes, pos, format, name, line_no + 1);
   bool have_vertices = false;
@@ -601,13 +664,21 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
       if (ilist < 0) throw IoError(name + ": PLY face element has no vertex_indices list");
       tri.reserve(static_cast<size_t>(e.count) * 3);
     }
-    std::vector<int> coord(e.props.size(), -1);  // x, y, z of a vertex property
+    // slot of a vertex property: 0-2 x y z, 3-4 the UV (s t, u v, texture_u texture_v), 5-7 nx ny nz
+    std::vector<int> coord(e.props.size(), -1);
+    int n_uv = 0, n_normal = 0;
     if (e.name == "vertex")
-      for (size_t k = 0; k < e.props.size(); ++k)
-        if (!e.props[k].list && e.props[k].name.size() == 1 && e.props[k].name[0] >= 'x' && e.props[k].name[0] <= 'z')
-          coord[k] = e.props[k].name[0] - 'x';
+      for (size_t k = 0; k < e.props.size(); ++k) {
+        if (e.props[k].list) continue;
+        const std::string& pn = e.props[k].name;
+        if (pn.size() == 1 && pn[0] >= 'x' && pn[0] <= 'z') coord[k] = pn[0] - 'x';
+        else if (pn == "s" || pn == "u" || pn == "texture_u" || pn == "texture_s") coord[k] = 3, ++n_uv;
+        else if (pn == "t" || pn == "v" || pn == "texture_v" || pn == "texture_t") coord[k] = 4, ++n_uv;
+        else if (pn == "nx" || pn == "ny" || pn == "nz") coord[k] = 5 + (pn[1] - 'x'), ++n_normal;
+      }
+    const bool vertex_uv = n_uv == 2, vertex_normal = n_normal == 3;
     for (std::uint64_t i = 0; i < e.count; ++i) {
-      double xyz[3] = {0, 0, 0};
+      double xyz[8] = {0, 0, 0, 0, 0, 0, 0, 0};
       for (size_t k = 0; k < e.props.size(); ++k) {
         const PlyProperty& p = e.props[k];
         if (!p.list) {
@@ -633,11 +704,33 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
           for (long j = 0; j < static_cast<long>(n); ++j) in.value(p.type);
         }
       }
-      if (e.name == "vertex") vpos.insert(vpos.end(), xyz, xyz + 3);
+      if (e.name == "vertex") {
+        vpos.insert(vpos.end(), xyz, xyz + 3);
+        if (vertex_uv) vtex.insert(vtex.end(), xyz + 3, xyz + 5);
+        if (vertex_normal) vnor.insert(vnor.end(), xyz + 5, xyz + 8);
+      }
     }
   }
   if (!have_vertices) throw IoError(name + ": PLY file has no vertex element");
+  const std::vector<int> corners = tri;  // the file's vertex of each corner, before welding
   finish(out, vpos, tri, name);
+  const Eigen::Index nf = out.mesh.F.rows();
+  bool finite_uv = !vtex.empty();
+  for (double x : vtex) finite_uv = finite_uv && std::isfinite(x);
+  if (finite_uv) {  // per-vertex UVs: UV row = the file's vertex
+    UvMap uv;
+    uv.uv = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(vtex.data(), static_cast<Eigen::Index>(vtex.size() / 2), 2);
+    uv.F_uv.resize(nf, 3);
+    for (size_t i = 0; i < corners.size(); ++i) uv.F_uv(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+    out.uv = std::move(uv);
+  }
+  if (!vnor.empty()) {
+    MeshAttributes& at = out.attributes;
+    at.normals = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 3, Eigen::RowMajor>>(vnor.data(), static_cast<Eigen::Index>(vnor.size() / 3), 3);
+    if (!at.normals.allFinite()) throw IoError(name + ": a PLY normal is NaN or Inf");
+    at.F_normal.resize(nf, 3);
+    for (size_t i = 0; i < corners.size(); ++i) at.F_normal(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+  }
   return out;
 }
 
@@ -702,29 +795,87 @@ LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, con
   }
   LoadedMesh out;
   out.format = ext;
-  std::vector<double> pos;
-  std::vector<int> tri;
+  std::vector<double> pos, tex, nor;
+  std::vector<int> tri, face_run;
+  bool all_uv = true, all_n = true;
+  MeshAttributes& at = out.attributes;
   std::function<void(const aiNode*, aiMatrix4x4)> visit = [&](const aiNode* node, aiMatrix4x4 T) {
     T = T * node->mTransformation;
+    aiMatrix3x3 N(T);  // normals transform by the inverse transpose
+    N.Inverse().Transpose();
     for (unsigned i = 0; i < node->mNumMeshes; ++i) {
       const aiMesh* m = scene->mMeshes[node->mMeshes[i]];
       const int base = static_cast<int>(pos.size() / 3);
+      const bool has_uv = m->HasTextureCoords(0), has_n = m->HasNormals();
+      all_uv = all_uv && has_uv;
+      all_n = all_n && has_n;
       for (unsigned v = 0; v < m->mNumVertices; ++v) {
         const aiVector3D p = T * m->mVertices[v];
         pos.insert(pos.end(), {double(p.x), double(p.y), double(p.z)});
+        // Assimp gives UVs with the origin at the bottom left (it flips glTF's t), as OBJ's vt
+        if (has_uv) tex.insert(tex.end(), {double(m->mTextureCoords[0][v].x), double(m->mTextureCoords[0][v].y)});
+        else tex.insert(tex.end(), {0.0, 0.0});
+        if (has_n) {
+          aiVector3D n = N * m->mNormals[v];
+          n.Normalize();
+          nor.insert(nor.end(), {double(n.x), double(n.y), double(n.z)});
+        } else {
+          nor.insert(nor.end(), {0.0, 0.0, 1.0});
+        }
       }
+      MeshAttributes::Run run;
+      if (ext != "stl") {
+        run.object = node->mName.length ? node->mName.C_Str() : m->mName.C_Str();
+        if (m->mMaterialIndex < scene->mNumMaterials) {
+          aiString mat;
+          if (scene->mMaterials[m->mMaterialIndex]->Get(AI_MATKEY_NAME, mat) == AI_SUCCESS) run.material = mat.C_Str();
+        }
+      }
+      int run_index = -1;
+      for (size_t r = 0; r < at.runs.size() && run_index < 0; ++r)
+        if (at.runs[r] == run) run_index = static_cast<int>(r);
+      if (run_index < 0) run_index = static_cast<int>(at.runs.size()), at.runs.push_back(run);
       for (unsigned f = 0; f < m->mNumFaces; ++f) {
         const aiFace& face = m->mFaces[f];
         if (face.mNumIndices < 3) continue;  // points and lines carry no surface
         if (face.mNumIndices > 3) ++out.polygons_split;
-        for (unsigned k = 1; k + 1 < face.mNumIndices; ++k)
+        for (unsigned k = 1; k + 1 < face.mNumIndices; ++k) {
           tri.insert(tri.end(), {base + int(face.mIndices[0]), base + int(face.mIndices[k]), base + int(face.mIndices[k + 1])});
+          face_run.push_back(run_index);
+        }
       }
     }
     for (unsigned c = 0; c < node->mNumChildren; ++c) visit(node->mChildren[c], T);
   };
   visit(scene->mRootNode, aiMatrix4x4());
+  const std::vector<int> corners = tri;  // the file's vertex of each corner, before welding
   finish(out, pos, tri, path, ext == "stl");
+  if (ext == "stl") {
+    at = {};
+    return out;
+  }
+  const Eigen::Index nf = out.mesh.F.rows();
+  for (size_t i = 0; i < tex.size(); ++i)
+    if (!std::isfinite(tex[i])) all_uv = false;
+  if (all_uv && !tex.empty()) {  // one UV row per file vertex, corners index them
+    UvMap uv;
+    uv.uv.resize(static_cast<Eigen::Index>(tex.size() / 2), 2);
+    for (size_t i = 0; i < tex.size() / 2; ++i) uv.uv.row(static_cast<Eigen::Index>(i)) << tex[2 * i], tex[2 * i + 1];
+    uv.F_uv.resize(nf, 3);
+    for (size_t i = 0; i < corners.size(); ++i) uv.F_uv(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+    out.uv = std::move(uv);
+  }
+  if (all_n && !nor.empty()) {
+    at.normals.resize(static_cast<Eigen::Index>(nor.size() / 3), 3);
+    for (size_t i = 0; i < nor.size() / 3; ++i) {
+      Eigen::RowVector3d n(nor[3 * i], nor[3 * i + 1], nor[3 * i + 2]);
+      at.normals.row(static_cast<Eigen::Index>(i)) = n.allFinite() ? n : Eigen::RowVector3d(0, 0, 1);
+    }
+    at.F_normal.resize(nf, 3);
+    for (size_t i = 0; i < corners.size(); ++i) at.F_normal(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+  }
+  if (at.runs.size() > 1 || (at.runs.size() == 1 && !(at.runs[0] == MeshAttributes::Run{}))) at.face_run = std::move(face_run);
+  else at.runs.clear();
   return out;
 }
 
@@ -972,7 +1123,52 @@ void write_file_atomic(const std::string& path, const std::string& content) {
   }
 }
 
-std::string obj_text(const TriMesh& mesh, const UvMap* uv) {
+MeshAttributes attributes_for(const MeshAttributes& in, const TriMesh& input_mesh, const TriMesh& mesh,
+                              const std::vector<int>& input_face, const std::vector<int>& input_vertex) {
+  MeshAttributes out;
+  out.mtllib = in.mtllib;
+  out.runs = in.runs;
+  const int nf = mesh.n_faces();
+  if (static_cast<int>(input_face.size()) != nf) throw InvalidInput("attributes: need the input face of every face");
+  if (!in.face_run.empty()) {
+    out.face_run.resize(static_cast<size_t>(nf));
+    for (int f = 0; f < nf; ++f) out.face_run[f] = in.face_run.at(static_cast<size_t>(input_face[f]));
+  }
+  if (in.F_normal.size() == 0) return out;
+  out.normals = in.normals;
+  out.F_normal.resize(nf, 3);
+  std::vector<Eigen::RowVector3d> added;
+  for (int f = 0; f < nf; ++f) {
+    const int g = input_face[f];
+    for (int k = 0; k < 3; ++k) {
+      const int v = mesh.F(f, k), src = v < static_cast<int>(input_vertex.size()) ? input_vertex[v] : -1;
+      int n = -1;
+      for (int j = 0; j < 3 && n < 0; ++j)
+        if (src >= 0 && input_mesh.F(g, j) == src) n = in.F_normal(g, j);
+      if (n < 0) {  // a new vertex (or a corner the input gave no normal): the face's mean normal
+        Eigen::RowVector3d m = Eigen::RowVector3d::Zero();
+        for (int j = 0; j < 3; ++j)
+          if (in.F_normal(g, j) >= 0) m += in.normals.row(in.F_normal(g, j));
+        if (!(m.norm() > 0)) {
+          const Eigen::RowVector3d a = input_mesh.V.row(input_mesh.F(g, 0)), b = input_mesh.V.row(input_mesh.F(g, 1)),
+                                   c = input_mesh.V.row(input_mesh.F(g, 2));
+          m = (b - a).cross(c - a);
+        }
+        m = m.norm() > 0 ? Eigen::RowVector3d(m.normalized()) : Eigen::RowVector3d(0, 0, 1);
+        n = static_cast<int>(in.normals.rows() + static_cast<Eigen::Index>(added.size()));
+        added.push_back(m);
+      }
+      out.F_normal(f, k) = n;
+    }
+  }
+  if (!added.empty()) {
+    out.normals.conservativeResize(in.normals.rows() + static_cast<Eigen::Index>(added.size()), 3);
+    for (size_t i = 0; i < added.size(); ++i) out.normals.row(in.normals.rows() + static_cast<Eigen::Index>(i)) = added[i];
+  }
+  return out;
+}
+
+std::string obj_text(const TriMesh& mesh, const UvMap* uv, const MeshAttributes* at) {
   // Never write a file that cannot be read back.
   if (!mesh.V.allFinite()) throw InvalidInput("obj: a vertex has a NaN or Inf coordinate");
   if (mesh.F.size() > 0 && (mesh.F.minCoeff() < 0 || mesh.F.maxCoeff() >= mesh.n_vertices()))
@@ -980,19 +1176,57 @@ std::string obj_text(const TriMesh& mesh, const UvMap* uv) {
   if (uv && (uv->F_uv.rows() != mesh.F.rows() || !uv->uv.allFinite() ||
              (uv->F_uv.size() > 0 && (uv->F_uv.minCoeff() < 0 || uv->F_uv.maxCoeff() >= uv->uv.rows()))))
     throw InvalidInput("obj: the UV faces do not match the faces, name a UV row out of range, or a UV is not finite");
+  const bool normals = at && at->F_normal.size() > 0;
+  if (normals && (at->F_normal.rows() != mesh.F.rows() || !at->normals.allFinite() || at->F_normal.maxCoeff() >= at->normals.rows()))
+    throw InvalidInput("obj: the normal faces do not match the faces or name a normal out of range");
+  const bool runs = at && !at->face_run.empty();
+  if (runs && static_cast<int>(at->face_run.size()) != mesh.n_faces())
+    throw InvalidInput("obj: the face runs do not match the faces");
   std::string s;
   s.reserve(static_cast<size_t>(mesh.n_vertices()) * 60 + static_cast<size_t>(mesh.n_faces()) * 40);
   s += "# uvbrush\n";
+  if (at)
+    for (const std::string& lib : at->mtllib) s += "mtllib " + lib + "\n";
   for (int v = 0; v < mesh.n_vertices(); ++v)
     s += "v " + format_double(mesh.V(v, 0)) + " " + format_double(mesh.V(v, 1)) + " " + format_double(mesh.V(v, 2)) + "\n";
   if (uv)
     for (Eigen::Index t = 0; t < uv->uv.rows(); ++t)
       s += "vt " + format_double(uv->uv(t, 0)) + " " + format_double(uv->uv(t, 1)) + "\n";
-  for (int f = 0; f < mesh.n_faces(); ++f) {
+  if (normals)
+    for (Eigen::Index n = 0; n < at->normals.rows(); ++n)
+      s += "vn " + format_double(at->normals(n, 0)) + " " + format_double(at->normals(n, 1)) + " " + format_double(at->normals(n, 2)) + "\n";
+  // With statements, faces are written run by run in the order the runs first appear (stable): a
+  // face that vertex insertion appended goes with its input face's object, not after the last one.
+  std::vector<int> order(static_cast<size_t>(mesh.n_faces()));
+  for (int f = 0; f < mesh.n_faces(); ++f) order[f] = f;
+  bool any_group = false, any_smoothing = false;
+  if (runs) {
+    std::vector<int> rank(at->runs.size(), -1);
+    int next = 0;
+    for (int f = 0; f < mesh.n_faces(); ++f)
+      if (int& r = rank.at(static_cast<size_t>(at->face_run[f])); r < 0) r = next++;
+    std::stable_sort(order.begin(), order.end(), [&](int a, int b) { return rank[at->face_run[a]] < rank[at->face_run[b]]; });
+    for (const MeshAttributes::Run& r : at->runs) any_group = any_group || !r.group.empty(), any_smoothing = any_smoothing || !r.smoothing.empty();
+  }
+  MeshAttributes::Run now;
+  for (int i = 0; i < mesh.n_faces(); ++i) {
+    const int f = order[i];
+    if (runs) {  // the statements that change at this face
+      const MeshAttributes::Run& r = at->runs.at(static_cast<size_t>(at->face_run[f]));
+      const bool first = i == 0;
+      if ((first || r.object != now.object) && !r.object.empty()) s += "o " + r.object + "\n";
+      if (any_group && (first || r.group != now.group || r.object != now.object)) s += "g " + (r.group.empty() ? std::string("default") : r.group) + "\n";
+      if ((first || r.material != now.material) && !r.material.empty()) s += "usemtl " + r.material + "\n";
+      if (any_smoothing && (first || r.smoothing != now.smoothing)) s += "s " + (r.smoothing.empty() ? std::string("off") : r.smoothing) + "\n";
+      now = r;
+    }
     s += "f";
     for (int k = 0; k < 3; ++k) {
       s += " " + std::to_string(mesh.F(f, k) + 1);
+      const int n = normals ? at->F_normal(f, k) : -1;
       if (uv) s += "/" + std::to_string(uv->F_uv(f, k) + 1);
+      else if (n >= 0) s += "/";
+      if (n >= 0) s += "/" + std::to_string(n + 1);
     }
     s += "\n";
   }

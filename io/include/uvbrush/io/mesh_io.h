@@ -9,10 +9,28 @@
 
 namespace uvbrush::io {
 
+/// What an asset carries besides positions, faces and UVs, read to be written back with a map:
+/// normals per corner, and the OBJ statements (or glTF nodes / materials) in effect per face.
+struct MeshAttributes {
+  Eigen::MatrixX3d normals;        ///< #N unit normals (OBJ vn, glTF NORMAL, PLY nx ny nz)
+  Eigen::MatrixX3i F_normal;       ///< #F by 3 indices into normals, -1 where a corner has none; empty: no normals
+  /// The object (OBJ o, glTF node), group (g), material (usemtl, glTF material) and smoothing
+  /// group (s) of a face: faces use runs[face_run[f]].
+  struct Run {
+    std::string object, group, material, smoothing;
+    bool operator==(const Run&) const = default;
+  };
+  std::vector<Run> runs;
+  std::vector<int> face_run;       ///< #F; empty when the file names none
+  std::vector<std::string> mtllib; ///< OBJ mtllib statements, verbatim (after the keyword)
+  bool empty() const { return F_normal.size() == 0 && face_run.empty() && mtllib.empty(); }
+};
+
 /// A mesh as read from a file, with what the reader did to it.
 struct LoadedMesh {
   TriMesh mesh;
-  std::optional<UvMap> uv;      ///< per-corner UVs when every face has them (OBJ vt)
+  std::optional<UvMap> uv;      ///< per-corner UVs when every face has them (OBJ vt, glTF TEXCOORD_0, PLY s t / u v)
+  MeshAttributes attributes;    ///< normals, objects, groups, materials (for writing the asset back)
   std::string format;           ///< "obj", "off", "ply", "stl", "gltf", "glb"
   int welded_vertices = 0;      ///< vertices whose faces now use an earlier one at the same position (their rows stay, unreferenced)
   int polygons_split = 0;       ///< polygons with more than 3 corners fan-triangulated
@@ -66,8 +84,17 @@ void require_output_folder(const std::string& path);
 /// exit with 130 / 143, so an interrupted run leaves no partial output (CLI and server mains).
 void install_interrupt_cleanup();
 
-/// OBJ text: `v` lines, `vt` lines and `f v/vt` faces when `uv` is given, else `f v`.
-std::string obj_text(const TriMesh& mesh, const UvMap* uv);
+/// The attributes of an input for a mesh derived from it (a map's mesh: the input's faces,
+/// repaired, then faces that vertex insertion appended): `input_face` gives each face's input
+/// face, `input_vertex` each vertex's input vertex (-1 for a new one: a chord midpoint). A corner
+/// takes the normal of its input face's corner at the same input vertex, or else the mean of that
+/// face's corner normals.
+MeshAttributes attributes_for(const MeshAttributes& input, const TriMesh& input_mesh, const TriMesh& mesh,
+                              const std::vector<int>& input_face, const std::vector<int>& input_vertex);
+
+/// OBJ text: `v` lines, `vt` lines and `f v/vt` faces when `uv` is given, else `f v`; with
+/// `attributes`, also `mtllib`, `vn` (f v/vt/vn), and `o` / `g` / `usemtl` / `s` where they change.
+std::string obj_text(const TriMesh& mesh, const UvMap* uv, const MeshAttributes* attributes = nullptr);
 /// Writes OBJ atomically.
 void write_obj(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
 /// The lower-case extension of `path` without the dot ("" when none): the format it names.
@@ -80,16 +107,23 @@ std::vector<std::string> writable_mesh_formats();
 /// PLY split a vertex wherever the UV map gives it several UVs (the first #V vertices are the
 /// mesh's, in order). A path without extension is OBJ. Atomic. Throws InvalidOption for an
 /// extension it cannot write (never a silent OBJ).
-void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr);
+void write_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr,
+                const MeshAttributes* attributes = nullptr);
+/// The bytes write_mesh() writes for `format` (obj, glb, gltf, ply); `name` names the glTF mesh.
+std::string mesh_bytes(const std::string& format, const TriMesh& mesh, const UvMap* uv = nullptr,
+                       const MeshAttributes* attributes = nullptr, const std::string& name = "mesh");
 /// Throws the InvalidOption of write_mesh() now, before a long computation.
 void check_writable_mesh_path(const std::string& path);
 /// The bytes write_mesh() writes for .glb / .gltf / .ply (`normals`: one per vertex, or null for
 /// area-weighted vertex normals).
+/// glTF: one mesh and node per object of `attributes` (one in all without objects), normals per
+/// corner from `attributes` or else `normals` (per vertex) or else area-weighted vertex normals.
 std::string glb_bytes(const TriMesh& mesh, const UvMap* uv, const Eigen::MatrixX3d* normals = nullptr,
-                      const std::string& name = "mesh");
+                      const std::string& name = "mesh", const MeshAttributes* attributes = nullptr);
 std::string gltf_text(const TriMesh& mesh, const UvMap* uv, const Eigen::MatrixX3d* normals = nullptr,
-                      const std::string& name = "mesh");
-std::string ply_text(const TriMesh& mesh, const UvMap* uv);
+                      const std::string& name = "mesh", const MeshAttributes* attributes = nullptr);
+/// PLY: x y z, s t (with a map), nx ny nz (with normals in `attributes`).
+std::string ply_text(const TriMesh& mesh, const UvMap* uv, const MeshAttributes* attributes = nullptr);
 /// ASCII PLY with one RGB colour per face (#F by 3, 0..255), written atomically.
 void write_ply_face_colors(const std::string& path, const TriMesh& mesh, const Eigen::MatrixX3i& colors);
 

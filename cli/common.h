@@ -50,6 +50,8 @@ struct GlobalFlags {
   bool quiet = false;             ///< --quiet: errors, warnings and requested output only
   bool verbose = false;           ///< --verbose: repairs in full, stage timings, progress also with --json
   std::string progress = "text";  ///< --progress text|json|none
+  std::string format;             ///< --format: of a mesh read from stdin (`-`)
+  std::string output_format = "obj";  ///< --output-format: of a mesh written to stdout (`-o -`)
 };
 GlobalFlags& globals();
 /// Whether a command that prints JSON on stdout also reports progress on stderr.
@@ -87,6 +89,15 @@ struct AssistFlags {
 };
 void add_assist_flags(CLI::App* cmd, AssistFlags& flags);
 Input load_input(const std::string& path);
+/// A mesh file, or stdin when `path` is "-" (its format from --format).
+io::LoadedMesh read_mesh(const std::string& path);
+/// Writes a mesh to `path` by its extension, or to stdout when `path` is "-" (--output-format).
+void write_output_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv = nullptr,
+                       const io::MeshAttributes* attributes = nullptr);
+/// Where a command's human-readable summary goes: stderr when the mesh itself goes to stdout.
+std::ostream& summary_stream(const std::string& output);
+/// Throws InvalidOption when a mesh and --json would both go to stdout.
+void require_one_stdout_use(const std::string& output, bool json);
 /// The same for a mesh already in memory (generated shapes).
 Input prepare_input(io::LoadedMesh loaded);
 

@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <filesystem>
 #include <iostream>
+#include <iterator>
 
 #include "common.h"
 #include "uvbrush/errors.h"
@@ -65,7 +66,30 @@ io::MeshAttributes map_attributes(const Input& in, const ParamResult& map) {
   return io::attributes_for(at, in.project->input(), map.mesh, in.project->input_faces_of_map(&map), input_vertex);
 }
 
-Input load_input(const std::string& path) { return prepare_input(io::load_mesh(path)); }
+io::LoadedMesh read_mesh(const std::string& path) {
+  if (path != "-") return io::load_mesh(path);
+  const std::string& fmt = globals().format;
+  if (fmt.empty()) throw InvalidOption("a mesh read from stdin ('-') needs --format obj|off|ply|stl|glb");
+  std::string bytes((std::istreambuf_iterator<char>(std::cin)), std::istreambuf_iterator<char>());
+  if (!std::cin.eof() && std::cin.fail()) throw IoError("stdin: read failed");
+  return io::load_mesh_bytes(bytes, "stdin." + fmt);
+}
+
+void write_output_mesh(const std::string& path, const TriMesh& mesh, const UvMap* uv, const io::MeshAttributes* attributes) {
+  if (path != "-") return io::write_mesh(path, mesh, uv, attributes);
+  const std::string bytes = io::mesh_bytes(globals().output_format, mesh, uv, attributes, "mesh");
+  std::cout.write(bytes.data(), static_cast<std::streamsize>(bytes.size()));
+  std::cout.flush();
+  if (!std::cout) throw IoError("stdout: write failed");
+}
+
+std::ostream& summary_stream(const std::string& output) { return output == "-" ? std::cerr : std::cout; }
+
+void require_one_stdout_use(const std::string& output, bool json) {
+  if (output == "-" && json) throw InvalidOption("-o - writes the mesh to stdout: --json cannot go there too");
+}
+
+Input load_input(const std::string& path) { return prepare_input(read_mesh(path)); }
 
 void require_not_an_input(const std::string& output, const std::vector<std::string>& inputs, bool force) {
   if (force || output.empty()) return;
@@ -105,6 +129,11 @@ int main(int argc, char** argv) {
     app.add_flag("--verbose", g.verbose, "repairs in full, stage timings, progress also with --json");
     app.add_option("--progress", g.progress, "progress on stderr: text (a line per stage), json (one JSON object per step) or none")
         ->check(CLI::IsMember({"text", "json", "none"}))
+        ->capture_default_str();
+    app.add_option("--format", g.format, "format of a mesh read from stdin ('-' as the input): obj, off, ply, stl or glb")
+        ->check(CLI::IsMember({"obj", "off", "ply", "stl", "glb"}));
+    app.add_option("--output-format", g.output_format, "format of a mesh written to stdout ('-o -'): obj, glb, gltf or ply")
+        ->check(CLI::IsMember({"obj", "glb", "gltf", "ply"}))
         ->capture_default_str();
     app.add_flag_callback("--no-split-nonmanifold", [] { globals().repairs.split_nonmanifold = false; },
                           "refuse non-manifold edges and bow-tie vertices instead of splitting them into manifold fans");

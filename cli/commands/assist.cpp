@@ -62,6 +62,7 @@ void add_assist(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       AssistOptions o = a->flags.resolve();
+      require_one_stdout_use(a->out, a->json);
       io::require_output_folder(a->out);
       io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels, a->regions.seams}, a->force);
@@ -74,7 +75,7 @@ void add_assist(CLI::App& app, Action& action) {
 
       // The initial map: the given one, or exactly what `uvbrush param` computes.
       if (!a->init.empty()) {
-        const io::LoadedMesh init = io::load_mesh(a->init);
+        const io::LoadedMesh init = read_mesh(a->init);
         require_uv(init, a->init);
         project.adopt_map(init.mesh, *init.uv);
       } else {
@@ -89,7 +90,7 @@ void add_assist(CLI::App& app, Action& action) {
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
       const auto initial = project.initial();
       const io::MeshAttributes attributes = map_attributes(input, *initial);
-      io::write_mesh(a->out, initial->mesh, &r->uv, &attributes);
+      write_output_mesh(a->out, initial->mesh, &r->uv, &attributes);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, *initial, o);
       j["time_ms"] = total;
@@ -101,7 +102,7 @@ void add_assist(CLI::App& app, Action& action) {
       if (a->json) {
         print_json(j);
       } else if (!globals().quiet) {
-        std::cout << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
+        summary_stream(a->out) << "wrote " << a->out << "\n  L2 stretch " << initial->metrics.l2_stretch << " -> " << r->metrics.l2_stretch
                   << ", flipped " << r->metrics.flipped << "\n  R_a: " << r->adjust.faces << " faces, density "
                   << r->adjust.density_before << " -> " << r->adjust.density_after
                   << (r->ratio.whole > 0 ? " (x" + short_double(r->ratio.whole) + " the rest's"

@@ -28,6 +28,7 @@ void add_cut(CLI::App& app, Action& action) {
   cmd->callback([&action, a] {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
+      require_one_stdout_use(a->out, a->json);
       io::require_output_folder(a->out);
       io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path}, a->force);
@@ -42,7 +43,7 @@ void add_cut(CLI::App& app, Action& action) {
       const Connectivity conn(prepared.mesh.F, prepared.mesh.n_vertices());
       if (!a->json && !globals().quiet) o.on_augment = [](int step, double l2) { std::cerr << "augment step " << step << ": circle L2 " << l2 << "\n"; };
       const CutResult r = cut_to_disk(prepared.mesh, conn, o);
-      io::write_mesh(a->out, r.disk.mesh);
+      write_output_mesh(a->out, r.disk.mesh);
       const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j{{"cut_edges", r.cut_edges},       {"cut_percent", r.cut_percent},
                        {"cut_nodes", r.cut_nodes},       {"cut_paths", r.cut_paths},
@@ -52,7 +53,7 @@ void add_cut(CLI::App& app, Action& action) {
       if (a->json) {
         print_json(j);
       } else if (!globals().quiet) {
-        std::cout << "wrote " << a->out << ": " << r.cut_edges << " cut edges (" << r.cut_percent << "% of edge length), "
+        summary_stream(a->out) << "wrote " << a->out << ": " << r.cut_edges << " cut edges (" << r.cut_percent << "% of edge length), "
                   << r.cut_nodes << " nodes, " << r.cut_paths << " paths, " << r.augment_iterations
                   << " augmentation steps, " << ms << " ms\n";
       }

@@ -26,7 +26,7 @@ void add_hausdorff(CLI::App& app, Action& action) {
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
   cmd->callback([&action, a] {
     action = [a] {
-      const io::LoadedMesh A = io::load_mesh(a->a), B = io::load_mesh(a->b);
+      const io::LoadedMesh A = read_mesh(a->a), B = read_mesh(a->b);
       HausdorffOptions o;
       o.samples = a->samples;
       o.seed = a->seed;

@@ -13,7 +13,7 @@ void add_info(CLI::App& app, Action& action) {
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->callback([&action, path, json] {
     action = [path, json] {
-      const io::LoadedMesh in = io::load_mesh(*path);
+      const io::LoadedMesh in = read_mesh(*path);
       const MeshReport report = validate(in.mesh);
       nlohmann::json j = io::to_json(in.mesh, report);
       j["format"] = in.format;

@@ -13,7 +13,7 @@ void add_metrics(CLI::App& app, Action& action) {
   cmd->add_flag("--json", *json, "print one JSON object on stdout");
   cmd->callback([&action, path, json] {
     action = [path, json] {
-      const io::LoadedMesh in = io::load_mesh(*path);
+      const io::LoadedMesh in = read_mesh(*path);
       require_uv(in, *path);
       const UvMetrics m = uv_metrics(in.mesh, *in.uv);
       const nlohmann::json j = io::to_json(m);

@@ -95,6 +95,7 @@ void add_param(CLI::App& app, Action& action) {
     action = [a] {
       const auto t0 = std::chrono::steady_clock::now();
       ParamOptions o = a->flags.resolve();
+      require_one_stdout_use(a->out, a->json);
       io::require_output_folder(a->out);
       io::check_writable_mesh_path(a->out);
       require_not_an_input(a->out, {a->path, a->seams}, a->force);
@@ -111,7 +112,7 @@ void add_param(CLI::App& app, Action& action) {
       };
       const auto r = input.project->map(o);
       const io::MeshAttributes attributes = map_attributes(input, *r);
-      io::write_mesh(a->out, r->mesh, &r->uv, &attributes);
+      write_output_mesh(a->out, r->mesh, &r->uv, &attributes);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, o);
       j["time_ms"] = total;
@@ -123,7 +124,7 @@ void add_param(CLI::App& app, Action& action) {
       if (a->json) {
         print_json(j);
       } else if (!globals().quiet) {
-        std::cout << "wrote " << a->out << "\n  L2 stretch " << r->metrics.l2_stretch << "  Linf " << r->metrics.linf_stretch
+        summary_stream(a->out) << "wrote " << a->out << "\n  L2 stretch " << r->metrics.l2_stretch << "  Linf " << r->metrics.linf_stretch
                   << "  flipped " << r->metrics.flipped << "  iterations " << r->iterations << "  time " << total << " ms\n";
       }
       return kOk;

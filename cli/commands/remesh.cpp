@@ -31,23 +31,24 @@ void add_remesh(CLI::App& app, Action& action) {
       RemeshOptions o = a->options;
       if (a->no_hausdorff) o.evaluate = false;
       check_options(o);
+      require_one_stdout_use(a->out, a->json);
       io::require_output_folder(a->out);
       for (const std::string& out : {a->out, a->raw}) io::check_writable_mesh_path(out);
       for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
-      const io::LoadedMesh in = io::load_mesh(a->path);
+      const io::LoadedMesh in = read_mesh(a->path);
       require_uv(in, a->path);
       Project project(in.mesh);
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";
-      io::write_mesh(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
+      write_output_mesh(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
       if (!a->raw.empty()) io::write_mesh(a->raw, r->remesh.raw);
       if (!a->image.empty()) io::write_geometry_image(a->image, r->remesh.image);
       const nlohmann::json j = io::to_json(*r);
       if (a->json) {
         print_json(j);
       } else if (!globals().quiet) {
-        std::cout << "wrote " << a->out << ": raw " << r->remesh.raw.n_vertices() << " V / " << r->remesh.raw.n_faces()
+        summary_stream(a->out) << "wrote " << a->out << ": raw " << r->remesh.raw.n_vertices() << " V / " << r->remesh.raw.n_faces()
                   << " F, stitched " << r->remesh.stitched.n_vertices() << " V / " << r->remesh.stitched.n_faces()
                   << " F, manifold " << r->check.manifold << ", genus " << j["genus"] << ", "
                   << (r->fit == GridFit::Requantize ? "re-quantised (max UV displacement " + std::to_string(r->max_uv_displacement) + ")"

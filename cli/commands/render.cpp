@@ -25,7 +25,7 @@ void add_render(CLI::App& app, Action& action) {
   cmd->callback([&action, a] {
     action = [a] {
       io::require_output_folder(a->prefix + "_3d.png");
-      const io::LoadedMesh in = io::load_mesh(a->path);
+      const io::LoadedMesh in = read_mesh(a->path);
       // Regions need the mesh's project (repairs, face ids); plain pictures take any mesh.
       const RegionSets sets = a->regions.given() ? a->regions.resolve(Project(in.mesh)) : RegionSets{};
       const Eigen::MatrixX3i rc = io::region_colors(region_labels(sets, in.mesh.n_faces()));

@@ -221,10 +221,12 @@ TEST(Cli, BadOutputsScalesAndIdsGetTheirOwnMessages) {
   EXPECT_THAT(err, HasSubstr("--fixed-labels needs --labels FILE"));
   EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --labels " + dir + "/l.dmat --fixed-labels 7 -o " + dir + "/a.obj 2>&1 >/dev/null", &err), 2);
   EXPECT_THAT(err, HasSubstr("label 7 (--fixed-labels) is on no vertex"));
-  // A map in a format whose UVs are not read says so (it said "no UV coordinates").
+  // A map written as GLB is read back (TEXCOORD_0) and remeshed; a format without UVs says so.
   ASSERT_EQ(test::run(cli() + " assist " + dir + "/c.obj --adjust-sharp 30 -o " + dir + "/m.glb 2>/dev/null >/dev/null"), 0);
-  EXPECT_EQ(test::run(cli() + " remesh " + dir + "/m.glb --grid 33 -o " + dir + "/r.obj 2>&1 >/dev/null", &err), 3);
-  EXPECT_THAT(err, HasSubstr("UV coordinates are read from OBJ files only"));
+  EXPECT_EQ(test::run(cli() + " remesh " + dir + "/m.glb --grid 33 -o " + dir + "/r.obj 2>&1 >/dev/null", &err), 0) << err;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/r.obj"));
+  EXPECT_EQ(test::run(cli() + " remesh " + dir + "/c.obj --grid 33 -o " + dir + "/r2.obj 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("has no UV coordinates"));
   EXPECT_FALSE(std::filesystem::exists(dir + "/a.obj"));
   // `run` takes a ratio target and its report keeps assist's (options, adjust_ratio, warnings).
   std::string out;

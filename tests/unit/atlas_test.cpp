@@ -246,6 +246,64 @@ TEST(Atlas, TwoPartsMapAsTwoChartsAndTheRestIsRefusedClearly) {
   EXPECT_EQ(t->charts[1].genus, 1);
 }
 
+
+TEST(Disk, EarTrianglesMapOnTheSquareWithoutAugmentation) {
+  // a planar fan disk (an ellipse) with two ear triangles on its boundary: a triangle with two
+  // boundary edges, whose chord the square's corners cannot always avoid
+  const int n = 40;
+  TriMesh m;
+  m.V.resize(n + 3, 3);
+  m.F.resize(n + 2, 3);
+  for (int i = 0; i < n; ++i) m.V.row(i) << 2 * std::cos(2 * M_PI * i / n), std::sin(2 * M_PI * i / n), 0;
+  m.V.row(n) << 0, 0, 0;
+  for (int i = 0; i < n; ++i) m.F.row(i) << n, i, (i + 1) % n;
+  for (int e = 0; e < 2; ++e) {
+    const int at = e * n / 2;
+    const double a = 2 * M_PI * (at + 0.5) / n;
+    m.V.row(n + 1 + e) << 2.3 * std::cos(a), 1.15 * std::sin(a), 0;
+    m.F.row(n + e) << at, n + 1 + e, (at + 1) % n;
+  }
+  Project p(m);
+  ParamOptions o;
+  const auto r = p.map(o);
+  EXPECT_FALSE(r->was_cut);
+  EXPECT_EQ(r->options.domain, Domain::Square);
+  EXPECT_EQ(r->metrics.flipped, 0);
+  EXPECT_LT(r->metrics.l2_stretch, 1.5);
+}
+
+TEST(Disk, NearlyClosedDiskIsAugmentedByDefault) {
+  // a sphere with a small hole at a pole: one short boundary loop on a closed-like surface
+  const TriMesh sphere = generate_sphere(12);
+  std::vector<int> keep;
+  for (int f = 0; f < sphere.n_faces(); ++f) {
+    const Eigen::RowVector3d c = (sphere.V.row(sphere.F(f, 0)) + sphere.V.row(sphere.F(f, 1)) + sphere.V.row(sphere.F(f, 2))) / 3;
+    if ((c.normalized() - Eigen::RowVector3d(0, 0, 1)).norm() > 0.12) keep.push_back(f);
+  }
+  ASSERT_LT(static_cast<int>(keep.size()), sphere.n_faces());
+  TriMesh m;
+  m.V = sphere.V;
+  m.F.resize(static_cast<Eigen::Index>(keep.size()), 3);
+  for (size_t i = 0; i < keep.size(); ++i) m.F.row(static_cast<Eigen::Index>(i)) = sphere.F.row(keep[i]);
+  Project p(m);
+  ASSERT_EQ(p.prepared().report.boundary_loops, 1);
+  const auto r = p.map();
+  ParamOptions plain;
+  plain.cut.augment = 0;
+  Project q(m);
+  const auto as_disk = q.map(plain);
+  EXPECT_FALSE(as_disk->was_cut);
+  EXPECT_TRUE(r->was_cut);
+  EXPECT_LT(r->metrics.l2_stretch, as_disk->metrics.l2_stretch);
+  EXPECT_EQ(r->metrics.flipped, 0);
+  const auto w = p.warnings();
+  ASSERT_FALSE(w.empty());
+  EXPECT_THAT(w.back(), HasSubstr("boundary is short"));
+  // a flat disk is not: mapped as it is
+  Project flat(generate_grid(8));
+  EXPECT_FALSE(flat.map()->was_cut);
+}
+
 class SharedAtlas : public ::testing::TestWithParam<const char*> {};
 
 // Every shared mesh with several parts or repairs maps: 0 flips, charts in [0, 1]^2 without

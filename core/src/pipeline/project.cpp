@@ -662,6 +662,50 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   }
   const TriMesh& m = mesh();
   const Connectivity conn(m.F, m.n_vertices());
+  // A nearly closed disk (a scan with one small hole) maps badly as it is: its whole surface is
+  // pressed into the disk its short boundary spans (armadillo with a 36-face hole: L2 3.60, with
+  // the augmentation 1.62). Below kNearlyClosed (boundary length / sqrt(area); a flat round disk
+  // has 3.54, camelhead's neck 1.00, armadillo's holes of 36-401 faces 0.10-0.34) the automatic
+  // setting maps it both ways and keeps the lower L2.
+  constexpr double kNearlyClosed = 0.5;
+  if (o.cut.augment < 0 && o.cut.seams.empty() && conn.is_disk()) {
+    double boundary = 0, area = 0;
+    for (int h = 0; h < conn.n_halfedges(); ++h)
+      if (conn.is_boundary_halfedge(h)) boundary += (m.V.row(conn.to(h)) - m.V.row(conn.from(h))).norm();
+    for (int f = 0; f < m.n_faces(); ++f)
+      area += 0.5 * (m.V.row(m.F(f, 1)) - m.V.row(m.F(f, 0))).cross(m.V.row(m.F(f, 2)) - m.V.row(m.F(f, 0))).norm();
+    const double ratio = boundary / std::sqrt(area);
+    if (ratio < kNearlyClosed) {
+      ParamOptions plain = o, augmented = o;
+      plain.cut.augment = 0;
+      augmented.cut.augment = 1;
+      auto as_disk = map(plain);
+      std::vector<std::string> disk_warnings = warnings();
+      std::shared_ptr<const ParamResult> cut;
+      try {
+        cut = map(augmented);
+      } catch (const SolverFailure&) {
+      } catch (const InvalidOption&) {
+        throw;
+      } catch (const InvalidInput&) {
+      }
+      std::ostringstream w;
+      w << "the disk's boundary is short (length " << ratio << " x sqrt(area), below " << kNearlyClosed
+        << "): mapped as it is (L2 " << as_disk->metrics.l2_stretch << ") and with cut augmentation ("
+        << (cut ? std::to_string(cut->metrics.l2_stretch) : std::string("failed")) << "), ";
+      const bool keep_cut = cut && cut->metrics.l2_stretch < as_disk->metrics.l2_stretch;
+      w << (keep_cut ? "kept the augmented map" : "kept the disk's") << " (--augment / --no-augment choose)";
+      std::vector<std::string> kept_warnings = keep_cut ? warnings() : disk_warnings;
+      kept_warnings.push_back(w.str());
+      auto kept = keep_cut ? cut : as_disk;
+      auto pr = std::const_pointer_cast<ParamResult>(kept);
+      pr->options.cut.augment = -1;  // what was asked
+      impl_->preview_spring.reset();
+      impl_->preview_conn.reset();
+      impl_->publish_initial(kept, std::move(kept_warnings));
+      return kept;
+    }
+  }
   const CutOptions co = detail::effective_cut_options(o);
   const bool needs_cut = detail::needs_cut(conn, o);
   if (!needs_cut) detail::avoid_flags(conn, o.cut.avoid_edges);  // a disk is not cut, but its pairs must still be edges

@@ -223,7 +223,30 @@ TEST(Atlas, TwoPartsMapAsTwoChartsAndTheRestIsRefusedClearly) {
   } catch (const InvalidInput& e) {
     EXPECT_THAT(e.what(), HasSubstr("2 parts"));
   }
-  EXPECT_THROW(p.remesh(MapSlot::Initial), InvalidInput);
+  // one geometry image per part, each closed as its part is, with its grid UVs in its chart's box
+  RemeshOptions ro;
+  ro.grid = 17;
+  const auto rm = p.remesh(MapSlot::Initial, ro);
+  ASSERT_EQ(rm->parts.size(), 2u);
+  EXPECT_EQ(rm->check.components, 2);
+  EXPECT_TRUE(rm->check.manifold);
+  EXPECT_EQ(rm->check.boundary_loops, 0);
+  EXPECT_EQ(rm->check.genus, 0);
+  EXPECT_TRUE(rm->topology_kept);
+  EXPECT_EQ(rm->remesh.raw.n_vertices(), 2 * 17 * 17);
+  ASSERT_TRUE(rm->hausdorff.has_value());
+  EXPECT_LT(rm->hausdorff->max, 0.05 * rm->hausdorff->diag);
+  EXPECT_GE(rm->remesh.stitched_uv.uv.minCoeff(), 0.0);
+  EXPECT_LE(rm->remesh.stitched_uv.uv.maxCoeff(), 1.0);
+  // the atlas written and read back is adopted part by part and remeshes alike
+  const io::LoadedMesh back = io::parse_obj(io::obj_text(r->mesh, &r->uv));
+  Project again(back.mesh);
+  const auto adopted = again.adopt_map(back.mesh, *back.uv);
+  EXPECT_EQ(adopted->charts.size(), 2u);
+  EXPECT_NEAR(adopted->metrics.l2_stretch, r->metrics.l2_stretch, 1e-9);
+  const auto rm2 = again.remesh(MapSlot::Initial, ro);
+  EXPECT_EQ(rm2->remesh.stitched.n_vertices(), rm->remesh.stitched.n_vertices());
+  EXPECT_LT((rm2->remesh.stitched.V - rm->remesh.stitched.V).cwiseAbs().maxCoeff(), 1e-9);
   // a seam joining two parts is named
   ParamOptions o;
   o.cut.seams = {{0, cube.n_vertices()}};

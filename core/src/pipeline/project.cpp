@@ -213,6 +213,16 @@ struct Project::Impl {
   std::vector<int> local_vertex;  // repaired-mesh vertex -> its index in its part (-1: unreferenced)
   void make_parts();
   std::shared_ptr<const ParamResult> map_parts(const ParamOptions& o, std::vector<std::string>* warnings);
+  // The atlas of the parts' maps, chart p placed at offset[p] + scale[p] (uv - boxes[p].lo).
+  std::shared_ptr<ParamResult> combine_parts(const std::vector<std::shared_ptr<const ParamResult>>& maps,
+                                             const std::vector<ChartToPack>& boxes, const std::vector<Eigen::Vector2d>& offset,
+                                             const std::vector<double>& scale) const;
+  std::shared_ptr<const ParamResult> adopt_parts(const TriMesh& map_mesh, const UvMap& uv);
+  std::shared_ptr<const RemeshReport> remesh_parts(Project& self, MapSlot slot, const RemeshOptions& o, const RegionSets& sets);
+  std::string part_name(int p) const {
+    return "part " + std::to_string(p) + " (" + std::to_string(parts[p].faces.size()) + " faces, first face " +
+           std::to_string(prepared.kept_faces[parts[p].faces[0]]) + ")";
+  }
   void require_one_part(const char* what) const {
     if (parts.empty()) return;
     throw InvalidInput(std::string("project: the mesh has ") + std::to_string(parts.size()) + " parts, each mapped to its own chart; " +
@@ -348,10 +358,6 @@ void Project::Impl::make_parts() {
 std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& o, std::vector<std::string>* warnings) {
   const TriMesh& m = prepared.mesh;
   const int n_parts = static_cast<int>(parts.size());
-  auto part_name = [&](int p) {
-    return "part " + std::to_string(p) + " (" + std::to_string(parts[p].faces.size()) + " faces, first face " +
-           std::to_string(prepared.kept_faces[parts[p].faces[0]]) + ")";
-  };
   std::vector<int> part_of_vertex(static_cast<size_t>(m.n_vertices()), -1);
   for (int p = 0; p < n_parts; ++p)
     for (int v : parts[p].vertices) part_of_vertex[v] = p;
@@ -447,7 +453,20 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
     warnings->push_back(std::to_string(circle_count) + " part(s) mapped on the circle, where the square could not take them or stretched them more; first " +
                         first_circle);
   const PackResult pack = pack_charts(boxes, o.pack);
+  auto out = combine_parts(maps, boxes, pack.offset, pack.scale);
+  out->packing_efficiency = pack.efficiency;
+  out->options = without_callbacks(o);
+  return out;
+}
 
+std::shared_ptr<ParamResult> Project::Impl::combine_parts(const std::vector<std::shared_ptr<const ParamResult>>& maps,
+                                                          const std::vector<ChartToPack>& boxes,
+                                                          const std::vector<Eigen::Vector2d>& offset,
+                                                          const std::vector<double>& scale) const {
+  const TriMesh& m = prepared.mesh;
+  const int n_parts = static_cast<int>(parts.size());
+  double total_3d = 0;
+  for (const ChartToPack& b : boxes) total_3d += b.area_3d;
   auto out = std::make_shared<ParamResult>();
   int added_vertices = 0, added_faces = 0;
   Eigen::Index uv_rows = 0;
@@ -466,7 +485,7 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
   int next_vertex = nv0, next_face = nf0;
   Eigen::Index next_uv = 0;
   double uv_total = 0;
-  for (int p = 0; p < n_parts; ++p) uv_total += pack.scale[p] * pack.scale[p] * boxes[p].area_uv;
+  for (int p = 0; p < n_parts; ++p) uv_total += scale[p] * scale[p] * boxes[p].area_uv;
   for (int p = 0; p < n_parts; ++p) {
     const ParamResult& r = *maps[p];
     const Part& part = parts[p];
@@ -487,7 +506,7 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
       out->face_parent[g] = part.faces[r.face_parent[i]];
     }
     for (Eigen::Index i = 0; i < r.uv.uv.rows(); ++i)
-      out->uv.uv.row(next_uv + i) = (pack.offset[p] + pack.scale[p] * (r.uv.uv.row(i).transpose() - boxes[p].lo)).transpose();
+      out->uv.uv.row(next_uv + i) = (offset[p] + scale[p] * (r.uv.uv.row(i).transpose() - boxes[p].lo)).transpose();
     next_uv += r.uv.uv.rows();
 
     ChartReport c;
@@ -502,11 +521,11 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
     c.cut_percent = r.was_cut ? r.cut.cut_percent : 0;
     c.inserted_vertices = r.inserted_vertices;
     c.metrics = r.metrics;
-    c.scale = pack.scale[p];
-    c.lo = pack.offset[p];
-    c.hi = pack.offset[p] + pack.scale[p] * (boxes[p].hi - boxes[p].lo);
+    c.scale = scale[p];
+    c.lo = offset[p];
+    c.hi = offset[p] + scale[p] * (boxes[p].hi - boxes[p].lo);
     c.area_share = boxes[p].area_3d / total_3d;
-    c.uv_share = pack.scale[p] * pack.scale[p] * boxes[p].area_uv / uv_total;
+    c.uv_share = scale[p] * scale[p] * boxes[p].area_uv / uv_total;
     out->charts.push_back(c);
     out->was_cut = out->was_cut || r.was_cut;
     out->inserted_vertices += r.inserted_vertices;
@@ -514,9 +533,7 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
     out->iterations = std::max(out->iterations, r.iterations);
     for (const auto& [stage, t] : r.time_ms) out->time_ms[stage] += t;
   }
-  out->packing_efficiency = pack.efficiency;
   out->metrics = uv_metrics(out->mesh, out->uv);
-  out->options = without_callbacks(o);
   return out;
 }
 
@@ -645,6 +662,192 @@ std::vector<int> Project::input_faces_of_map(const ParamResult* init) const {
   std::vector<int> out(nf);
   for (int f = 0; f < nf; ++f) out[f] = impl_->prepared.kept_faces[init ? init->face_parent[f] : f];
   return out;
+}
+
+std::shared_ptr<const ParamResult> Project::Impl::adopt_parts(const TriMesh& map_mesh, const UvMap& uv) {
+  const TriMesh& m = prepared.mesh;
+  const int nv = m.n_vertices(), nf = m.n_faces(), n_parts = static_cast<int>(parts.size());
+  auto refuse = [&](const std::string& why) {
+    throw InvalidInput("init map: its mesh is not this mesh or a refinement of it by vertex insertion (" + why + ")");
+  };
+  if (map_mesh.n_vertices() < nv || map_mesh.n_faces() < nf) refuse("it has fewer vertices or faces than this mesh");
+  if (!(map_mesh.V.topRows(nv) == m.V)) refuse("the first " + std::to_string(nv) + " vertices differ");
+  if (uv.F_uv.rows() != map_mesh.n_faces()) refuse("its UV faces are not its faces");
+  // the part of every map face: of its repaired face, or (appended faces) of a vertex it shares
+  std::vector<int> part_of_vertex(static_cast<size_t>(map_mesh.n_vertices()), -1);
+  for (int p = 0; p < n_parts; ++p)
+    for (int v : parts[p].vertices) part_of_vertex[v] = p;
+  std::vector<int> part_of_face(static_cast<size_t>(map_mesh.n_faces()), -1);
+  for (int p = 0; p < n_parts; ++p)
+    for (int f : parts[p].faces) part_of_face[f] = p;
+  for (int pass = 0; pass < 8; ++pass) {  // appended faces reach their part through shared vertices
+    bool open = false;
+    for (int f = 0; f < map_mesh.n_faces(); ++f) {
+      if (part_of_face[f] < 0)
+        for (int k = 0; k < 3 && part_of_face[f] < 0; ++k) part_of_face[f] = part_of_vertex[map_mesh.F(f, k)];
+      if (part_of_face[f] < 0) {
+        open = true;
+        continue;
+      }
+      for (int k = 0; k < 3; ++k) {
+        int& pv = part_of_vertex[map_mesh.F(f, k)];
+        if (pv < 0) pv = part_of_face[f];
+        else if (pv != part_of_face[f]) refuse("face " + std::to_string(f) + " joins two parts");
+      }
+    }
+    if (!open) break;
+  }
+  std::vector<std::shared_ptr<const ParamResult>> maps(static_cast<size_t>(n_parts));
+  std::vector<ChartToPack> boxes(static_cast<size_t>(n_parts));
+  std::vector<Eigen::Vector2d> offset(static_cast<size_t>(n_parts));
+  std::vector<double> scale(static_cast<size_t>(n_parts));
+  for (int p = 0; p < n_parts; ++p) {
+    const Part& part = parts[p];
+    std::vector<int> local(static_cast<size_t>(map_mesh.n_vertices()), -1);
+    for (size_t i = 0; i < part.vertices.size(); ++i) local[part.vertices[i]] = static_cast<int>(i);
+    int next = static_cast<int>(part.vertices.size());
+    std::vector<int> vertices = part.vertices;
+    for (int v = nv; v < map_mesh.n_vertices(); ++v)
+      if (part_of_vertex[v] == p) local[v] = next++, vertices.push_back(v);
+    std::vector<int> faces = part.faces;
+    for (int f = nf; f < map_mesh.n_faces(); ++f)
+      if (part_of_face[f] == p) faces.push_back(f);
+    TriMesh sub;
+    sub.V.resize(static_cast<Eigen::Index>(vertices.size()), 3);
+    for (size_t i = 0; i < vertices.size(); ++i) sub.V.row(static_cast<Eigen::Index>(i)) = map_mesh.V.row(vertices[i]);
+    sub.F.resize(static_cast<Eigen::Index>(faces.size()), 3);
+    UvMap sub_uv;
+    sub_uv.F_uv.resize(static_cast<Eigen::Index>(faces.size()), 3);
+    std::vector<int> uv_local(static_cast<size_t>(uv.uv.rows()), -1);
+    std::vector<int> uv_rows;
+    for (size_t i = 0; i < faces.size(); ++i)
+      for (int k = 0; k < 3; ++k) {
+        const int v = local[map_mesh.F(faces[i], k)];
+        if (v < 0) refuse("face " + std::to_string(faces[i]) + " leaves its part");
+        sub.F(static_cast<Eigen::Index>(i), k) = v;
+        const int t = uv.F_uv(faces[i], k);
+        if (t < 0 || t >= uv.uv.rows()) refuse("a UV index is out of range");
+        if (uv_local[t] < 0) uv_local[t] = static_cast<int>(uv_rows.size()), uv_rows.push_back(t);
+        sub_uv.F_uv(static_cast<Eigen::Index>(i), k) = uv_local[t];
+      }
+    // the chart back onto the unit square: its UV box, stretched to [0, 1]^2
+    sub_uv.uv.resize(static_cast<Eigen::Index>(uv_rows.size()), 2);
+    for (size_t i = 0; i < uv_rows.size(); ++i) sub_uv.uv.row(static_cast<Eigen::Index>(i)) = uv.uv.row(uv_rows[i]);
+    const Eigen::Vector2d lo = sub_uv.uv.colwise().minCoeff().transpose(), hi = sub_uv.uv.colwise().maxCoeff().transpose();
+    const Eigen::Vector2d size = hi - lo;
+    if (!(size.minCoeff() > 0) || std::abs(size.x() - size.y()) > 1e-9 * size.maxCoeff())
+      throw InvalidInput("init map: " + part_name(p) + "'s chart is not a square (a geometry image needs square charts)");
+    for (Eigen::Index i = 0; i < sub_uv.uv.rows(); ++i) {
+      Eigen::Vector2d t = (sub_uv.uv.row(i).transpose() - lo) / size.x();
+      for (int c = 0; c < 2; ++c) t(c) = std::clamp(t(c), 0.0, 1.0);
+      sub_uv.uv.row(i) = t.transpose();
+    }
+    try {
+      maps[p] = part.project->adopt_map(sub, sub_uv);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(part_name(p) + ": " + e.what(), e.hint);
+    }
+    boxes[p].lo = Eigen::Vector2d::Zero();
+    boxes[p].hi = Eigen::Vector2d::Ones();
+    const FaceStretch fs = face_stretch(maps[p]->mesh, maps[p]->uv);
+    boxes[p].area_3d = fs.area_3d.sum();
+    boxes[p].area_uv = fs.area_uv.cwiseAbs().sum();
+    offset[p] = lo;
+    scale[p] = size.x();
+  }
+  auto out = combine_parts(maps, boxes, offset, scale);
+  double covered = 0;
+  for (int p = 0; p < n_parts; ++p) covered += scale[p] * scale[p] * boxes[p].area_uv;
+  out->packing_efficiency = covered;
+  return out;
+}
+
+std::shared_ptr<const RemeshReport> Project::Impl::remesh_parts(Project& self, MapSlot slot, const RemeshOptions& o,
+                                                                const RegionSets& sets) {
+  const auto t0 = std::chrono::steady_clock::now();
+  if (slot != MapSlot::Initial)
+    throw InvalidInput(std::string("project: no ") + to_string(slot) + " map of a mesh with several parts (assist needs one part)");
+  const auto init = require_initial();
+  check_options(o);
+  const int n_parts = static_cast<int>(parts.size());
+  for (int p = 0; p < n_parts; ++p)
+    if (init->charts.at(p).domain != Domain::Square)
+      throw InvalidInput(part_name(p) + " is mapped on the circle (the square could not take it or stretched it more): a geometry image needs every part's chart on the square");
+  auto r = std::make_shared<RemeshReport>();
+  r->slot = slot;
+  r->n = o.grid;
+  r->options = o;
+  r->options.on_progress = {};
+  RemeshResult& all = r->remesh;
+  std::vector<Eigen::RowVector3d> sv, rv;
+  std::vector<Eigen::RowVector3i> sf, rf, suvf;
+  std::vector<Eigen::RowVector2d> suv;
+  for (int p = 0; p < n_parts; ++p) {
+    RemeshOptions po = o;
+    po.evaluate = false;  // measured once, on the whole remesh
+    po.on_progress = {};
+    if (o.on_progress) o.on_progress("remesh part " + std::to_string(p + 1) + "/" + std::to_string(n_parts), double(p) / n_parts * 0.6);
+    std::shared_ptr<const RemeshReport> rp;
+    try {
+      rp = parts[p].project->remesh(MapSlot::Initial, po);
+    } catch (const InvalidInput& e) {
+      throw InvalidInput(part_name(p) + ": " + e.what(), e.hint);
+    }
+    const RemeshResult& q = rp->remesh;
+    const ChartReport& c = init->charts[p];
+    const int sbase = static_cast<int>(sv.size()), rbase = static_cast<int>(rv.size()), ubase = static_cast<int>(suv.size());
+    for (int v = 0; v < q.stitched.n_vertices(); ++v) sv.push_back(q.stitched.V.row(v));
+    for (int f = 0; f < q.stitched.n_faces(); ++f) sf.push_back(q.stitched.F.row(f).array() + sbase);
+    for (Eigen::Index t = 0; t < q.stitched_uv.uv.rows(); ++t)
+      suv.push_back((c.lo + c.scale * q.stitched_uv.uv.row(t).transpose()).transpose());
+    for (Eigen::Index f = 0; f < q.stitched_uv.F_uv.rows(); ++f) suvf.push_back(q.stitched_uv.F_uv.row(f).array() + ubase);
+    for (int v = 0; v < q.raw.n_vertices(); ++v) rv.push_back(q.raw.V.row(v));
+    for (int f = 0; f < q.raw.n_faces(); ++f) rf.push_back(q.raw.F.row(f).array() + rbase);
+    if (p == 0) all.image = q.image;
+    all.dropped_faces += q.dropped_faces;
+    all.tips += q.tips;
+    if (rp->fit == GridFit::Requantize) r->fit = GridFit::Requantize;
+    r->max_uv_displacement = std::max(r->max_uv_displacement, rp->max_uv_displacement);
+    r->moved_nodes += rp->moved_nodes;
+    if (r->requantized_by.empty()) r->requantized_by = rp->requantized_by;
+    r->topology_kept = r->topology_kept && rp->topology_kept;
+    for (const std::string& w : rp->warnings) r->warnings.push_back(part_name(p) + ": " + w);
+    for (const auto& [stage, ms] : rp->time_ms) r->time_ms[stage] += ms;
+    r->parts.push_back(rp);
+  }
+  auto fill = [](TriMesh& t, const std::vector<Eigen::RowVector3d>& V, const std::vector<Eigen::RowVector3i>& F) {
+    t.V.resize(static_cast<Eigen::Index>(V.size()), 3);
+    for (size_t i = 0; i < V.size(); ++i) t.V.row(static_cast<Eigen::Index>(i)) = V[i];
+    t.F.resize(static_cast<Eigen::Index>(F.size()), 3);
+    for (size_t i = 0; i < F.size(); ++i) t.F.row(static_cast<Eigen::Index>(i)) = F[i];
+  };
+  fill(all.stitched, sv, sf);
+  fill(all.raw, rv, rf);
+  all.stitched_uv.uv.resize(static_cast<Eigen::Index>(suv.size()), 2);
+  for (size_t i = 0; i < suv.size(); ++i) all.stitched_uv.uv.row(static_cast<Eigen::Index>(i)) = suv[i];
+  all.stitched_uv.F_uv.resize(static_cast<Eigen::Index>(suvf.size()), 3);
+  for (size_t i = 0; i < suvf.size(); ++i) all.stitched_uv.F_uv.row(static_cast<Eigen::Index>(i)) = suvf[i];
+  r->check = validate(all.stitched);
+  r->input_genus = genus;
+  if (o.evaluate) {
+    const auto t1 = std::chrono::steady_clock::now();
+    HausdorffOptions ho = o.hausdorff;
+    ho.on_progress = [&](double f) { if (o.on_progress) o.on_progress("Hausdorff distance", 0.6 + 0.3 * f); };
+    r->hausdorff = hausdorff(prepared.mesh, all.stitched, ho);
+    const RegionSets painted = self.prepared_regions(sets);
+    r->adjust_faces = static_cast<int>(painted.adjust.size());
+    if (!painted.adjust.empty()) {
+      HausdorffOptions ha = o.hausdorff;
+      ha.faces_a = painted.adjust;
+      r->hausdorff_adjust = hausdorff(prepared.mesh, all.stitched, ha);
+    }
+    r->time_ms["hausdorff"] = ms_since(t1);
+  }
+  r->time_ms["total"] = ms_since(t0);
+  if (o.on_progress) o.on_progress("done", 1.0);
+  std::lock_guard lock(mutex);
+  if (initial == init) remeshes[slot] = r;
+  return r;
 }
 
 std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
@@ -804,7 +1007,12 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
 }
 
 std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, const UvMap& uv) {
-  impl_->require_one_part("adopting a map (--init)");
+  if (!impl_->parts.empty()) {
+    auto r = impl_->adopt_parts(map_mesh, uv);
+    impl_->requested_cut.reset();
+    impl_->publish_initial(r, {});
+    return r;
+  }
   const TriMesh& m = mesh();
   const int nv = m.n_vertices(), nf = m.n_faces();
   auto refuse = [&](const std::string& why) {
@@ -959,13 +1167,13 @@ UvMap Project::uv(MapSlot slot) const {
 }
 
 GridSupport Project::grid_support() const {
-  impl_->require_one_part("geometry-image remeshing");
+  impl_->require_one_part("the grid-size query (each part's chart has its own; remesh takes any size)");
   const auto init = impl_->require_initial();
   return uvbrush::grid_support(init->mesh, init->uv);
 }
 
 std::shared_ptr<const RemeshReport> Project::remesh(MapSlot slot, const RemeshOptions& o, const RegionSets& sets) {
-  impl_->require_one_part("geometry-image remeshing");
+  if (!impl_->parts.empty()) return impl_->remesh_parts(*this, slot, o, sets);
   const auto t0 = std::chrono::steady_clock::now();
   const auto init = impl_->require_initial();
   const std::shared_ptr<const AssistResult> a = slot == MapSlot::Initial ? nullptr : assisted(slot);

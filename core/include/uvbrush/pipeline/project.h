@@ -58,6 +58,9 @@ struct RemeshReport {
   bool topology_kept = true;
   std::vector<std::string> warnings;
   std::map<std::string, double> time_ms;
+  /// A mesh with several parts: one n x n geometry image per part (this report's meshes are
+  /// theirs, side by side; `remesh.image` is the first part's, each part's is in its report).
+  std::vector<std::shared_ptr<const RemeshReport>> parts;
 };
 
 /// Valid ranges of the options: the one place they are written. Each throws InvalidOption naming
@@ -94,7 +97,8 @@ class Project {
   const RepairResult& prepared() const;  ///< the repaired mesh, its repairs, kept_faces, report
   const TriMesh& mesh() const { return prepared().mesh; }
   /// Connected parts of the repaired mesh. map() gives each its own chart, packed into the unit
-  /// square (ParamResult::charts); assist, the preview, adopt_map and remesh need one part.
+  /// square (ParamResult::charts); remesh() gives each its own n x n geometry image (every chart
+  /// on the square), adopt_map() takes such an atlas back; assist and the preview need one part.
   int parts() const;
 
   // ---- regions ----

@@ -445,6 +445,10 @@ PYBIND11_MODULE(uvbrush, m) {
         return py::make_tuple(to_numpy(t.V), to_numpy(t.F));
       })
       .def_property_readonly("repairs", [](const PyProject& p) { return p.shared->project.prepared().repairs; })
+      .def_property_readonly("repair_records", [](const PyProject& p) { return to_python(io::repairs_json(p.shared->project.prepared())); },
+                             "the repairs as dicts: kind, count, where (input ids), vertices_added, message")
+      .def_property_readonly("parts", [](const PyProject& p) { return p.shared->project.parts(); },
+                             "connected parts: map() gives each its own chart, packed into the unit square")
       .def("map", [](const PyProject& p, const py::kwargs& kw) {
         const ParamOptions o = io::param_options_from_json(options_json(kw));
         check_options(o);

@@ -306,3 +306,24 @@ def test_named_groups_get_their_own_ratio():
         p.assist(groups=[{"name": "a", "faces": a_faces}, {"name": "b", "faces": a_faces}])  # a face in two groups
     with pytest.raises(uvbrush.InvalidInput, match="unknown key"):
         p.assist(groups=[{"name": "a", "faces": a_faces, "ratio": 2}])
+
+
+def test_two_parts_and_a_bow_tie_make_an_atlas():
+    V, F = uvbrush.generate("cube", 4)
+    V2 = np.vstack([V, V + [5, 0, 0]])
+    F2 = np.vstack([F, F + len(V)])
+    p = uvbrush.Project(V2, F2)
+    assert p.parts == 2 and p.repair_records == []
+    r = p.map()
+    assert r.metrics["flipped"] == 0 and r.uv.min() >= 0 and r.uv.max() <= 1
+    assert r.metrics["parts"] == 2 and len(r.metrics["charts"]) == 2
+    a, b = (c["uv_box"] for c in r.metrics["charts"])
+    assert a[2] <= b[0] or b[2] <= a[0] or a[3] <= b[1] or b[3] <= a[1]
+    rm = p.remesh(grid=17, evaluate=False)
+    assert rm.report["components"] == 2 and rm.report["manifold"]
+    with pytest.raises(uvbrush.InvalidInput, match="2 parts"):
+        p.assist([0, 1])
+    # two triangles touching at one vertex: split, recorded
+    q = uvbrush.Project(np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [-1, 0, 0], [0, -1, 0.0]]), np.array([[0, 1, 2], [0, 3, 4]]))
+    assert q.parts == 2
+    assert [x["kind"] for x in q.repair_records] == ["non_manifold_vertex"]

@@ -52,7 +52,7 @@ struct Api::Impl {
   /// The largest remesh size this server can make for a tab now (--max-faces, the budget).
   int largest_remesh_grid() const;
   static detail::json job_json(const detail::JobState& job);
-  static detail::json initial_summary(const ParamResult& r, const ParamOptions& po);
+  static detail::json initial_summary(const ParamResult& r, const ParamOptions& po, const Project& project);
   static detail::json assist_summary(const AssistResult& r, const ParamResult& initial,
                                      const AssistOptions& o);
   detail::json param_job(const std::shared_ptr<Session>& s, const detail::json& body);

@@ -99,14 +99,15 @@ json Api::Impl::job_json(const JobState& job) {
   return j;
 }
 
-json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po) {
+json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po, const Project& project) {
   json j = io::to_json(r, po);
   if (r.was_cut)
     j["cut"] = {{"cut_edges", r.cut.cut_edges},
                 {"cut_percent", r.cut.cut_percent},
                 {"augment_iterations", r.cut.augment_iterations}};
-  if (po.domain == Domain::Square) {
-    const GridSupport g = uvbrush::grid_support(r.mesh, r.uv);
+  const bool all_square = std::all_of(r.charts.begin(), r.charts.end(), [](const ChartReport& c) { return c.domain == Domain::Square; });
+  if (po.domain == Domain::Square && all_square) {
+    const GridSupport g = project.grid_support();  // every part's chart (an atlas) or the one map's
     j["grid_support"] = io::to_json(g);
     j["grids"] = g.suggested();
   } else {
@@ -140,8 +141,8 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
     json j;
     try {
       progress("spring preview setup", 0.97);
-      if (r->metrics.flipped == 0) project->prepare_preview();
-      j = initial_summary(*r, po);
+      if (r->metrics.flipped == 0 && project->parts() == 1) project->prepare_preview();  // assist needs one part
+      j = initial_summary(*r, po, *project);
     } catch (...) {
       // The project holds the new map already: the session forgets the old map's summaries.
       if (auto sp = weak.lock()) {
@@ -225,7 +226,7 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
   if (o.grid > options.max_grid)
     throw HttpError(400, "grid: " + std::to_string(o.grid) + " is above this server's limit " +
                              std::to_string(options.max_grid));
-  const GridSupport support = uvbrush::grid_support(initial->mesh, initial->uv);
+  const GridSupport support = s->project->grid_support();
   if (support.fit(o.grid) == GridFit::TooCoarse)
     throw HttpError(400,
                     "grid " + std::to_string(o.grid) +

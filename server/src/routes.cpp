@@ -254,7 +254,7 @@ const std::vector<Route>& route_table() {
            throw HttpError(409, "the initial map is not ready yet");
          if (s->initial_summary.value("domain", "square") != "square")
            throw HttpError(409, "geometry images need a square map");
-         const GridSupport g = uvbrush::grid_support(initial->mesh, initial->uv);
+         const GridSupport g = s->project->grid_support();
          json j = io::to_json(g);
          const int largest = api.largest_remesh_grid();  // what --max-faces and the memory budget allow
          j["max_grid"] = std::min(g.max_grid, largest);

@@ -2,6 +2,8 @@
 // process), plus the hardening rules: limits, malformed bodies, path traversal, sessions per tab,
 // cancel, time limits, clients that disconnect mid-request, and a bounded load test.
 #include <cmath>
+#include <cstdio>
+#include <sstream>
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <sys/socket.h>
@@ -253,6 +255,46 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   r = c.Get(("/api/export" + q + "&what=selection").c_str());
   EXPECT_EQ(json::parse(r->body)["adjust"].size(), sharp["adjust"].size());
   expect_error(c.Get(("/api/export" + q + "&what=passwd").c_str()), 400, "what");
+}
+
+TEST(Server, TwoPartsMapAsAnAtlasAndRemeshPartByPart) {
+  RunningServer srv;
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  // two cubes side by side in one OBJ
+  const uvbrush::TriMesh cube = uvbrush::generate_cube(4);
+  uvbrush::TriMesh both;
+  both.V.resize(2 * cube.n_vertices(), 3);
+  both.V << cube.V, cube.V.rowwise() + Eigen::RowVector3d(5, 0, 0);
+  both.F.resize(2 * cube.n_faces(), 3);
+  both.F << cube.F, cube.F.array() + cube.n_vertices();
+  const std::string two = uvbrush::io::obj_text(both, nullptr);
+  auto r = c.Post(("/api/load" + q + "&name=two.obj").c_str(), two, kBin);
+  ASSERT_EQ(r->status, 200) << r->body;
+  EXPECT_EQ(body_json(r)["model"]["components"], 2);
+  r = c.Post(("/api/jobs/param" + q).c_str(), R"({"grid": 33})", kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  json job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_EQ(job["result"]["parts"], 2);
+  EXPECT_EQ(job["result"]["flipped"], 0);
+  EXPECT_FALSE(job["result"]["grids"].empty());
+  r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"grid": 33})", kJson);
+  ASSERT_EQ(r->status, 202) << r->body;
+  job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_EQ(job["result"]["components"], 2);
+  EXPECT_TRUE(job["result"]["manifold"].get<bool>());
+  // assist needs one part: a clear refusal, not a crash
+  r = c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", {{"adjust", {0, 1, 2}}}}}.dump(), kJson);
+  if (r->status == 202) {
+    job = wait_job(c, s);
+    EXPECT_EQ(job["state"], "failed") << job.dump();
+    EXPECT_THAT(job.dump(), ::testing::HasSubstr("2 parts"));
+  } else {
+    EXPECT_THAT(r->body, ::testing::HasSubstr("2 parts"));
+  }
 }
 
 TEST(Server, RejectsMalformedRequestsWithJsonErrors) {

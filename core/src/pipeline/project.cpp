@@ -1167,8 +1167,21 @@ UvMap Project::uv(MapSlot slot) const {
 }
 
 GridSupport Project::grid_support() const {
-  impl_->require_one_part("the grid-size query (each part's chart has its own; remesh takes any size)");
   const auto init = impl_->require_initial();
+  if (!impl_->parts.empty()) {  // what every part's chart serves: the largest minimum, a common quantum
+    GridSupport all;
+    all.quantum = 1;
+    for (size_t p = 0; p < impl_->parts.size(); ++p) {
+      if (init->charts.at(p).domain != Domain::Square)
+        throw InvalidInput(impl_->part_name(static_cast<int>(p)) + " is mapped on the circle: a geometry image needs every part's chart on the square");
+      const GridSupport g = impl_->parts[p].project->grid_support();
+      all.min_grid = std::max(all.min_grid, g.min_grid);
+      all.max_grid = std::min(all.max_grid, g.max_grid);
+      all.quantum = g.quantum == 0 || all.quantum == 0 ? 0 : std::lcm(all.quantum, g.quantum);
+      if (all.quantum >= kMaxGrid) all.quantum = 0;
+    }
+    return all;
+  }
   return uvbrush::grid_support(init->mesh, init->uv);
 }
 

@@ -155,6 +155,25 @@ int main(int argc, char** argv) {
   add_demo(app, action);
   add_serve(app, action);
   add_batch(app, action);
+  // one example per command at the end of its --help
+  const std::pair<const char*, const char*> examples[] = {
+      {"info", "uvbrush info scan.ply --json"},
+      {"metrics", "uvbrush metrics map.glb --json"},
+      {"generate", "uvbrush generate holes --genus 3 -o slab.obj"},
+      {"cut", "uvbrush cut fertility.off -o disk.obj"},
+      {"param", "uvbrush param asset.glb -o asset_uv.glb        (cat m.off | uvbrush param - --format off -o - > m.obj)"},
+      {"assist", "uvbrush assist fandisk.obj --adjust-sharp 30 --adjust-ratio 2 -o assisted.obj"},
+      {"remesh", "uvbrush remesh map.obj --grid 65 -o remesh.obj --image gi.exr"},
+      {"hausdorff", "uvbrush hausdorff input.obj remesh.obj --json"},
+      {"run", "uvbrush run fandisk.obj --adjust-sharp 30 --out fandisk_run"},
+      {"render", "uvbrush render map.obj -o pictures/fandisk"},
+      {"demo", "uvbrush demo --out demo"},
+      {"serve", "uvbrush serve --port 8080"},
+      {"batch", "uvbrush batch meshes/ --out images --jobs 2 --grid 129"},
+  };
+  for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
+    for (const auto& [name, example] : examples)
+      if (sub->get_name() == name) sub->footer(std::string("\nExample:\n  ") + example + "\n");
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

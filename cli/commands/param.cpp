@@ -41,6 +41,9 @@ void add_param_flags(CLI::App* cmd, ParamFlags& f) {
   cmd->add_flag("--augment", f.augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", f.no_augment, "no cut augmentation");
   cmd->add_flag("--no-insert", f.no_insert, "fail instead of splitting chords the square cannot avoid");
+  cmd->add_option("--texture-size", o.pack.texture_size, "several parts: texels per side of the texture the gutter is measured in")
+      ->capture_default_str();
+  cmd->add_option("--gutter", o.pack.gutter_texels, "several parts: texels between two charts of the atlas")->capture_default_str();
 }
 
 ParamOptions ParamFlags::resolve() const {

@@ -1,5 +1,7 @@
 // `uvbrush remesh`: a square map read back from a file becomes a Project's initial map; one
 // Project::remesh() (re-quantised for --grid when needed), the files and the report.
+#include <filesystem>
+
 #include "common.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/image_io.h"
@@ -43,7 +45,16 @@ void add_remesh(CLI::App& app, Action& action) {
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";
       write_output_mesh(a->out, r->remesh.stitched, &r->remesh.stitched_uv);
       if (!a->raw.empty()) io::write_mesh(a->raw, r->remesh.raw);
-      if (!a->image.empty()) io::write_geometry_image(a->image, r->remesh.image);
+      if (!a->image.empty() && r->parts.size() > 1) {  // one geometry image per part: IMAGE_partK.ext
+        const std::filesystem::path img(a->image);
+        for (size_t p = 0; p < r->parts.size(); ++p) {
+          const std::string path = (img.parent_path() / (img.stem().string() + "_part" + std::to_string(p) + img.extension().string())).string();
+          io::write_geometry_image(path, r->parts[p]->remesh.image);
+          if (!globals().quiet) std::cerr << "wrote " << path << "\n";
+        }
+      } else if (!a->image.empty()) {
+        io::write_geometry_image(a->image, r->remesh.image);
+      }
       const nlohmann::json j = io::to_json(*r);
       if (a->json) {
         print_json(j);

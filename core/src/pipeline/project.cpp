@@ -919,6 +919,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
       impl_->cut_solver.reset();
       impl_->cut = std::make_shared<const CutResult>(detail::cut_to_disk(m, conn, pco, &impl_->cut_solver));
       impl_->cut_options = pco;
+      if (po.on_progress) po.on_progress("cut", 1.0);
     }
     const double cut_ms = ms_since(t0);
     auto pr = std::make_shared<ParamResult>(

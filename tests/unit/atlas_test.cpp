@@ -329,23 +329,39 @@ TEST(Disk, NearlyClosedDiskIsAugmentedByDefault) {
 
 class SharedAtlas : public ::testing::TestWithParam<const char*> {};
 
-// Every shared mesh with several parts or repairs maps: 0 flips, charts in [0, 1]^2 without
-// overlap (rasterised), the repairs recorded.
+// Every shared mesh maps: 0 flips, charts in [0, 1]^2 without overlap (rasterised at 1024^2),
+// the input's vertices first; suzanne and truck with their repairs recorded, as atlases.
 TEST_P(SharedAtlas, MapsWithoutFlipsOrOverlap) {
   UVBRUSH_LOAD_SHARED(in, GetParam());
   Project p(in.mesh);
-  EXPECT_FALSE(p.prepared().records.empty()) << GetParam();
-  EXPECT_GT(p.parts(), 1);
+  const std::string name = GetParam();
+  const bool broken = name == "suzanne.obj" || name == "truck.obj";
+  if (broken) {
+    EXPECT_FALSE(p.prepared().records.empty()) << name;
+    EXPECT_GT(p.parts(), 1);
+  }
   const auto r = p.map();
-  ASSERT_EQ(static_cast<int>(r->charts.size()), p.parts());
-  expect_valid_atlas(p, *r, GetParam());
-  EXPECT_TRUE(r->mesh.V.topRows(in.mesh.n_vertices()) == in.mesh.V);
+  EXPECT_EQ(r->metrics.flipped, 0) << name;
+  EXPECT_GE(r->uv.uv.minCoeff(), 0.0) << name;
+  EXPECT_LE(r->uv.uv.maxCoeff(), 1.0) << name;
+  EXPECT_TRUE(r->mesh.V.topRows(in.mesh.n_vertices()) == in.mesh.V) << name;
+  if (p.parts() > 1) {
+    ASSERT_EQ(static_cast<int>(r->charts.size()), p.parts());
+    expect_valid_atlas(p, *r, name);
+  } else {
+    EXPECT_TRUE(r->charts.empty());
+  }
 }
 
-INSTANTIATE_TEST_SUITE_P(Meshes, SharedAtlas, ::testing::Values("suzanne.obj", "truck.obj"),
+INSTANTIATE_TEST_SUITE_P(Meshes, SharedAtlas,
+                         ::testing::Values("suzanne.obj", "truck.obj", "armadillo.obj", "bumpy-cube.obj", "cube.obj", "face.obj",
+                                           "fandisk.obj", "lilium.obj", "rocker-arm.obj", "sphere.obj", "3holes.off", "beetle.off",
+                                           "bunny.off", "camelhead.off", "cheburashka.off", "cow.off", "decimated-knight.off",
+                                           "fertility.off", "halftunnel.off"),
                          [](const auto& info) {
                            std::string s = info.param;
                            std::replace(s.begin(), s.end(), '.', '_');
+                           std::replace(s.begin(), s.end(), '-', '_');
                            return s;
                          });
 

@@ -120,6 +120,9 @@ void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, co
     for (size_t i = 0; i < open.size();) {
       size_t j = i;
       while (j < open.size() && open[j].first == open[i].first) ++j;
+      // Only a pair is a seam: three or more open edges at one place are sheets a repair split
+      // apart (a non-manifold edge), and welding them would make that edge again.
+      if (j - i == 2)
       for (size_t k = i + 1; k < j; ++k) {
         const auto [a0, b0] = open[i].second;
         const auto [a1, b1] = open[k].second;
@@ -149,6 +152,23 @@ void finish(LoadedMesh& out, std::vector<double>& pos, std::vector<int>& tri, co
     for (int k = 0; k < 3; ++k) out.mesh.V(static_cast<Eigen::Index>(i), k) = pos[3 * kept[i] + k];
   out.mesh.F.resize(static_cast<Eigen::Index>(tri.size() / 3), 3);
   for (size_t i = 0; i < tri.size(); ++i) out.mesh.F(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = remap[tri[i]];
+}
+
+// Per-vertex UVs of a format that splits vertices at seams (glTF, PLY) index the file's vertices;
+// after the weld, corners of one welded vertex with equal UVs share one UV row, so the chart is
+// connected where the UVs are (a flat-shaded PLY split every vertex per face).
+void merge_corner_uvs(const Eigen::MatrixX3i& F, UvMap& uv) {
+  std::map<std::tuple<int, double, double>, int> row_of;
+  std::vector<Eigen::RowVector2d> rows;
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int t = uv.F_uv(f, k);
+      const auto [it, fresh] = row_of.try_emplace({F(f, k), uv.uv(t, 0), uv.uv(t, 1)}, static_cast<int>(rows.size()));
+      if (fresh) rows.push_back(uv.uv.row(t));
+      uv.F_uv(f, k) = it->second;
+    }
+  uv.uv.resize(static_cast<Eigen::Index>(rows.size()), 2);
+  for (size_t i = 0; i < rows.size(); ++i) uv.uv.row(static_cast<Eigen::Index>(i)) = rows[i];
 }
 
 bool parse_number(const char*& p, const char* end, double* x) {
@@ -666,17 +686,25 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
     }
     // slot of a vertex property: 0-2 x y z, 3-4 the UV (s t, u v, texture_u texture_v), 5-7 nx ny nz
     std::vector<int> coord(e.props.size(), -1);
-    int n_uv = 0, n_normal = 0;
-    if (e.name == "vertex")
-      for (size_t k = 0; k < e.props.size(); ++k) {
-        if (e.props[k].list) continue;
-        const std::string& pn = e.props[k].name;
-        if (pn.size() == 1 && pn[0] >= 'x' && pn[0] <= 'z') coord[k] = pn[0] - 'x';
-        else if (pn == "s" || pn == "u" || pn == "texture_u" || pn == "texture_s") coord[k] = 3, ++n_uv;
-        else if (pn == "t" || pn == "v" || pn == "texture_v" || pn == "texture_t") coord[k] = 4, ++n_uv;
-        else if (pn == "nx" || pn == "ny" || pn == "nz") coord[k] = 5 + (pn[1] - 'x'), ++n_normal;
+    if (e.name == "vertex") {
+      auto index_of = [&](const char* n) {
+        for (size_t k = 0; k < e.props.size(); ++k)
+          if (!e.props[k].list && e.props[k].name == n) return static_cast<int>(k);
+        return -1;
+      };
+      for (int c = 0; c < 3; ++c) coord[static_cast<size_t>(index_of(c == 0 ? "x" : c == 1 ? "y" : "z"))] = c;
+      // a UV is one matched pair of names; normals all three
+      for (const auto& [a, b] : {std::pair{"s", "t"}, std::pair{"u", "v"}, std::pair{"texture_u", "texture_v"}, std::pair{"texture_s", "texture_t"}}) {
+        const int ia = index_of(a), ib = index_of(b);
+        if (ia >= 0 && ib >= 0) {
+          coord[static_cast<size_t>(ia)] = 3, coord[static_cast<size_t>(ib)] = 4;
+          break;
+        }
       }
-    const bool vertex_uv = n_uv == 2, vertex_normal = n_normal == 3;
+      const int nx = index_of("nx"), ny = index_of("ny"), nz = index_of("nz");
+      if (nx >= 0 && ny >= 0 && nz >= 0) coord[static_cast<size_t>(nx)] = 5, coord[static_cast<size_t>(ny)] = 6, coord[static_cast<size_t>(nz)] = 7;
+    }
+    const bool vertex_uv = std::count(coord.begin(), coord.end(), 3) == 1, vertex_normal = std::count(coord.begin(), coord.end(), 5) == 1;
     for (std::uint64_t i = 0; i < e.count; ++i) {
       double xyz[8] = {0, 0, 0, 0, 0, 0, 0, 0};
       for (size_t k = 0; k < e.props.size(); ++k) {
@@ -722,6 +750,7 @@ LoadedMesh parse_ply(const std::string& bytes, const std::string& name) {
     uv.uv = Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, 2, Eigen::RowMajor>>(vtex.data(), static_cast<Eigen::Index>(vtex.size() / 2), 2);
     uv.F_uv.resize(nf, 3);
     for (size_t i = 0; i < corners.size(); ++i) uv.F_uv(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+    merge_corner_uvs(out.mesh.F, uv);
     out.uv = std::move(uv);
   }
   if (!vnor.empty()) {
@@ -863,6 +892,7 @@ LoadedMesh load_with_assimp(const std::string& path, const std::string& ext, con
     for (size_t i = 0; i < tex.size() / 2; ++i) uv.uv.row(static_cast<Eigen::Index>(i)) << tex[2 * i], tex[2 * i + 1];
     uv.F_uv.resize(nf, 3);
     for (size_t i = 0; i < corners.size(); ++i) uv.F_uv(static_cast<Eigen::Index>(i / 3), static_cast<int>(i % 3)) = corners[i];
+    merge_corner_uvs(out.mesh.F, uv);
     out.uv = std::move(uv);
   }
   if (all_n && !nor.empty()) {

@@ -105,13 +105,14 @@ json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po, co
     j["cut"] = {{"cut_edges", r.cut.cut_edges},
                 {"cut_percent", r.cut.cut_percent},
                 {"augment_iterations", r.cut.augment_iterations}};
-  const bool all_square = std::all_of(r.charts.begin(), r.charts.end(), [](const ChartReport& c) { return c.domain == Domain::Square; });
-  if (po.domain == Domain::Square && all_square) {
-    const GridSupport g = project.grid_support();  // every part's chart (an atlas) or the one map's
-    j["grid_support"] = io::to_json(g);
-    j["grids"] = g.suggested();
-  } else {
-    j["grids"] = json::array();
+  j["grids"] = json::array();
+  if (po.domain == Domain::Square) {
+    try {
+      const GridSupport g = project.grid_support();  // the core says which sizes the map (or atlas) serves
+      j["grid_support"] = io::to_json(g);
+      j["grids"] = g.suggested();
+    } catch (const InvalidInput&) {  // no chart on the square: no geometry image
+    }
   }
 
   return j;

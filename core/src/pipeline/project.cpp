@@ -55,7 +55,10 @@ bool same_cut_options(const CutOptions& a, const CutOptions& b) {
 // Replays the vertex insertion that made `map_mesh` from `input`: each inserted vertex (in order)
 // is the exact midpoint of an edge between two earlier vertices, split as the pipeline splits it.
 // Returns the face parents, or an empty vector when the replay does not give `map_mesh` exactly.
-std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh) {
+// Replays vertex insertion (R4 chord splits append edge midpoints) on `input` for a map's mesh:
+// the mesh it gives (exact positions) and each face's input face, or an empty parent list when the
+// map's appended vertices are not midpoints of edges (positions compared within `tol`).
+std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh, double tol, TriMesh* out) {
   TriMesh cur = input;
   std::vector<int> parent(input.n_faces());
   std::iota(parent.begin(), parent.end(), 0);
@@ -68,8 +71,8 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
     std::vector<int>& r = ring[v];
     std::sort(r.begin(), r.end());
     r.erase(std::unique(r.begin(), r.end()), r.end());
-    // The split edge: two earlier vertices with exactly v's position as their midpoint that are
-    // an edge of the mesh so far (a parallelogram's two diagonals share their midpoint).
+    // The split edge: two earlier vertices with v's position as their midpoint that are an edge of
+    // the mesh so far (a parallelogram's two diagonals share their midpoint).
     auto is_edge = [&](int x, int y) {
       for (int f = 0; f < cur.n_faces(); ++f)
         for (int k = 0; k < 3; ++k)
@@ -80,13 +83,109 @@ std::vector<int> replay_insertion(const TriMesh& input, const TriMesh& map_mesh)
     for (size_t i = 0; i < r.size() && a < 0; ++i)
       for (size_t j = i + 1; j < r.size() && a < 0; ++j)
         if (r[i] < v && r[j] < v &&
-            Eigen::RowVector3d(0.5 * (map_mesh.V.row(r[i]) + map_mesh.V.row(r[j]))) == map_mesh.V.row(v) && is_edge(r[i], r[j]))
+            (Eigen::RowVector3d(0.5 * (cur.V.row(r[i]) + cur.V.row(r[j]))) - map_mesh.V.row(v)).cwiseAbs().maxCoeff() <= tol &&
+            is_edge(r[i], r[j]))
           a = r[i], b = r[j];
     if (a < 0) return {};
     detail::split_edge(cur, parent, a, b);
   }
-  if (!(cur.F == map_mesh.F) || !(cur.V == map_mesh.V)) return {};
+  if (cur.n_faces() != map_mesh.n_faces() || cur.n_vertices() != map_mesh.n_vertices()) return {};
+  *out = std::move(cur);
   return parent;
+}
+
+// A map's mesh and UVs as read back from a file, in the project's terms: rows after the mesh's
+// vertices that no face uses dropped (a glTF / PLY writer's per-UV copies, welded on reading),
+// positions within `tol` of the mesh's (glTF stores float32), the faces in any order and rotation
+// (an OBJ written run by run). Gives the exact mesh, UVs on its faces and the face parents.
+struct AdoptedMesh {
+  TriMesh mesh;
+  UvMap uv;
+  std::vector<int> parent;
+};
+
+std::optional<AdoptedMesh> adopt_mesh(const TriMesh& m, const TriMesh& map_mesh, const UvMap& uv, std::string* why) {
+  const int nv = m.n_vertices(), nf = m.n_faces();
+  const int mv = map_mesh.n_vertices(), mf = map_mesh.n_faces();
+  if (uv.F_uv.rows() != mf || (mf > 0 && (map_mesh.F.minCoeff() < 0 || map_mesh.F.maxCoeff() >= mv ||
+                                          uv.F_uv.minCoeff() < 0 || uv.F_uv.maxCoeff() >= uv.uv.rows()))) {
+    *why = "its face or UV indices are out of range";
+    return std::nullopt;
+  }
+  // drop unreferenced rows after the mesh's vertices
+  std::vector<char> used(static_cast<size_t>(mv), 0);
+  for (int f = 0; f < mf; ++f)
+    for (int k = 0; k < 3; ++k) used[map_mesh.F(f, k)] = 1;
+  std::vector<int> row(static_cast<size_t>(mv), -1);
+  int kept = 0;
+  for (int v = 0; v < mv; ++v)
+    if (v < nv || used[v]) row[v] = kept++;
+  TriMesh mm;
+  mm.V.resize(kept, 3);
+  for (int v = 0; v < mv; ++v)
+    if (row[v] >= 0) mm.V.row(row[v]) = map_mesh.V.row(v);
+  mm.F.resize(mf, 3);
+  for (int f = 0; f < mf; ++f)
+    for (int k = 0; k < 3; ++k) mm.F(f, k) = row[map_mesh.F(f, k)];
+  if (kept < nv || mf < nf) {
+    *why = "it has " + std::to_string(mv) + " vertices and " + std::to_string(mf) + " faces, this mesh " + std::to_string(nv) +
+           " and " + std::to_string(nf);
+    return std::nullopt;
+  }
+  const double extent = nv > 0 ? (m.V.colwise().maxCoeff() - m.V.colwise().minCoeff()).norm() : 0;
+  const double tol = 1e-6 * extent;  // float32 positions (glTF) are within 6e-8 of the extent
+  if (!((mm.V.topRows(nv) - m.V).cwiseAbs().maxCoeff() <= tol)) {
+    *why = "the first " + std::to_string(nv) + " vertices differ";
+    return std::nullopt;
+  }
+  AdoptedMesh out;
+  out.parent = replay_insertion(m, mm, tol, &out.mesh);
+  if (out.parent.empty()) {
+    *why = "its faces are not this mesh's split at the midpoints of its appended vertices";
+    return std::nullopt;
+  }
+  // match the map's faces to the replayed ones (each a rotation of one replayed face)
+  auto key = [](int a, int b, int c) {
+    const int r = a <= b && a <= c ? 0 : b <= c ? 1 : 2;  // the rotation that puts the smallest first
+    const std::array<int, 3> t{a, b, c};
+    return std::make_pair(std::array<int, 3>{t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, r);
+  };
+  std::map<std::array<int, 3>, std::vector<std::pair<int, int>>> by_key;  // -> (map face, its rotation)
+  for (int f = 0; f < mf; ++f) {
+    const auto [k, r] = key(mm.F(f, 0), mm.F(f, 1), mm.F(f, 2));
+    by_key[k].push_back({f, r});
+  }
+  out.uv.uv = uv.uv;
+  out.uv.F_uv.resize(mf, 3);
+  for (int f = 0; f < mf; ++f) {
+    const auto [k, r] = key(out.mesh.F(f, 0), out.mesh.F(f, 1), out.mesh.F(f, 2));
+    auto it = by_key.find(k);
+    if (it == by_key.end() || it->second.empty()) {
+      *why = "its faces are not this mesh's split at the midpoints of its appended vertices";
+      return std::nullopt;
+    }
+    const auto [g, rg] = it->second.back();
+    it->second.pop_back();
+    // corner j of replayed face f is corner (j - r + rg) of map face g
+    for (int j = 0; j < 3; ++j) out.uv.F_uv(f, j) = uv.F_uv(g, ((j - r + rg) % 3 + 3) % 3);
+  }
+  // UVs stored as float32 (glTF) sit up to 6e-8 off the square's perimeter: the chart's boundary
+  // UVs within 1e-6 of a side go onto it (interior UVs are left as they are)
+  std::map<std::pair<int, int>, int> uses;
+  for (int f = 0; f < mf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const int a = out.uv.F_uv(f, k), b = out.uv.F_uv(f, (k + 1) % 3);
+      ++uses[{std::min(a, b), std::max(a, b)}];
+    }
+  for (const auto& [e, n] : uses)
+    if (n == 1)
+      for (int t : {e.first, e.second})
+        for (int c = 0; c < 2; ++c) {
+          double& x = out.uv.uv(t, c);
+          if (std::abs(x) <= 1e-6) x = 0;
+          else if (std::abs(x - 1) <= 1e-6) x = 1;
+        }
+  return out;
 }
 
 constexpr size_t kMaxGroups = 256;  ///< named R_a groups in one selection
@@ -210,6 +309,7 @@ struct Project::Impl {
     std::unique_ptr<Project> project;
   };
   std::vector<Part> parts;
+  std::vector<std::shared_ptr<const ParamResult>> part_maps;  // of the published atlas, per part
   std::vector<int> local_vertex;  // repaired-mesh vertex -> its index in its part (-1: unreferenced)
   void make_parts();
   std::shared_ptr<const ParamResult> map_parts(const ParamOptions& o, std::vector<std::string>* warnings);
@@ -346,16 +446,27 @@ void Project::Impl::make_parts() {
     sub.F.resize(static_cast<Eigen::Index>(part.faces.size()), 3);
     for (size_t i = 0; i < part.faces.size(); ++i)
       for (int k = 0; k < 3; ++k) sub.F(static_cast<Eigen::Index>(i), k) = local_vertex[m.F(part.faces[i], k)];
-    part.project = std::make_unique<Project>(std::move(sub));
-    const RepairResult& pr = part.project->prepared();
-    if (pr.kept_faces.size() != part.faces.size() || pr.mesh.n_vertices() != static_cast<int>(part.vertices.size()) ||
-        !pr.repairs.empty())  // a part of a repaired mesh needs no repair of its own
-      throw InvalidInput("mesh: part " + std::to_string(p) + " (first face " + std::to_string(prepared.kept_faces[part.faces[0]]) +
-                         ") changed when validated alone: " + (pr.repairs.empty() ? std::string("?") : pr.repairs[0]));
+    // A part of the repaired mesh is repaired already: its project takes it as it is (validating
+    // it again could judge a sliver against the part's own mean area and drop it).
+    Project sub_project;
+    Impl& si = *sub_project.impl_;
+    si.input = sub;
+    si.prepared.mesh = std::move(sub);
+    si.prepared.kept_faces.resize(part.faces.size());
+    std::iota(si.prepared.kept_faces.begin(), si.prepared.kept_faces.end(), 0);
+    si.prepared.vertex_source.resize(part.vertices.size());
+    std::iota(si.prepared.vertex_source.begin(), si.prepared.vertex_source.end(), 0);
+    si.prepared.report = validate(si.prepared.mesh);
+    si.prepared_of_input = si.prepared.kept_faces;
+    si.genus = si.prepared.report.genus;
+    part.project = std::make_unique<Project>(std::move(sub_project));
   }
 }
 
 std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& o, std::vector<std::string>* warnings) {
+  // The parts' projects take their new maps one by one: until the atlas of all of them is
+  // published, there is no initial map (a failure or a cancellation leaves none, not a stale one).
+  publish_initial(nullptr, {});
   const TriMesh& m = prepared.mesh;
   const int n_parts = static_cast<int>(parts.size());
   std::vector<int> part_of_vertex(static_cast<size_t>(m.n_vertices()), -1);
@@ -417,17 +528,16 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
       circle.domain = Domain::Circle;
       try {
         auto square = maps[p];
-        auto on_circle = parts[p].project->map(circle);
+        Project trial = parts[p].project->unmapped_copy();  // the part's project keeps the square map
+        auto on_circle = trial.map(circle);
         if (on_circle->metrics.l2_stretch < square->metrics.l2_stretch) {
-          maps[p] = on_circle;
+          maps[p] = parts[p].project->map(circle);  // rarely: the part's project takes the circle map
           ++*circle_charts;
           if (first_circle.empty()) {
             std::ostringstream why;
             why << part_name(p) << " (L2 " << on_circle->metrics.l2_stretch << " against " << square->metrics.l2_stretch << " on the square)";
             first_circle = why.str();
           }
-        } else {
-          maps[p] = parts[p].project->map(po);  // the project publishes its last map: the square's again
         }
       } catch (const InvalidOption&) {
         throw;
@@ -454,6 +564,7 @@ std::shared_ptr<const ParamResult> Project::Impl::map_parts(const ParamOptions& 
                         first_circle);
   const PackResult pack = pack_charts(boxes, o.pack);
   auto out = combine_parts(maps, boxes, pack.offset, pack.scale);
+  part_maps = maps;
   out->packing_efficiency = pack.efficiency;
   out->options = without_callbacks(o);
   return out;
@@ -697,6 +808,8 @@ std::shared_ptr<const ParamResult> Project::Impl::adopt_parts(const TriMesh& map
     }
     if (!open) break;
   }
+  for (int f = 0; f < map_mesh.n_faces(); ++f)
+    if (part_of_face[f] < 0) refuse("face " + std::to_string(f) + " touches no part of this mesh");
   std::vector<std::shared_ptr<const ParamResult>> maps(static_cast<size_t>(n_parts));
   std::vector<ChartToPack> boxes(static_cast<size_t>(n_parts));
   std::vector<Eigen::Vector2d> offset(static_cast<size_t>(n_parts));
@@ -735,17 +848,34 @@ std::shared_ptr<const ParamResult> Project::Impl::adopt_parts(const TriMesh& map
     for (size_t i = 0; i < uv_rows.size(); ++i) sub_uv.uv.row(static_cast<Eigen::Index>(i)) = uv.uv.row(uv_rows[i]);
     const Eigen::Vector2d lo = sub_uv.uv.colwise().minCoeff().transpose(), hi = sub_uv.uv.colwise().maxCoeff().transpose();
     const Eigen::Vector2d size = hi - lo;
-    if (!(size.minCoeff() > 0) || std::abs(size.x() - size.y()) > 1e-9 * size.maxCoeff())
-      throw InvalidInput("init map: " + part_name(p) + "'s chart is not a square (a geometry image needs square charts)");
+    if (!(size.minCoeff() > 0)) throw InvalidInput("init map: " + part_name(p) + "'s chart has no area");
+    const double side = size.maxCoeff();
     for (Eigen::Index i = 0; i < sub_uv.uv.rows(); ++i) {
-      Eigen::Vector2d t = (sub_uv.uv.row(i).transpose() - lo) / size.x();
+      Eigen::Vector2d t = (sub_uv.uv.row(i).transpose() - lo) / side;
       for (int c = 0; c < 2; ++c) t(c) = std::clamp(t(c), 0.0, 1.0);
       sub_uv.uv.row(i) = t.transpose();
     }
-    try {
-      maps[p] = part.project->adopt_map(sub, sub_uv);
-    } catch (const InvalidInput& e) {
-      throw InvalidInput(part_name(p) + ": " + e.what(), e.hint);
+    std::string square_failure = "its UV box is not square";
+    if (std::abs(size.x() - size.y()) <= 1e-5 * side) {  // a square chart (float32 UVs of glTF allowed for)
+      try {
+        maps[p] = part.project->adopt_map(sub, sub_uv);
+      } catch (const InvalidOption&) {
+        throw;
+      } catch (const InvalidInput& e) {
+        square_failure = e.what();
+      }
+    }
+    if (!maps[p]) {  // a part on the circle: its chart as it is (no geometry image; a remesh keeps it)
+      if (faces.size() != part.faces.size()) refuse(part_name(p) + "'s chart is no square map (" + square_failure + ")");
+      auto circle = std::make_shared<ParamResult>();
+      circle->mesh = sub;
+      circle->uv = sub_uv;
+      circle->metrics = uv_metrics(sub, sub_uv);
+      circle->face_parent.resize(faces.size());
+      std::iota(circle->face_parent.begin(), circle->face_parent.end(), 0);
+      circle->options.domain = Domain::Circle;
+      if (circle->metrics.flipped > 0) refuse(part_name(p) + "'s chart has flipped triangles");
+      maps[p] = circle;
     }
     boxes[p].lo = Eigen::Vector2d::Zero();
     boxes[p].hi = Eigen::Vector2d::Ones();
@@ -753,9 +883,11 @@ std::shared_ptr<const ParamResult> Project::Impl::adopt_parts(const TriMesh& map
     boxes[p].area_3d = fs.area_3d.sum();
     boxes[p].area_uv = fs.area_uv.cwiseAbs().sum();
     offset[p] = lo;
-    scale[p] = size.x();
+    scale[p] = side;
+    boxes[p].hi = size / side;
   }
   auto out = combine_parts(maps, boxes, offset, scale);
+  part_maps = maps;
   double covered = 0;
   for (int p = 0; p < n_parts; ++p) covered += scale[p] * scale[p] * boxes[p].area_uv;
   out->packing_efficiency = covered;
@@ -770,9 +902,6 @@ std::shared_ptr<const RemeshReport> Project::Impl::remesh_parts(Project& self, M
   const auto init = require_initial();
   check_options(o);
   const int n_parts = static_cast<int>(parts.size());
-  for (int p = 0; p < n_parts; ++p)
-    if (init->charts.at(p).domain != Domain::Square)
-      throw InvalidInput(part_name(p) + " is mapped on the circle (the square could not take it or stretched it more): a geometry image needs every part's chart on the square");
   auto r = std::make_shared<RemeshReport>();
   r->slot = slot;
   r->n = o.grid;
@@ -782,7 +911,23 @@ std::shared_ptr<const RemeshReport> Project::Impl::remesh_parts(Project& self, M
   std::vector<Eigen::RowVector3d> sv, rv;
   std::vector<Eigen::RowVector3i> sf, rf, suvf;
   std::vector<Eigen::RowVector2d> suv;
+  int kept_as_is = 0;
+  std::string first_kept;
   for (int p = 0; p < n_parts; ++p) {
+    if (init->charts.at(p).domain != Domain::Square) {
+      // A part on the circle has no geometry image: it goes into the remesh as it is (its
+      // triangles and its atlas UVs), so the remesh keeps every part, closed where it was.
+      const ParamResult& q = *part_maps.at(static_cast<size_t>(p));
+      const ChartReport& c = init->charts[p];
+      const int sbase = static_cast<int>(sv.size()), ubase = static_cast<int>(suv.size());
+      for (int v = 0; v < q.mesh.n_vertices(); ++v) sv.push_back(q.mesh.V.row(v));
+      for (int f = 0; f < q.mesh.n_faces(); ++f) sf.push_back(q.mesh.F.row(f).array() + sbase);
+      const Eigen::Vector2d qlo = q.uv.uv.colwise().minCoeff().transpose();
+      for (Eigen::Index t = 0; t < q.uv.uv.rows(); ++t) suv.push_back((c.lo + c.scale * (q.uv.uv.row(t).transpose() - qlo)).transpose());
+      for (Eigen::Index f = 0; f < q.uv.F_uv.rows(); ++f) suvf.push_back(q.uv.F_uv.row(f).array() + ubase);
+      if (kept_as_is++ == 0) first_kept = part_name(p);
+      continue;
+    }
     RemeshOptions po = o;
     po.evaluate = false;  // measured once, on the whole remesh
     po.on_progress = {};
@@ -790,6 +935,8 @@ std::shared_ptr<const RemeshReport> Project::Impl::remesh_parts(Project& self, M
     std::shared_ptr<const RemeshReport> rp;
     try {
       rp = parts[p].project->remesh(MapSlot::Initial, po);
+    } catch (const InvalidOption&) {
+      throw;
     } catch (const InvalidInput& e) {
       throw InvalidInput(part_name(p) + ": " + e.what(), e.hint);
     }
@@ -815,6 +962,10 @@ std::shared_ptr<const RemeshReport> Project::Impl::remesh_parts(Project& self, M
     for (const auto& [stage, ms] : rp->time_ms) r->time_ms[stage] += ms;
     r->parts.push_back(rp);
   }
+  if (kept_as_is > 0)
+    r->warnings.push_back(std::to_string(kept_as_is) + " part(s) mapped on the circle have no geometry image and are kept as they are in the remesh; first " +
+                          first_kept);
+  if (kept_as_is == n_parts) throw InvalidInput("project: no part of the mesh is mapped on the square: there is no geometry image to make");
   auto fill = [](TriMesh& t, const std::vector<Eigen::RowVector3d>& V, const std::vector<Eigen::RowVector3i>& F) {
     t.V.resize(static_cast<Eigen::Index>(V.size()), 3);
     for (size_t i = 0; i < V.size(); ++i) t.V.row(static_cast<Eigen::Index>(i)) = V[i];
@@ -882,27 +1033,39 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
       ParamOptions plain = o, augmented = o;
       plain.cut.augment = 0;
       augmented.cut.augment = 1;
-      auto as_disk = map(plain);
-      std::vector<std::string> disk_warnings = warnings();
-      std::shared_ptr<const ParamResult> cut;
+      std::shared_ptr<const ParamResult> as_disk, cut;
+      std::string disk_failure;
+      try {
+        as_disk = map(plain);
+      } catch (const InvalidOption&) {
+        throw;
+      } catch (const InvalidInput& e) {  // e.g. a 3-vertex hole: no square boundary
+        disk_failure = e.what();
+      } catch (const SolverFailure& e) {
+        disk_failure = e.what();
+      }
+      std::vector<std::string> disk_warnings = as_disk ? warnings() : std::vector<std::string>{};
       try {
         cut = map(augmented);
-      } catch (const SolverFailure&) {
       } catch (const InvalidOption&) {
         throw;
       } catch (const InvalidInput&) {
+        if (!as_disk) throw;
+      } catch (const SolverFailure&) {
+        if (!as_disk) throw;
       }
       std::ostringstream w;
-      w << "the disk's boundary is short (length " << ratio << " x sqrt(area), below " << kNearlyClosed
-        << "): mapped as it is (L2 " << as_disk->metrics.l2_stretch << ") and with cut augmentation ("
-        << (cut ? std::to_string(cut->metrics.l2_stretch) : std::string("failed")) << "), ";
-      const bool keep_cut = cut && cut->metrics.l2_stretch < as_disk->metrics.l2_stretch;
-      w << (keep_cut ? "kept the augmented map" : "kept the disk's") << " (--augment / --no-augment choose)";
+      w << "the disk's boundary is short (length " << ratio << " x sqrt(area), below " << kNearlyClosed << "): mapped as it is (";
+      if (as_disk) w << "L2 " << as_disk->metrics.l2_stretch;
+      else w << "failed: " << disk_failure;
+      w << ") and with cut augmentation (" << (cut ? "L2 " + std::to_string(cut->metrics.l2_stretch) : std::string("failed")) << "), ";
+      const bool keep_cut = cut && (!as_disk || cut->metrics.l2_stretch < as_disk->metrics.l2_stretch);
+      w << (keep_cut ? "kept the augmented map" : "kept the disk's") << " (augmentation on or off chooses)";
       std::vector<std::string> kept_warnings = keep_cut ? warnings() : disk_warnings;
       kept_warnings.push_back(w.str());
-      auto kept = keep_cut ? cut : as_disk;
-      auto pr = std::const_pointer_cast<ParamResult>(kept);
-      pr->options.cut.augment = -1;  // what was asked
+      auto copy = std::make_shared<ParamResult>(*(keep_cut ? cut : as_disk));  // the published one stays as it was
+      copy->options.cut.augment = -1;  // what was asked
+      std::shared_ptr<const ParamResult> kept = copy;
       impl_->preview_spring.reset();
       impl_->preview_conn.reset();
       impl_->publish_initial(kept, std::move(kept_warnings));
@@ -1015,21 +1178,12 @@ std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, c
     return r;
   }
   const TriMesh& m = mesh();
-  const int nv = m.n_vertices(), nf = m.n_faces();
-  auto refuse = [&](const std::string& why) {
-    throw InvalidInput("init map: its mesh is not this mesh or a refinement of it by vertex insertion (" + why + ")");
-  };
-  if (map_mesh.n_vertices() < nv || map_mesh.n_faces() < nf)
-    refuse("it has " + std::to_string(map_mesh.n_vertices()) + " vertices and " + std::to_string(map_mesh.n_faces()) +
-           " faces, this mesh " + std::to_string(nv) + " and " + std::to_string(nf));
-  if (!(map_mesh.V.topRows(nv) == m.V)) refuse("the first " + std::to_string(nv) + " vertices differ");
-  // Vertex insertion (R4 chord splits) appends midpoints of edges: replaying it must give the map's
-  // mesh exactly, and gives the face parents.
-  const std::vector<int> parent = replay_insertion(m, map_mesh);
-  if (parent.empty()) refuse("its faces are not this mesh's split at the midpoints of its appended vertices");
-  auto r = std::make_shared<ParamResult>(detail::chart_of_uv(map_mesh, uv));
-  r->face_parent = parent;
-  r->inserted_vertices = map_mesh.n_vertices() - nv;
+  std::string why;
+  std::optional<AdoptedMesh> am = adopt_mesh(m, map_mesh, uv, &why);
+  if (!am) throw InvalidInput("init map: its mesh is not this mesh or a refinement of it by vertex insertion (" + why + ")");
+  auto r = std::make_shared<ParamResult>(detail::chart_of_uv(am->mesh, am->uv));
+  r->face_parent = am->parent;
+  r->inserted_vertices = am->mesh.n_vertices() - m.n_vertices();
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
   impl_->weights_recovered = false;
@@ -1172,15 +1326,17 @@ GridSupport Project::grid_support() const {
   if (!impl_->parts.empty()) {  // what every part's chart serves: the largest minimum, a common quantum
     GridSupport all;
     all.quantum = 1;
+    int square = 0;
     for (size_t p = 0; p < impl_->parts.size(); ++p) {
-      if (init->charts.at(p).domain != Domain::Square)
-        throw InvalidInput(impl_->part_name(static_cast<int>(p)) + " is mapped on the circle: a geometry image needs every part's chart on the square");
-      const GridSupport g = impl_->parts[p].project->grid_support();
+      if (init->charts.at(p).domain != Domain::Square) continue;  // kept as it is in a remesh
+      ++square;
+      const GridSupport g = uvbrush::grid_support(impl_->part_maps.at(p)->mesh, impl_->part_maps.at(p)->uv);
       all.min_grid = std::max(all.min_grid, g.min_grid);
       all.max_grid = std::min(all.max_grid, g.max_grid);
       all.quantum = g.quantum == 0 || all.quantum == 0 ? 0 : std::lcm(all.quantum, g.quantum);
       if (all.quantum >= kMaxGrid) all.quantum = 0;
     }
+    if (square == 0) throw InvalidInput("project: no part of the mesh is mapped on the square: there is no geometry image to make");
     return all;
   }
   return uvbrush::grid_support(init->mesh, init->uv);

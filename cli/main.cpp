@@ -126,7 +126,7 @@ int main(int argc, char** argv) {
   {
     GlobalFlags& g = globals();
     app.add_flag("--quiet,-q", g.quiet, "errors, warnings and the requested output only (no progress, no summary lines)");
-    app.add_flag("--verbose", g.verbose, "repairs in full, stage timings, progress also with --json");
+    app.add_flag("--verbose", g.verbose, "each repair's first ids, stage timings, progress also with --json");
     app.add_option("--progress", g.progress, "progress on stderr: text (a line per stage), json (one JSON object per step) or none")
         ->check(CLI::IsMember({"text", "json", "none"}))
         ->capture_default_str();

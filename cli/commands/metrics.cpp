@@ -6,7 +6,7 @@
 namespace uvbrush::cli {
 
 void add_metrics(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("metrics", "Stretch and distortion of the UV map of an OBJ");
+  auto* cmd = app.add_subcommand("metrics", "Stretch and distortion of the UV map of a mesh (OBJ vt, glTF TEXCOORD_0, PLY s t)");
   auto path = std::make_shared<std::string>();
   auto json = std::make_shared<bool>(false);
   cmd->add_option("MESH_WITH_UVS", *path, "OBJ with vt coordinates on every face")->required();

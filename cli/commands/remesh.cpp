@@ -12,14 +12,14 @@
 namespace uvbrush::cli {
 
 void add_remesh(CLI::App& app, Action& action) {
-  auto* cmd = app.add_subcommand("remesh", "Geometry-image remesh of a square UV map, stitched along the cut");
+  auto* cmd = app.add_subcommand("remesh", "Geometry-image remesh of a square UV map (one per part of an atlas), stitched along the cut");
   struct Args {
     std::string path, out, image, raw;
     RemeshOptions options;
     bool json = false, no_hausdorff = false, force = false;
   };
   auto a = std::make_shared<Args>();
-  cmd->add_option("PARAM", a->path, "OBJ with one square chart (uvbrush param / assist output)")->required();
+  cmd->add_option("PARAM", a->path, "a map written by uvbrush param / assist (OBJ, GLB, glTF or PLY): one square chart, or an atlas of parts")->required();
   cmd->add_option("--grid", a->options.grid, "geometry image size n (n x n samples); any n: the map is re-quantised when its boundary does not fit")
       ->capture_default_str();
   cmd->add_option("-o,--output", a->out, "stitched remesh with its grid UVs: .obj, .glb, .gltf or .ply")->required();
@@ -39,7 +39,7 @@ void add_remesh(CLI::App& app, Action& action) {
       for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
       const io::LoadedMesh in = read_mesh(a->path);
       require_uv(in, a->path);
-      Project project(in.mesh);
+      Project project(in.mesh, globals().repairs);
       project.adopt_map(in.mesh, *in.uv);
       const auto r = project.remesh(MapSlot::Initial, o);
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << " (try a larger --grid)\n";

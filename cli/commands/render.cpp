@@ -27,7 +27,7 @@ void add_render(CLI::App& app, Action& action) {
       io::require_output_folder(a->prefix + "_3d.png");
       const io::LoadedMesh in = read_mesh(a->path);
       // Regions need the mesh's project (repairs, face ids); plain pictures take any mesh.
-      const RegionSets sets = a->regions.given() ? a->regions.resolve(Project(in.mesh)) : RegionSets{};
+      const RegionSets sets = a->regions.given() ? a->regions.resolve(Project(in.mesh, globals().repairs)) : RegionSets{};
       const Eigen::MatrixX3i rc = io::region_colors(region_labels(sets, in.mesh.n_faces()));
       std::vector<std::string> written;
       auto write = [&](const std::string& suffix, const io::Image& im) {

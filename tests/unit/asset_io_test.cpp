@@ -14,6 +14,7 @@
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/generate.h"
+#include "uvbrush/mesh/validate.h"
 #include "uvbrush/pipeline/project.h"
 #include "uvbrush/version.h"
 
@@ -182,6 +183,118 @@ TEST(AssetIo, TheVertexListSurvivesAWeld) {
   EXPECT_EQ(v, 6) << text;
   const io::LoadedMesh in = io::load_mesh(dir + "/w.obj"), out = io::load_mesh(dir + "/m.obj");
   EXPECT_TRUE(out.mesh.V.topRows(6) == in.mesh.V);
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+int count_lines(const std::string& text, const std::string& prefix) {
+  std::istringstream lines(text);
+  int n = 0;
+  for (std::string line; std::getline(lines, line);) n += line.rfind(prefix, 0) == 0;
+  return n;
+}
+
+TEST(AssetIo, MapsInEveryFormatAreTakenBackByInit) {
+  const std::string dir = test::temp_dir("init");
+  ASSERT_EQ(test::run(cli() + " generate cube --n 6 -o " + dir + "/c.obj 2>/dev/null"), 0);
+  for (const char* ext : {"obj", "glb", "gltf", "ply"}) {
+    const std::string map = dir + "/m." + ext;
+    ASSERT_EQ(test::run(cli() + " param " + dir + "/c.obj -o " + map + " -q"), 0) << ext;
+    std::string err;
+    EXPECT_EQ(test::run(cli() + " assist " + dir + "/c.obj --init " + map + " --adjust-sharp 30 -o " + dir + "/a_" + ext +
+                            ".obj -q 2>&1",
+                        &err),
+              0)
+        << ext << ": " << err;
+    EXPECT_EQ(test::run(cli() + " remesh " + map + " --grid 33 -o " + dir + "/r_" + ext + ".obj -q 2>&1", &err), 0) << ext << ": " << err;
+  }
+}
+
+TEST(AssetIo, AnObjWrittenRunByRunWithInsertedVerticesIsTakenBack) {
+  // a genus-2 slab whose square map splits chords, with two materials: the faces are written run
+  // by run (inserted ones with their material), and --init matches them back whatever the order
+  const std::string dir = test::temp_dir("runs");
+  ASSERT_EQ(test::run(cli() + " generate holes --genus 2 --n 2 -o " + dir + "/h.obj 2>/dev/null"), 0);
+  const std::string text = slurp(dir + "/h.obj");
+  std::string out;
+  std::istringstream lines(text);
+  int f = 0;
+  const int nf = count_lines(text, "f ");
+  for (std::string line; std::getline(lines, line);) {
+    if (line.rfind("f ", 0) == 0) {
+      if (f == 0) out += "usemtl A\n";
+      if (f == nf / 2) out += "usemtl B\n";
+      ++f;
+    }
+    out += line + "\n";
+  }
+  std::ofstream(dir + "/hm.obj") << out;
+  std::string j;
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/hm.obj -o " + dir + "/map.obj --json 2>/dev/null", &j), 0);
+  const int inserted = nlohmann::json::parse(j)["inserted_vertices"].get<int>();
+  EXPECT_GT(inserted, 0) << "the test needs a map with inserted vertices";
+  EXPECT_EQ(count_lines(slurp(dir + "/map.obj"), "usemtl "), 2);
+  std::string err;
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/hm.obj --init " + dir + "/map.obj --adjust-sphere 0,0,0,0.5 -o " + dir +
+                          "/a.obj -q 2>&1",
+                      &err),
+            0)
+      << err;
+}
+
+TEST(AssetIo, RepairedMeshesSurviveAReadBack) {
+  // a book of three pages (one edge, three faces): split apart, written, read back as three
+  // sheets (the weld joins only pairs of open edges), and remeshed from the map file
+  const std::string dir = test::temp_dir("book");
+  std::ofstream(dir + "/book.obj") << "v 0 0 0\nv 0 0 1\nv 1 0 0\nv 0 1 0\nv -1 -1 0\nv 1 1 0\nv 2 0 0\n"
+                                      "f 1 2 3\nf 3 2 7\nf 2 1 4\nf 4 1 6\nf 1 2 5\n";
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/book.obj -o " + dir + "/m.obj -q"), 0);
+  std::string info;
+  ASSERT_EQ(test::run(cli() + " info " + dir + "/m.obj --json", &info), 0);
+  EXPECT_TRUE(nlohmann::json::parse(info)["manifold"].get<bool>()) << info;
+  std::string err;
+  EXPECT_EQ(test::run(cli() + " remesh " + dir + "/m.obj --grid 17 -o " + dir + "/r.obj -q 2>&1", &err), 0) << err;
+  // duplicates with the drop switched off are refused
+  std::ofstream(dir + "/dup.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 1 1 0\nf 1 2 3\nf 2 4 3\nf 2 4 3\n";
+  EXPECT_EQ(test::run(cli() + " --no-drop-degenerate param " + dir + "/dup.obj -o " + dir + "/d.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("repeats the vertices of face"));
+}
+
+TEST(AssetIo, OrientationFollowsTheMajorityOfEachPart) {
+  // a sphere with a third of its faces reversed, the first among them: the repair flips the third
+  TriMesh s = generate_sphere(4);
+  const int third = s.n_faces() / 3;
+  for (int f = 0; f < third; ++f) std::swap(s.F(f, 1), s.F(f, 2));
+  const RepairResult r = prepare_mesh(s);
+  ASSERT_FALSE(r.records.empty());
+  EXPECT_EQ(r.records.back().kind, "orientation");
+  EXPECT_EQ(r.records.back().count, third);
+  double volume = 0;  // signed volume: positive for outward faces
+  for (int f = 0; f < r.mesh.n_faces(); ++f)
+    volume += r.mesh.V.row(r.mesh.F(f, 0)).dot(r.mesh.V.row(r.mesh.F(f, 1)).cross(r.mesh.V.row(r.mesh.F(f, 2)))) / 6;
+  EXPECT_GT(volume, 0);
+}
+
+TEST(AssetIo, AnAtlasWithALoneTriangleRemeshesTheRest) {
+  const std::string dir = test::temp_dir("lone");
+  TriMesh cube = generate_cube(4);
+  TriMesh m;
+  m.V.resize(cube.n_vertices() + 3, 3);
+  m.V << cube.V, Eigen::RowVector3d(5, 0, 0), Eigen::RowVector3d(6, 0, 0), Eigen::RowVector3d(5, 1, 0);
+  m.F.resize(cube.n_faces() + 1, 3);
+  m.F << cube.F, Eigen::RowVector3i(cube.n_vertices(), cube.n_vertices() + 1, cube.n_vertices() + 2);
+  io::write_obj(dir + "/m.obj", m);
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/m.obj -o " + dir + "/map.obj -q 2>/dev/null"), 0);
+  std::string out;
+  ASSERT_EQ(test::run(cli() + " remesh " + dir + "/map.obj --grid 17 -o " + dir + "/r.obj --json 2>/dev/null", &out), 0);
+  const auto j = nlohmann::json::parse(out);
+  EXPECT_EQ(j["components"], 2);
+  EXPECT_TRUE(j["manifold"].get<bool>());
+  EXPECT_THAT(j["warnings"].dump(), HasSubstr("kept as they are"));
 }
 
 }  // namespace

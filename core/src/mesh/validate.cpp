@@ -325,6 +325,19 @@ RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
       if (!drop[f]) out.kept_faces.push_back(f);
   }
   if (out.kept_faces.empty()) throw InvalidInput("mesh: no face is left after dropping degenerate faces");
+  if (!options.drop_degenerate) {  // a duplicate face is degenerate too: refused with the repair off
+    std::vector<std::pair<std::array<int, 3>, int>> sets;
+    for (int f : out.kept_faces) {
+      std::array<int, 3> key{mesh.F(f, 0), mesh.F(f, 1), mesh.F(f, 2)};
+      std::sort(key.begin(), key.end());
+      sets.push_back({key, f});
+    }
+    std::sort(sets.begin(), sets.end());
+    for (size_t i = 1; i < sets.size(); ++i)
+      if (sets[i].first == sets[i - 1].first)
+        throw InvalidInput("mesh: face " + s(sets[i].second) + " repeats the vertices of face " + s(sets[i - 1].second) +
+                           " (the drop-degenerate repair is off)");
+  }
   if (!repeated.empty())
     add_record(out, "repeated_vertex", static_cast<int>(repeated.size()), repeated, 0,
                s(static_cast<long long>(repeated.size())) + " face(s) repeat a vertex" + first_ids(repeated, "face") + " (dropped)");
@@ -393,13 +406,15 @@ RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
       }
       m.F(c / 3, c % 3) = class_vertex[root];
     }
+    if (!added.empty() && !options.split_nonmanifold)
+      throw InvalidInput("mesh: vertex " + s(split_vertices.front()) + " has several fans (non-manifold) and the split-non-manifold repair is off");
     if (!added.empty()) {
       m.V.conservativeResize(nv + static_cast<Eigen::Index>(added.size()), 3);
       for (size_t i = 0; i < added.size(); ++i) m.V.row(nv + static_cast<Eigen::Index>(i)) = added[i];
       std::sort(split_vertices.begin(), split_vertices.end());
       split_vertices.erase(std::unique(split_vertices.begin(), split_vertices.end()), split_vertices.end());
       if (n_nm > 0)
-        add_record(out, "non_manifold_edge", n_nm, nm_edges, static_cast<int>(added.size()),
+        add_record(out, "non_manifold_edge", n_nm, split_vertices, static_cast<int>(added.size()),
                    s(n_nm) + " non-manifold edge(s) split into manifold fans, first " + first_nm + "; " +
                        s(static_cast<long long>(split_vertices.size())) + " vertex(es) split into " +
                        s(static_cast<long long>(added.size())) + " appended cop(ies), first vertex " + s(split_vertices.front()));
@@ -420,9 +435,29 @@ RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
       throw InvalidInput("mesh: a part is not orientable (a Moebius-like strip), conflict at face " +
                          s(out.kept_faces[static_cast<size_t>(conflict)]) + ": split or remove that part");
     }
+    // per component, the orientation most faces have (flipping the minority; face 0's rule would
+    // turn a surface inside out when its first face is the odd one)
+    std::vector<char> fl = flips;
+    {
+      std::vector<int> root(static_cast<size_t>(m.n_vertices()));
+      std::iota(root.begin(), root.end(), 0);
+      auto find_root = [&](int x) {
+        while (root[x] != x) x = root[x] = root[root[x]];
+        return x;
+      };
+      for (int f = 0; f < mf; ++f)
+        for (int k = 1; k < 3; ++k) {
+          const int a = find_root(m.F(f, 0)), b = find_root(m.F(f, k));
+          if (a != b) root[std::max(a, b)] = std::min(a, b);
+        }
+      std::vector<int> balance(static_cast<size_t>(m.n_vertices()), 0);  // flipped minus kept, per component root
+      for (int f = 0; f < mf; ++f) balance[find_root(m.F(f, 0))] += fl[f] ? 1 : -1;
+      for (int f = 0; f < mf; ++f)
+        if (balance[find_root(m.F(f, 0))] > 0) fl[f] = !fl[f];
+    }
     std::vector<int> reversed;
     for (int f = 0; f < mf; ++f)
-      if (flips[f]) {
+      if (fl[f]) {
         std::swap(m.F(f, 1), m.F(f, 2));
         reversed.push_back(out.kept_faces[f]);
       }

@@ -63,7 +63,7 @@ PackResult pack_charts(const std::vector<ChartToPack>& charts, const PackOptions
   if (!(lo > 0))
     throw InvalidInput("pack_charts: " + std::to_string(n) + " charts do not fit with a gutter of " +
                        std::to_string(options.gutter_texels) + " texels at texture size " + std::to_string(options.texture_size) +
-                       " (use a smaller --gutter or a larger --texture-size)");
+                       " (a smaller gutter or a larger texture size)");
   PackResult r;
   r.offset.resize(n);
   r.scale.resize(n);

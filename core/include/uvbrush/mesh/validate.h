@@ -89,7 +89,7 @@ struct RepairResult {
 
 /// Applies the repairs (drop faces with a repeated vertex; per `options`, drop zero-area and
 /// duplicate faces and split non-manifold edges and bow-tie vertices; make the orientation
-/// consistent, choosing the one that keeps the first face of each component) and throws
+/// consistent, choosing the one most faces of each component have) and throws
 /// InvalidInput naming the first problem it cannot repair (empty, NaN, index, scale, a part that
 /// is not orientable, or one whose repair is switched off). Several components are kept (the
 /// report counts them); unreferenced vertices are kept.

@@ -67,6 +67,9 @@ io::MeshAttributes map_attributes(const Input& in, const ParamResult& map) {
 }
 
 io::LoadedMesh read_mesh(const std::string& path) {
+  if (path != "-" && !globals().format.empty())
+    throw InvalidOption("--format " + globals().format + " names the format of a mesh read from stdin ('-'); " + path +
+                        "'s format comes from its extension");
   if (path != "-") return io::load_mesh(path);
   const std::string& fmt = globals().format;
   if (fmt.empty()) throw InvalidOption("a mesh read from stdin ('-') needs --format obj|off|ply|stl|glb");

@@ -187,7 +187,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
   j["grid"] = o.grid;
   j["grid_intervals"] = r.grid_intervals;
   j["inserted_vertices"] = r.inserted_vertices;
-  if (r.was_cut && !r.charts.empty()) {  // an atlas: each chart says its cut
+  if (!r.was_cut || !r.charts.empty()) {  // not cut, or an atlas (each chart says its cut): the keys are null
     for (const char* k : {"cut_edges", "cut_percent", "initial_cut", "cut_nodes", "cut_paths", "augment_iterations", "straightened_paths",
                           "tightened_paths", "augment_l2", "avoided_cut", "seams_honoured", "seams_refused"})
       j[k] = nullptr;

@@ -140,6 +140,8 @@ int main(int argc, char** argv) {
         ->capture_default_str();
     app.add_flag_callback("--no-split-nonmanifold", [] { globals().repairs.split_nonmanifold = false; },
                           "refuse non-manifold edges and bow-tie vertices instead of splitting them into manifold fans");
+    app.add_flag_callback("--no-reorient", [] { globals().repairs.reorient = false; },
+                          "refuse faces whose orientation disagrees with their part's instead of reversing them");
     app.add_flag_callback("--no-drop-degenerate", [] { globals().repairs.drop_degenerate = false; },
                           "refuse zero-area and duplicate faces instead of dropping them");
   }

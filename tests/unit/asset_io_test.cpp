@@ -277,6 +277,7 @@ TEST(AssetIo, OrientationFollowsTheMajorityOfEachPart) {
   for (int f = 0; f < r.mesh.n_faces(); ++f)
     volume += r.mesh.V.row(r.mesh.F(f, 0)).dot(r.mesh.V.row(r.mesh.F(f, 1)).cross(r.mesh.V.row(r.mesh.F(f, 2)))) / 6;
   EXPECT_GT(volume, 0);
+  EXPECT_THROW(prepare_mesh(s, {.reorient = false}), InvalidInput);
 }
 
 TEST(AssetIo, AnAtlasWithALoneTriangleRemeshesTheRest) {

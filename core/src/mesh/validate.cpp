@@ -455,6 +455,9 @@ RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
       for (int f = 0; f < mf; ++f)
         if (balance[find_root(m.F(f, 0))] > 0) fl[f] = !fl[f];
     }
+    if (!options.reorient && std::find(fl.begin(), fl.end(), 1) != fl.end())
+      throw InvalidInput("mesh: inconsistent orientation: face " + s(out.kept_faces[static_cast<size_t>(std::find(fl.begin(), fl.end(), 1) - fl.begin())]) +
+                         " disagrees with its neighbours (the reorient repair is off)");
     std::vector<int> reversed;
     for (int f = 0; f < mf; ++f)
       if (fl[f]) {

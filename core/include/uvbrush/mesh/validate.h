@@ -65,6 +65,8 @@ struct RepairOptions {
   /// linked only across edges with exactly two faces, and every fan of a vertex after its first
   /// gets a copy of it, appended after the input's vertices (RepairResult::vertex_source).
   bool split_nonmanifold = true;
+  /// Faces whose orientation disagrees with their part's majority are reversed.
+  bool reorient = true;
 };
 
 /// One repair prepare_mesh() made: what, how many, where.

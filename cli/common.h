@@ -65,7 +65,10 @@ struct Input {
 };
 
 /// The input's normals, objects, groups and materials for a map's mesh (written with the map).
-io::MeshAttributes map_attributes(const Input& in, const ParamResult& map);
+/// `output` names where it goes: a relative `mtllib` that exists beside the input is rewritten
+/// relative to the output's folder (a map written elsewhere still finds its materials).
+io::MeshAttributes map_attributes(const Input& in, const ParamResult& map, const std::string& input_path = "",
+                                  const std::string& output = "");
 
 /// The flags of `param` (also taken by `run` and `assist` for their initial map), bound to a
 /// ParamOptions whose defaults they show; enumerations come as names.

@@ -57,13 +57,26 @@ Input prepare_input(io::LoadedMesh loaded) {
   return in;
 }
 
-io::MeshAttributes map_attributes(const Input& in, const ParamResult& map) {
+io::MeshAttributes map_attributes(const Input& in, const ParamResult& map, const std::string& input_path, const std::string& output) {
   const io::MeshAttributes& at = in.loaded.attributes;
   if (at.empty()) return {};
   const RepairResult& pr = in.prepared();
   std::vector<int> input_vertex(static_cast<size_t>(map.mesh.n_vertices()), -1);
   for (size_t v = 0; v < pr.vertex_source.size() && v < input_vertex.size(); ++v) input_vertex[v] = pr.vertex_source[v];
-  return io::attributes_for(at, in.project->input(), map.mesh, in.project->input_faces_of_map(&map), input_vertex);
+  io::MeshAttributes out = io::attributes_for(at, in.project->input(), map.mesh, in.project->input_faces_of_map(&map), input_vertex);
+  if (!input_path.empty() && input_path != "-" && !output.empty() && output != "-")
+    for (std::string& lib : out.mtllib) {
+      namespace fs = std::filesystem;
+      const fs::path given(lib);
+      std::error_code ec;
+      if (given.is_absolute() || lib.find(' ') != std::string::npos) continue;  // absolute, or several files
+      const fs::path source = fs::absolute(fs::path(input_path).parent_path() / given, ec);
+      if (ec || !fs::exists(source, ec)) continue;
+      const fs::path to = fs::absolute(fs::path(output), ec).parent_path();
+      const fs::path rel = fs::relative(source, to, ec);
+      if (!ec && !rel.empty()) lib = rel.generic_string();
+    }
+  return out;
 }
 
 io::LoadedMesh read_mesh(const std::string& path) {

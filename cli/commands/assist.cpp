@@ -89,7 +89,7 @@ void add_assist(CLI::App& app, Action& action) {
       for (const std::string& w : project.warnings()) std::cerr << "uvbrush: warning: " << w << "\n";
       for (const std::string& w : r->warnings) std::cerr << "uvbrush: warning: " << w << "\n";
       const auto initial = project.initial();
-      const io::MeshAttributes attributes = map_attributes(input, *initial);
+      const io::MeshAttributes attributes = map_attributes(input, *initial, a->path, a->out);
       write_output_mesh(a->out, initial->mesh, &r->uv, &attributes);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, *initial, o);

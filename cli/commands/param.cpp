@@ -114,7 +114,7 @@ void add_param(CLI::App& app, Action& action) {
         if (tty) std::cerr << "\ryoshizawa round " << round << "  L2 " << l2 << (accepted ? "" : " (rejected)") << "      " << std::flush;
       };
       const auto r = input.project->map(o);
-      const io::MeshAttributes attributes = map_attributes(input, *r);
+      const io::MeshAttributes attributes = map_attributes(input, *r, a->path, a->out);
       write_output_mesh(a->out, r->mesh, &r->uv, &attributes);
       const double total = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t0).count();
       nlohmann::json j = io::to_json(*r, o);

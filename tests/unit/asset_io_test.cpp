@@ -78,6 +78,11 @@ TEST(AssetIo, ParamWritesTheStatementsAndNormalsBack) {
       EXPECT_TRUE(at.normals.row(at.F_normal(f, k)).isApprox(in.attributes.normals.row(in.attributes.F_normal(f, k)))) << f << k;
   // the vertex list is the input's, in order
   EXPECT_TRUE(out.mesh.V.topRows(8) == in.mesh.V);
+  // a material library beside the input is still found from a map written in another folder
+  std::ofstream(dir + "/scene.mtl") << "newmtl red\nnewmtl blue\n";
+  std::filesystem::create_directories(dir + "/sub");
+  ASSERT_EQ(test::run(cli() + " param " + dir + "/two.obj -o " + dir + "/sub/map.obj --quiet"), 0);
+  EXPECT_EQ(io::load_mesh(dir + "/sub/map.obj").attributes.mtllib, std::vector<std::string>{"../scene.mtl"});
 }
 
 TEST(AssetIo, EveryOutputFormatIsReadBackWithItsUvsAndNormals) {

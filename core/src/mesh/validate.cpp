@@ -85,6 +85,18 @@ std::vector<char> orientation_flips(const Eigen::MatrixX3i& F, const std::vector
 
 }  // namespace
 
+std::vector<int> vertex_components(const Eigen::MatrixX3i& F, int n_vertices) {
+  std::vector<int> root(static_cast<size_t>(n_vertices));
+  std::iota(root.begin(), root.end(), 0);
+  for (Eigen::Index f = 0; f < F.rows(); ++f)
+    for (int k = 1; k < 3; ++k) {
+      const int a = find(root, F(f, 0)), b = find(root, F(f, k));
+      if (a != b) root[std::max(a, b)] = std::min(a, b);
+    }
+  for (int v = 0; v < n_vertices; ++v) root[v] = find(root, v);
+  return root;
+}
+
 MeshReport validate(const TriMesh& mesh) {
   MeshReport r;
   const int nv = mesh.n_vertices(), nf = mesh.n_faces();
@@ -439,21 +451,11 @@ RepairResult prepare_mesh(const TriMesh& mesh, const RepairOptions& options) {
     // turn a surface inside out when its first face is the odd one)
     std::vector<char> fl = flips;
     {
-      std::vector<int> root(static_cast<size_t>(m.n_vertices()));
-      std::iota(root.begin(), root.end(), 0);
-      auto find_root = [&](int x) {
-        while (root[x] != x) x = root[x] = root[root[x]];
-        return x;
-      };
+      const std::vector<int> comp = vertex_components(m.F, m.n_vertices());
+      std::vector<int> balance(static_cast<size_t>(m.n_vertices()), 0);  // flipped minus kept, per component
+      for (int f = 0; f < mf; ++f) balance[comp[m.F(f, 0)]] += fl[f] ? 1 : -1;
       for (int f = 0; f < mf; ++f)
-        for (int k = 1; k < 3; ++k) {
-          const int a = find_root(m.F(f, 0)), b = find_root(m.F(f, k));
-          if (a != b) root[std::max(a, b)] = std::min(a, b);
-        }
-      std::vector<int> balance(static_cast<size_t>(m.n_vertices()), 0);  // flipped minus kept, per component root
-      for (int f = 0; f < mf; ++f) balance[find_root(m.F(f, 0))] += fl[f] ? 1 : -1;
-      for (int f = 0; f < mf; ++f)
-        if (balance[find_root(m.F(f, 0))] > 0) fl[f] = !fl[f];
+        if (balance[comp[m.F(f, 0)]] > 0) fl[f] = !fl[f];
     }
     if (!options.reorient && std::find(fl.begin(), fl.end(), 1) != fl.end())
       throw InvalidInput("mesh: inconsistent orientation: face " + s(out.kept_faces[static_cast<size_t>(std::find(fl.begin(), fl.end(), 1) - fl.begin())]) +

@@ -408,17 +408,8 @@ Project::Project(TriMesh input, const RepairOptions& repairs) : impl_(std::make_
 void Project::Impl::make_parts() {
   const TriMesh& m = prepared.mesh;
   const int nv = m.n_vertices(), nf = m.n_faces();
-  std::vector<int> root(static_cast<size_t>(nv));
-  std::iota(root.begin(), root.end(), 0);
-  auto find = [&](int x) {
-    while (root[x] != x) x = root[x] = root[root[x]];
-    return x;
-  };
-  for (int f = 0; f < nf; ++f)
-    for (int k = 1; k < 3; ++k) {
-      const int a = find(m.F(f, 0)), b = find(m.F(f, k));
-      if (a != b) root[std::max(a, b)] = std::min(a, b);
-    }
+  const std::vector<int> root = vertex_components(m.F, nv);
+  auto find = [&](int x) { return root[x]; };
   std::vector<int> part_of_root(static_cast<size_t>(nv), -1);
   for (int f = 0; f < nf; ++f) {  // parts in the order of their first face
     int& p = part_of_root[find(m.F(f, 0))];

@@ -56,6 +56,10 @@ struct MeshReport {
 /// Checks a mesh for everything in ProblemKind, cheapest first. Never throws.
 MeshReport validate(const TriMesh& mesh);
 
+/// The component of every vertex through shared faces: its smallest vertex index (unreferenced
+/// vertices are their own). One union-find pass over F.
+std::vector<int> vertex_components(const Eigen::MatrixX3i& F, int n_vertices);
+
 /// Which repairs prepare_mesh() may make; a repair switched off makes its problem fatal.
 struct RepairOptions {
   /// Zero-area faces (A3 <= 1e-14 * mean A3: slivers whose corners are collinear or coincide) and

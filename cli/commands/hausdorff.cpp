@@ -14,6 +14,8 @@ void add_hausdorff(CLI::App& app, Action& action) {
   struct Args {
     std::string a, b, faces_a;
     long samples = 0;
+    bool metro_full = false;
+    int refine_faces = HausdorffOptions{}.refine_faces;
     std::uint64_t seed = 1;
     bool json = false;
   };
@@ -21,7 +23,10 @@ void add_hausdorff(CLI::App& app, Action& action) {
   cmd->add_option("A", a->a, "first mesh (the original: its diagonal normalises the percentages)")->required();
   cmd->add_option("B", a->b, "second mesh")->required();
   cmd->add_option("--faces-a", a->faces_a, "selection JSON: sample A only on its \"adjust\" faces (one-sided A -> B)");
-  cmd->add_option("--samples", a->samples, "area samples per direction (default 10 x max faces)")->check(CLI::Range(0L, 2000000000L));
+  cmd->add_option("--samples", a->samples, "area samples per direction (default 10 x max faces, at most 2^20)")->check(CLI::Range(0L, 2000000000L));
+  cmd->add_flag("--metro-full", a->metro_full, "Metro's full 10 x max faces samples per direction, without the 2^20 cap");
+  cmd->add_option("--refine-faces", a->refine_faces, "faces of the largest distances sampled again densely for the max (0 = off)")
+      ->capture_default_str();
   cmd->add_option("--seed", a->seed, "sampling seed");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
   cmd->callback([&action, a] {
@@ -29,6 +34,8 @@ void add_hausdorff(CLI::App& app, Action& action) {
       const io::LoadedMesh A = read_mesh(a->a), B = read_mesh(a->b);
       HausdorffOptions o;
       o.samples = a->samples;
+      if (a->metro_full) o.max_samples = static_cast<long>(1e8);
+      o.refine_faces = a->refine_faces;
       o.seed = a->seed;
       if (!a->faces_a.empty()) {
         o.faces_a = io::read_selection(a->faces_a).adjust;

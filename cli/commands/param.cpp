@@ -19,6 +19,12 @@ void add_param_flags(CLI::App* cmd, ParamFlags& f) {
   cmd->add_option("--method", f.method, "yoshizawa, floater, meanvalue or tutte")->default_str(to_string(o.method));
   cmd->add_option("--max-iterations", o.stretch.max_iterations, "Yoshizawa reweighting rounds")->capture_default_str();
   cmd->add_option("--eta", o.stretch.eta, "Yoshizawa exponent in (0, 1]")->capture_default_str();
+  cmd->add_option("--tolerance", o.stretch.relative_tolerance,
+                  "stop Yoshizawa after a round that lowers L2 by less than this fraction (0 = run every round)")
+      ->capture_default_str();
+  cmd->add_option("--polish-steps", o.stretch.polish_steps,
+                  "Yoshizawa: Newton steps on the L2 stretch after the reweighting (0 = the reweighting alone)")
+      ->capture_default_str();
   cmd->add_flag("--no-damping", f.no_damping, "stop at the first stretch rise instead of halving eta");
   cmd->add_option("--damping-min-gain", o.stretch.damping_min_gain,
                   "retry a stretch rise damped only while the last accepted round gained at least this fraction (0 = always)")

@@ -113,6 +113,8 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   r.weights = best.weights;
   r.l2_history = best.l2_history;
   r.iterations = best.rounds;
+  r.polish_steps = best.polish_steps;
+  r.l2_before_polish = best.l2_before_polish;
   r.uv.uv = best.uv;
   r.uv.F_uv = r.disk.mesh.F;
   t0 = std::chrono::steady_clock::now();
@@ -391,19 +393,16 @@ ParamResult detail::chart_of_uv(const TriMesh& mesh, const UvMap& uv) {
 }
 
 std::string detail::recover_spring_weights(ParamResult& r) {
-  // Yoshizawa inside the given boundary reproduces a uvbrush map; its final weights are the
-  // spring constants.
-  const int nw = static_cast<int>(r.disk_uv.rows());
-  const Connectivity dconn(r.disk.mesh.F, nw);
-  Eigen::MatrixX2d b(static_cast<Eigen::Index>(r.disk.loop.size()), 2);
-  for (size_t i = 0; i < r.disk.loop.size(); ++i) b.row(static_cast<Eigen::Index>(i)) = r.disk_uv.row(r.disk.loop[i]);
-  const StretchResult s = minimize_stretch(r.disk.mesh, dconn, r.disk.loop, b);
-  if ((s.uv - r.disk_uv).cwiseAbs().maxCoeff() <= 1e-8) {
-    r.weights = s.weights;
-    return {};
+  // The spring constants of a map read back: the weights that reproduce it (mean value
+  // coordinates in its UV rings), O(#faces) and exact for any flip-free map, as the ones
+  // parameterize() hands over after its polish (no Yoshizawa run again).
+  const Connectivity dconn(r.disk.mesh.F, static_cast<int>(r.disk_uv.rows()));
+  if (count_invalid_faces(r.disk.mesh, r.disk_uv) > 0) {
+    r.weights = convex_weights(r.disk.mesh, dconn, WeightKind::MeanValue);
+    return "the init map has flipped or degenerate triangles; the spring solver starts from mean value weights";
   }
-  r.weights = convex_weights(r.disk.mesh, dconn, WeightKind::MeanValue);
-  return "the init map is not one uvbrush reproduces; the spring solver starts from mean value weights";
+  r.weights = reproducing_weights(r.disk.mesh, dconn, r.disk_uv);
+  return {};
 }
 
 ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning) {

@@ -180,6 +180,8 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
   j["domain"] = to_string(o.domain);
   j["iterations"] = r.iterations;
   j["l2_history"] = r.l2_history;
+  j["polish_steps"] = r.polish_steps;
+  j["l2_before_polish"] = r.l2_before_polish;
   j["chords_on_a_side"] = r.chords_on_a_side;
   j["stage_ms"] = r.time_ms;
   j["uv_count"] = r.uv.uv.rows();
@@ -303,6 +305,7 @@ json to_json(const ParamOptions& o) {
           {"damping", o.stretch.damping},
           {"damping_min_gain", o.stretch.damping_min_gain},
           {"tolerance", o.stretch.relative_tolerance},
+          {"polish_steps", o.stretch.polish_steps},
           {"start", to_string(o.stretch.start)},
           {"lu", to_string(o.stretch.backend)},
           {"corner_candidates", o.corner_candidates},
@@ -322,7 +325,7 @@ json to_json(const ParamOptions& o) {
 }
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
-  only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "start", "lu",
+  only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "polish_steps", "start", "lu",
                 "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams", "texture_size", "gutter"},
             "map options");
   std::string s;
@@ -348,6 +351,7 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   take(j, "damping", o.stretch.damping);
   take(j, "damping_min_gain", o.stretch.damping_min_gain);
   take(j, "tolerance", o.stretch.relative_tolerance);
+  take(j, "polish_steps", o.stretch.polish_steps);
   take(j, "corner_candidates", o.corner_candidates);
   take(j, "insert", o.allow_insertion);
   take(j, "max_augment", o.cut.max_augment);

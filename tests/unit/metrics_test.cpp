@@ -4,6 +4,7 @@
 
 #include "test_meshes.h"
 #include "uvbrush/mesh/generate.h"
+#include "uvbrush/errors.h"
 #include "uvbrush/metrics/hausdorff.h"
 #include "uvbrush/metrics/stretch_metrics.h"
 
@@ -134,6 +135,38 @@ TEST(Hausdorff, ProgressBetweenBlocksCanCancelALongMeasure) {
   };
   EXPECT_THROW(hausdorff(a, b, o), std::runtime_error);
   EXPECT_EQ(calls, 2);
+}
+
+}  // namespace
+}  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 21: the default count is Metro's 10 x max faces capped at 2^20 per direction, and the
+// faces of the largest distances are sampled again, so that the max does not depend on the cap
+// nor on the seed as much as Metro's full count does.
+TEST(Hausdorff, TheSampleCapKeepsTheMeanAndTheRefinementFindsTheMax) {
+  const TriMesh a = generate_sphere(48), b = generate_sphere(5);  // a fine and a coarse sphere
+  HausdorffOptions full;
+  full.max_samples = 100'000'000;
+  full.refine_faces = 0;
+  HausdorffOptions capped;
+  capped.max_samples = 20'000;
+  capped.refine_faces = 0;
+  HausdorffOptions refined = capped;
+  refined.refine_faces = 64;
+  const HausdorffResult f = hausdorff(a, b, full), c = hausdorff(a, b, capped), r = hausdorff(a, b, refined);
+  EXPECT_GT(f.a_to_b.samples, 10L * a.n_faces());
+  EXPECT_LT(c.a_to_b.samples, f.a_to_b.samples / 4);
+  EXPECT_NEAR(c.mean, f.mean, 0.01 * f.mean) << "the mean is an area integral: 20k samples hold it to 1 %";
+  EXPECT_EQ(r.mean, c.mean) << "the refinement touches the max only";
+  EXPECT_GE(r.max, c.max);
+  EXPECT_GE(r.max, f.max * (1 - 1e-3)) << "the refined max is at least the full count's";
+  EXPECT_GT(r.a_to_b.samples, c.a_to_b.samples);
+  HausdorffOptions bad;
+  bad.refine_samples = 0;
+  EXPECT_THROW(hausdorff(a, b, bad), InvalidOption);
 }
 
 }  // namespace

@@ -257,3 +257,57 @@ TEST(Numerics, PlainDiskChordsNoPlacementAvoidsAreSplit) {
 
 }  // namespace
 }  // namespace uvbrush
+
+namespace uvbrush {
+namespace {
+
+// Issue 21: Yoshizawa's reweighting stalls above the L2 minimum of its border (halftunnel 1.193
+// and rocker-arm 1.362 against CGAL's iterative authalic 1.186 / 1.358 on the same border); the
+// Newton polish goes below, keeps every triangle, and hands over weights that reproduce the map.
+TEST(Polish, NewtonStepsLowerL2BelowTheReweightingsStallAndTheWeightsReproduceTheMap) {
+  for (const char* name : {"halftunnel.off", "rocker-arm.obj"}) {
+    SCOPED_TRACE(name);
+    UVBRUSH_LOAD_SHARED(in, name);
+    const ParamResult p = parameterize(in.mesh);
+    const Connectivity conn(p.disk.mesh.F, p.disk.mesh.n_vertices());
+    Eigen::MatrixX2d border(static_cast<Eigen::Index>(p.disk.loop.size()), 2);
+    for (size_t i = 0; i < p.disk.loop.size(); ++i) border.row(static_cast<Eigen::Index>(i)) = p.disk_uv.row(p.disk.loop[i]);
+    StretchOptions off;
+    off.polish_steps = 0;
+    const StretchResult plain = minimize_stretch(p.disk.mesh, conn, p.disk.loop, border, off);
+    const StretchResult polished = minimize_stretch(p.disk.mesh, conn, p.disk.loop, border);
+    EXPECT_EQ(polished.polish_steps, 2);
+    EXPECT_DOUBLE_EQ(polished.l2_before_polish, plain.l2_stretch);
+    EXPECT_LT(polished.l2_stretch, plain.l2_stretch * 0.97) << "two Newton steps gain at least 3 %";
+    EXPECT_LT(polished.l2_stretch, std::string(name) == "halftunnel.off" ? 1.186 : 1.358) << "below CGAL's iterative authalic";
+    EXPECT_EQ(count_invalid_faces(p.disk.mesh, polished.uv), 0);
+    for (int w : p.disk.loop) EXPECT_EQ(polished.uv.row(w), plain.uv.row(w)) << "the border stays";
+    // The pipeline's map is the polished one, and its spring constants give it back.
+    EXPECT_NEAR(p.metrics.l2_stretch, polished.l2_stretch, 1e-9);
+    EXPECT_EQ(p.polish_steps, 2);
+    ConvexMapSolver solver(p.disk.mesh, conn, p.disk.loop);
+    const Eigen::MatrixX2d again = solver.solve(p.weights, border);
+    EXPECT_LT((again - p.disk_uv).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
+TEST(Polish, ReproducingWeightsGiveBackAnyFlipFreeMapAndAreOffForPlainMaps) {
+  const TriMesh sphere = generate_sphere(4);
+  ParamOptions o;
+  o.method = Method::Floater;
+  const ParamResult p = parameterize(sphere, o);
+  EXPECT_EQ(p.polish_steps, 0) << "a plain convex-combination map stays one";
+  const Connectivity conn(p.disk.mesh.F, p.disk.mesh.n_vertices());
+  const Eigen::VectorXd w = reproducing_weights(p.disk.mesh, conn, p.disk_uv);
+  for (int h = 0; h < conn.n_halfedges(); ++h)
+    if (!conn.is_boundary_vertex(conn.from(h))) {
+      EXPECT_GT(w(h), 0);
+    }
+  Eigen::MatrixX2d border(static_cast<Eigen::Index>(p.disk.loop.size()), 2);
+  for (size_t i = 0; i < p.disk.loop.size(); ++i) border.row(static_cast<Eigen::Index>(i)) = p.disk_uv.row(p.disk.loop[i]);
+  ConvexMapSolver solver(p.disk.mesh, conn, p.disk.loop);
+  EXPECT_LT((solver.solve(w, border) - p.disk_uv).cwiseAbs().maxCoeff(), 1e-10);
+}
+
+}  // namespace
+}  // namespace uvbrush

@@ -68,8 +68,10 @@ struct ParamResult {
   Disk disk;                       ///< the chart that was mapped (wedges, loop)
   Eigen::MatrixX2d disk_uv;        ///< UV per wedge (= uv.uv)
   Eigen::VectorXd weights;         ///< final spring constants per disk half-edge
-  std::vector<double> l2_history;  ///< Yoshizawa's accepted L2 sequence
+  std::vector<double> l2_history;  ///< Yoshizawa's accepted L2 sequence (the polish's result last)
   int iterations = 0;              ///< Yoshizawa solves after the first
+  int polish_steps = 0;            ///< Newton steps of the polish taken (StretchOptions::polish_steps)
+  double l2_before_polish = 0;     ///< L2 stretch of the last reweighting round
   int chords_on_a_side = 0;
   bool was_cut = false;            ///< false when the input already was a disk
   CutResult cut;                   ///< cut figures when was_cut

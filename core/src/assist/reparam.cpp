@@ -21,7 +21,6 @@ namespace uvbrush {
 namespace {
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
-constexpr int kFallbackSweeps = 20;  ///< vertex sweeps when the Newton steps stop early
 
 // (a + c) / 2 of face f = squared L2 stretch, with signed UV area; false when A2 <= eps.
 inline bool face_l2sq(const Eigen::Vector3d& q1, const Eigen::Vector3d& q2, const Eigen::Vector3d& q3,
@@ -430,7 +429,8 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   require(static_cast<int>(labels.size()) == nf && face_weight.size() == nf, "descent_reparameterize",
           "need one label and one weight per face");
   require(o.global_steps >= 0 && o.max_sweeps >= 0, "descent_reparameterize", "step and sweep counts must be >= 0");
-  require(o.max_sweeps >= 0 && o.max_evaluations >= 2, "descent_reparameterize", "bad sweep or evaluation count");
+  require(o.max_sweeps >= 0 && o.fallback_sweeps >= 0 && o.max_evaluations >= 2, "descent_reparameterize",
+          "bad sweep or evaluation count");
   if (count_invalid_faces(disk, uv0) > 0)
     throw InvalidInput("descent_reparameterize: the initial map has flipped or degenerate triangles");
   DescentResult r;
@@ -490,7 +490,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   }
   // Newton steps that could not go on (a factorisation or line search failed) hand over to the
   // thesis's sweeps, which need neither.
-  const int max_sweeps = r.newton_stopped && o.max_sweeps == 0 ? kFallbackSweeps : o.max_sweeps;
+  const int max_sweeps = r.newton_stopped && o.max_sweeps == 0 ? o.fallback_sweeps : o.max_sweeps;
   WeightedStretch ws = weighted_stretch(disk, U, face_weight);  // of the current U
   double E = ws.energy;
   std::vector<int> order;

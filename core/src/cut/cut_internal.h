@@ -40,8 +40,9 @@ void split_edge(TriMesh& m, std::vector<int>& face_parent, int a, int b);
 
 /// chart_from_uv() without recovering the spring constants (weights stay empty).
 ParamResult chart_of_uv(const TriMesh& mesh, const UvMap& uv);
-/// Recovers ParamResult::weights of a chart by Yoshizawa inside its boundary; returns a warning
-/// (empty when reproduced) and falls back to mean value weights.
+/// Sets ParamResult::weights of a chart read back to reproducing_weights() of its map (no solve);
+/// returns a warning (empty when they reproduce it) and falls back to mean value weights when
+/// the map has flipped or degenerate triangles.
 std::string recover_spring_weights(ParamResult& chart);
 
 }  // namespace uvbrush::detail

@@ -1043,6 +1043,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     StretchOptions so = o.stretch;
     so.on_round = {};
     so.max_iterations = o.circle_rounds;
+    so.polish_steps = 0;  // a trial's proxy: the reweighting rounds only
     so.screen_above = screen_above;
     prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
     if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };

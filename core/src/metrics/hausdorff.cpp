@@ -16,7 +16,9 @@ namespace {
 
 struct Samples {
   std::vector<Eigen::Vector3d> points;  // vertices and edge samples first, then area samples
+  std::vector<int> face;                // per point after the vertices: the face it lies on
   size_t first_area = 0;
+  size_t first_face_sample = 0;         // the vertices come first
 };
 
 // A small counter-based RNG (SplitMix64): one stream per face, cheap to start, so the sample set
@@ -71,8 +73,10 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
     taken = upto;
   }
   const size_t base = s.points.size();
+  s.first_face_sample = base;
   s.first_area = base + edge_at[nf];
   s.points.resize(s.first_area + area_at[nf]);
+  s.face.resize(s.points.size() - base);
   tbb::parallel_for(tbb::blocked_range<size_t>(0, nf, 1024), [&](const tbb::blocked_range<size_t>& r) {
     for (size_t i = r.begin(); i != r.end(); ++i) {
       const int f = faces[i];
@@ -80,7 +84,7 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
       for (int k = 0; k < 3; ++k) {
         const Eigen::Vector3d a = m.V.row(m.F(f, k)), b = m.V.row(m.F(f, (k + 1) % 3));
         const int cnt = edge_count(a, b);
-        for (int j = 1; j <= cnt; ++j) s.points[e++] = a + (b - a) * (double(j) / (2 * cnt + 1));
+        for (int j = 1; j <= cnt; ++j) s.face[e - base] = f, s.points[e++] = a + (b - a) * (double(j) / (2 * cnt + 1));
       }
       SplitMix rng{seed * 0x9E3779B97F4A7C15ull ^ (static_cast<std::uint64_t>(f) * 0xD1B54A32D192ED03ull)};
       const Eigen::Vector3d a = m.V.row(m.F(f, 0)), b = m.V.row(m.F(f, 1)), c = m.V.row(m.F(f, 2));
@@ -88,14 +92,16 @@ Samples sample_surface(const TriMesh& m, const std::vector<int>& faces, long n_a
         double r1 = rng.uniform(), r2 = rng.uniform();
         if (r1 + r2 > 1) r1 = 1 - r1, r2 = 1 - r2;
         s.points[j] = a + r1 * (b - a) + r2 * (c - a);
+        s.face[j - base] = f;
       }
     }
   });
   return s;
 }
 
-OneSidedDistance measure(const Samples& s, const TriMesh& to, const std::function<void(double)>& progress,
+OneSidedDistance measure(const Samples& s, const TriMesh& source, const TriMesh& to, const HausdorffOptions& opt,
                          double from, double span) {
+  const std::function<void(double)>& progress = opt.on_progress;
   const TriangleBvh bvh(to);
   std::vector<double> d(s.points.size());
   // Consecutive samples lie close together (same face, neighbouring faces): the previous closest
@@ -116,7 +122,6 @@ OneSidedDistance measure(const Samples& s, const TriMesh& to, const std::functio
   });
   }
   OneSidedDistance o;
-  o.samples = static_cast<long>(d.size());
   double sum = 0, sum2 = 0;  // serial sums: deterministic
   for (size_t i = 0; i < d.size(); ++i) {
     o.max = std::max(o.max, d[i]);
@@ -125,6 +130,46 @@ OneSidedDistance measure(const Samples& s, const TriMesh& to, const std::functio
   const double na = static_cast<double>(d.size() - s.first_area);
   o.mean = na > 0 ? sum / na : 0;
   o.rms = na > 0 ? std::sqrt(sum2 / na) : 0;
+  o.samples = static_cast<long>(d.size());
+  if (opt.refine_faces > 0 && !s.face.empty()) {
+    // The max: the faces of the largest sampled distances, sampled again on a barycentric grid
+    // of about refine_samples points each (HausdorffOptions::refine_faces).
+    std::vector<std::pair<double, int>> worst;  // (distance, face), one per face
+    {
+      std::vector<double> face_max(static_cast<size_t>(source.n_faces()), -1);
+      for (size_t i = s.first_face_sample; i < d.size(); ++i) {
+        double& m = face_max[static_cast<size_t>(s.face[i - s.first_face_sample])];
+        m = std::max(m, d[i]);
+      }
+      for (int f = 0; f < source.n_faces(); ++f)
+        if (face_max[static_cast<size_t>(f)] >= 0) worst.emplace_back(face_max[static_cast<size_t>(f)], f);
+      const size_t k = std::min(worst.size(), static_cast<size_t>(opt.refine_faces));
+      std::partial_sort(worst.begin(), worst.begin() + static_cast<std::ptrdiff_t>(k), worst.end(), std::greater<>());
+      worst.resize(k);
+    }
+    const int rows = std::max(1, static_cast<int>(std::sqrt(2.0 * opt.refine_samples)));  // rows (rows + 1) / 2 points
+    std::vector<Eigen::Vector3d> pts;
+    pts.reserve(worst.size() * static_cast<size_t>(rows) * (rows + 1) / 2);
+    for (const auto& [dist, f] : worst) {
+      const Eigen::Vector3d a = source.V.row(source.F(f, 0)), b = source.V.row(source.F(f, 1)), c = source.V.row(source.F(f, 2));
+      for (int i = 0; i < rows; ++i)
+        for (int j = 0; i + j < rows; ++j) {
+          const double u = (i + 1.0 / 3) / rows, v = (j + 1.0 / 3) / rows;
+          pts.push_back(a + u * (b - a) + v * (c - a));
+        }
+    }
+    std::vector<double> dr(pts.size());
+    tbb::parallel_for(tbb::blocked_range<size_t>(0, pts.size(), 1024), [&](const tbb::blocked_range<size_t>& r) {
+      int hint = -1;
+      constexpr size_t kBatch = 32;
+      for (size_t i = r.begin(); i < r.end(); i += kBatch) {
+        const int n = static_cast<int>(std::min(kBatch, r.end() - i));
+        bvh.squared_distances(&pts[i], n, &dr[i], hint);
+      }
+    });
+    for (double x : dr) o.max = std::max(o.max, std::sqrt(x));
+    o.samples += static_cast<long>(pts.size());
+  }
   return o;
 }
 
@@ -140,7 +185,7 @@ HausdorffResult hausdorff(const TriMesh& A, const TriMesh& B, const HausdorffOpt
       throw InvalidInput(std::string("hausdorff: a face of the ") + which + " mesh names a vertex outside [0, " +
                          std::to_string(m->n_vertices()) + ")");
   }
-  const long n = o.samples > 0 ? o.samples : 10L * std::max(A.n_faces(), B.n_faces());
+  const long n = o.samples > 0 ? o.samples : std::min(o.max_samples, 10L * std::max(A.n_faces(), B.n_faces()));
   HausdorffResult r;
   r.diag = bbox_diagonal(A);
   std::vector<int> fa = o.faces_a, fb(B.n_faces());
@@ -153,8 +198,8 @@ HausdorffResult hausdorff(const TriMesh& A, const TriMesh& B, const HausdorffOpt
     for (int f = 0; f < A.n_faces(); ++f) fa[f] = f;
   }
   for (int f = 0; f < B.n_faces(); ++f) fb[f] = f;
-  r.a_to_b = measure(sample_surface(A, fa, n, o.seed), B, o.on_progress, 0, restricted ? 1 : 0.5);
-  if (!restricted) r.b_to_a = measure(sample_surface(B, fb, n, o.seed + 1), A, o.on_progress, 0.5, 0.5);
+  r.a_to_b = measure(sample_surface(A, fa, n, o.seed), A, B, o, 0, restricted ? 1 : 0.5);
+  if (!restricted) r.b_to_a = measure(sample_surface(B, fb, n, o.seed + 1), B, A, o, 0.5, 0.5);
   r.max = std::max(r.a_to_b.max, r.b_to_a.max);
   r.mean = std::max(r.a_to_b.mean, r.b_to_a.mean);
   r.rms = std::max(r.a_to_b.rms, r.b_to_a.rms);

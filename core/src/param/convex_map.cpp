@@ -121,6 +121,15 @@ Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, We
   return w;
 }
 
+Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& conn, const Eigen::MatrixX2d& uv) {
+  require(uv.rows() == disk.n_vertices(), "reproducing_weights", "need one UV per disk vertex");
+  TriMesh flat;
+  flat.F = disk.F;
+  flat.V = Eigen::MatrixX3d::Zero(disk.n_vertices(), 3);
+  flat.V.leftCols<2>() = uv;
+  return convex_weights(flat, conn, WeightKind::MeanValue);
+}
+
 struct ConvexMapSolver::Impl {
   const Connectivity* conn = nullptr;
   std::vector<int> row_of;         // vertex -> interior row, -1 on the boundary

@@ -234,6 +234,7 @@ void check_options(const ParamOptions& o) {
   in_range(o.stretch.eta, 1e-6, 1, "eta");
   in_range(o.stretch.damping_min_gain, 0, 1, "damping_min_gain");
   in_range(o.stretch.relative_tolerance, 0, 1, "relative_tolerance");
+  in_range(o.stretch.polish_steps, 0, 100, "polish_steps");
   in_range(o.corner_candidates, 1, 64, "corner_candidates");
   in_range(o.cut.max_augment, 0, 10000, "max_augment");
   in_range(o.cut.loop_bases, 1, 64, "loop_bases");
@@ -264,7 +265,12 @@ void check_options(const RemeshOptions& o) {
   check_options(o.hausdorff);
 }
 
-void check_options(const HausdorffOptions& o) { in_range(static_cast<double>(o.samples), 0, 1e8, "samples"); }
+void check_options(const HausdorffOptions& o) {
+  in_range(static_cast<double>(o.samples), 0, 1e8, "samples");
+  in_range(static_cast<double>(o.max_samples), 1, 1e8, "max_samples");
+  in_range(o.refine_faces, 0, 1 << 20, "refine_faces");
+  in_range(o.refine_samples, 1, 1 << 20, "refine_samples");
+}
 
 void check_options(const PipelineOptions& o) {
   check_options(o.map);

@@ -32,6 +32,10 @@ struct DescentOptions {
   /// Vertex passes after the Newton steps (the thesis's descent). 0 by default: after the Newton
   /// steps 5 passes raised R_a density by 0-3 % for 10-30 % more time (README).
   int max_sweeps = 0;
+  /// Vertex passes run instead when the Newton steps stop early and max_sweeps is 0 (the sweeps
+  /// need neither a factorisation nor a line search along the whole map). The Yoshizawa polish
+  /// (StretchOptions::polish_steps) passes 0: it keeps what its Newton steps reached.
+  int fallback_sweeps = 20;
   double relative_tolerance = 1e-5; ///< stop when a pass lowers Ew by less than this fraction
   std::uint64_t seed = 1;           ///< std::mt19937_64 seed of the random directions
   int max_evaluations = 24;         ///< golden-section evaluations per line search

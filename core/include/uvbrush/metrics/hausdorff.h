@@ -10,7 +10,20 @@ namespace uvbrush {
 
 /// Settings of hausdorff().
 struct HausdorffOptions {
-  long samples = 0;            ///< area samples per direction; 0 = 10 * max(#F_A, #F_B) (Metro's default)
+  /// Area samples per direction; 0 = Metro's default 10 * max(#F_A, #F_B), capped at
+  /// max_samples. Every vertex and about a tenth as many edge samples are measured on top.
+  long samples = 0;
+  /// The cap of the default count: 2^20. Measured against Metro's full count (README "Hausdorff
+  /// at scale"): the mean moves by < 0.3 % (less than the full count's own seed-to-seed spread
+  /// on the max), and with refine_faces the max is within the full count's spread, at a third
+  /// of the time at 100k faces against a 513^2 remesh.
+  long max_samples = 1L << 20;
+  /// After the sampling, the faces of the largest sampled distances (this many per direction)
+  /// are sampled again densely (refine_samples each), so that the max does not depend on the
+  /// budget: the max is attained on a few faces, and sampling them finely finds it. 0 = off.
+  int refine_faces = 64;
+  int refine_samples = 1024;
+
   std::uint64_t seed = 1;      ///< sampling RNG seed (results are identical for any thread count)
   /// When non-empty: sample A only on these faces and measure A -> B only (error on a region).
   std::vector<int> faces_a = {};

@@ -24,6 +24,14 @@ const char* to_string(WeightKind k);
 /// others (#halfedges). Rows need not be normalised.
 Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, WeightKind kind);
 
+/// Spring constants that reproduce a given map: per interior vertex, the mean value coordinates
+/// of its UV position in its UV 1-ring. They are positive on any map without flipped or
+/// degenerate triangles (each ring is star-shaped around its vertex; Floater 2003), and a
+/// convex-combination solve with them and the map's boundary gives the map back (to round-off).
+/// O(#faces), no solve: what a map read back (`assist --init`) or a map finished by Newton steps
+/// hands to the spring re-solve. Same layout as convex_weights().
+Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& conn, const Eigen::MatrixX2d& uv);
+
 /// The linear system of a fixed-boundary convex-combination map, with its sparsity pattern
 /// analysed once: every call of solve() only refills values, refactorises and solves u and v
 /// together. Rows are normalised by their weight sums (same solution, better conditioning).

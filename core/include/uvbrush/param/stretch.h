@@ -28,6 +28,16 @@ struct StretchOptions {
   /// retried damped). 1e-3 by measurement: the rounds after that gain < 0.5% of L2 at ~40% of
   /// the solves on large meshes (README "Performance").
   double relative_tolerance = 1e-3;
+  /// Projected Newton steps on the L2 stretch itself (sum A3 L2^2, the border fixed, every step
+  /// flip-free and Armijo-accepted; descent_reparameterize() with unit weights) after the last
+  /// reweighting round. The reweighting stalls at a fixed point that is not the L2 minimum for
+  /// its border: rounds after it rise even damped (halftunnel 1.193, rocker-arm 1.362, above
+  /// CGAL's iterative authalic 1.186 / 1.358 on the same border). 2 by measurement on the
+  /// shared meshes: the first step gains 1-7 % of L2, the second 1-5 % more, the fourth < 1 %,
+  /// each at about one factorisation of twice the size (README "Performance"). The map's
+  /// spring constants (StretchResult::weights) are then reproducing_weights() of the polished
+  /// map. Not run when max_iterations is 0 (a plain convex-combination map stays one).
+  int polish_steps = 2;
   LuBackend backend = LuBackend::Auto;
   /// Give up after the first (unweighted) solve if its L2 is above this: the cut augmentation's
   /// screen of a trial that is clearly worse. StretchResult::screened_out tells.
@@ -43,6 +53,8 @@ struct StretchResult {
   std::vector<double> l2_history;     ///< L2 stretch of each accepted map, strictly decreasing
   double l2_stretch = 0;              ///< normalised L2 stretch of `uv`
   int rounds = 0;                     ///< solves after the first
+  int polish_steps = 0;               ///< Newton steps of the polish taken (StretchOptions::polish_steps)
+  double l2_before_polish = 0;        ///< L2 stretch of the last reweighting round
   int accepted_rounds = 0;
   int factorizations = 0;
   double max_residual = 0;

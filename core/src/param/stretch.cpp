@@ -125,7 +125,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   }
   r.factorizations = solver.n_factorizations();
   r.l2_before_polish = r.l2_stretch;
-  if (o.polish_steps > 0 && o.max_iterations > 0) {
+  if (o.polish_steps > 0 && o.max_iterations > 0 && disk.n_vertices() <= o.polish_max_vertices) {
     // The polish: Newton steps on L2^2 from the reweighted map (StretchOptions::polish_steps).
     // Regions do not exist here: every face weighs 1 and only the border is frozen.
     DescentOptions d;

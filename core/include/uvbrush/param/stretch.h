@@ -38,6 +38,9 @@ struct StretchOptions {
   /// spring constants (StretchResult::weights) are then reproducing_weights() of the polished
   /// map. Not run when max_iterations is 0 (a plain convex-combination map stays one).
   int polish_steps = 2;
+  /// No polish on disks with more vertices: the Hessian of 2n unknowns is what would set the peak
+  /// (the 1.38M-face armadillo, 692k wedges: 4.17 GB with the polish against 2.4 GB without).
+  int polish_max_vertices = 400'000;
   LuBackend backend = LuBackend::Auto;
   /// Give up after the first (unweighted) solve if its L2 is above this: the cut augmentation's
   /// screen of a trial that is clearly worse. StretchResult::screened_out tells.

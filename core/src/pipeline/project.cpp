@@ -150,41 +150,54 @@ std::optional<AdoptedMesh> adopt_mesh(const TriMesh& m, const TriMesh& map_mesh,
     const std::array<int, 3> t{a, b, c};
     return std::make_pair(std::array<int, 3>{t[r], t[(r + 1) % 3], t[(r + 2) % 3]}, r);
   };
-  std::map<std::array<int, 3>, std::vector<std::pair<int, int>>> by_key;  // -> (map face, its rotation)
-  for (int f = 0; f < mf; ++f) {
-    const auto [k, r] = key(mm.F(f, 0), mm.F(f, 1), mm.F(f, 2));
-    by_key[k].push_back({f, r});
-  }
+  // Both face lists sorted by key and matched in order (sorting: a map of 1.38M faces took
+  // seconds in std::map).
+  struct Keyed {
+    std::array<int, 3> k;
+    int face, rotation;
+  };
+  auto keyed = [&](const Eigen::MatrixX3i& F) {
+    std::vector<Keyed> v(static_cast<size_t>(F.rows()));
+    for (int f = 0; f < F.rows(); ++f) {
+      const auto [k, r] = key(F(f, 0), F(f, 1), F(f, 2));
+      v[static_cast<size_t>(f)] = {k, f, r};
+    }
+    std::sort(v.begin(), v.end(), [](const Keyed& a, const Keyed& b) { return a.k < b.k; });
+    return v;
+  };
+  const std::vector<Keyed> theirs = keyed(mm.F), ours = keyed(out.mesh.F);
   out.uv.uv = uv.uv;
   out.uv.F_uv.resize(mf, 3);
-  for (int f = 0; f < mf; ++f) {
-    const auto [k, r] = key(out.mesh.F(f, 0), out.mesh.F(f, 1), out.mesh.F(f, 2));
-    auto it = by_key.find(k);
-    if (it == by_key.end() || it->second.empty()) {
+  for (size_t i = 0; i < ours.size(); ++i) {
+    if (i >= theirs.size() || theirs[i].k != ours[i].k) {
       *why = "its faces are not this mesh's split at the midpoints of its appended vertices";
       return std::nullopt;
     }
-    const auto [g, rg] = it->second.back();
-    it->second.pop_back();
+    const int f = ours[i].face, r = ours[i].rotation, g = theirs[i].face, rg = theirs[i].rotation;
     // corner j of replayed face f is corner (j - r + rg) of map face g
     for (int j = 0; j < 3; ++j) out.uv.F_uv(f, j) = uv.F_uv(g, ((j - r + rg) % 3 + 3) % 3);
   }
   // UVs stored as float32 (glTF) sit up to 6e-8 off the square's perimeter: the chart's boundary
   // UVs within 1e-6 of a side go onto it (interior UVs are left as they are)
-  std::map<std::pair<int, int>, int> uses;
+  std::vector<std::pair<int, int>> uv_edges;
+  uv_edges.reserve(3 * static_cast<size_t>(mf));
   for (int f = 0; f < mf; ++f)
     for (int k = 0; k < 3; ++k) {
       const int a = out.uv.F_uv(f, k), b = out.uv.F_uv(f, (k + 1) % 3);
-      ++uses[{std::min(a, b), std::max(a, b)}];
+      uv_edges.emplace_back(std::min(a, b), std::max(a, b));
     }
-  for (const auto& [e, n] : uses)
-    if (n == 1)
-      for (int t : {e.first, e.second})
+  std::sort(uv_edges.begin(), uv_edges.end());
+  for (size_t i = 0, j = 0; i < uv_edges.size(); i = j) {
+    for (j = i + 1; j < uv_edges.size() && uv_edges[j] == uv_edges[i];) ++j;
+    if (j - i != 1) continue;  // an edge of two UV triangles is inside the chart
+    const auto& e = uv_edges[i];
+    for (int t : {e.first, e.second})
         for (int c = 0; c < 2; ++c) {
           double& x = out.uv.uv(t, c);
           if (std::abs(x) <= 1e-6) x = 0;
           else if (std::abs(x - 1) <= 1e-6) x = 1;
         }
+  }
   return out;
 }
 

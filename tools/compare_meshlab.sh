@@ -43,4 +43,4 @@ for mode in all faces; do
   grep -A1 "Sampled" "$tmp/$mode.log" | grep -E "Sampled|max" | sed 's/^ */  /'
 done
 echo "uvbrush (max over vertices, edges and faces; mean and RMS over the face samples):"
-"$uvbrush" hausdorff "$tmp/a.off" "$tmp/b.off" --samples "$n" | sed 's/^/  /'
+"$uvbrush" hausdorff "$tmp/a.off" "$tmp/b.off" --samples "$n" --refine-faces 0 | sed 's/^/  /'

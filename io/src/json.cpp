@@ -181,7 +181,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
   j["iterations"] = r.iterations;
   j["l2_history"] = r.l2_history;
   j["polish_steps"] = r.polish_steps;
-  j["l2_before_polish"] = r.l2_before_polish;
+  j["l2_before_polish"] = r.charts.empty() ? json(r.l2_before_polish) : json(nullptr);  // an atlas: per part
   j["chords_on_a_side"] = r.chords_on_a_side;
   j["stage_ms"] = r.time_ms;
   j["uv_count"] = r.uv.uv.rows();

@@ -509,7 +509,7 @@ PYBIND11_MODULE(uvbrush, m) {
     return map_of(new_shared(mesh_from(V, F)), o);
   }, py::arg("V"), py::arg("F"),
      "Maps a triangle mesh onto the unit square (or circle) -> Map. Options (the CLI's param flags):\n"
-     "domain, method, grid, max_iterations, eta, damping, damping_min_gain, tolerance, start, lu,\n"
+     "domain, method, grid, max_iterations, eta, damping, damping_min_gain, tolerance, polish_steps, start, lu,\n"
      "corner_candidates, insert, augment ('auto'/'on'/'off'), max_augment, augment_rounds.");
   m.def("assist", [](const py::object& V, const py::object& F, const py::object& adjust, const py::object& fixed,
                      const py::object& init, const py::object& param_options, const py::kwargs& kw) {

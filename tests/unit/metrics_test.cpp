@@ -167,6 +167,29 @@ TEST(Hausdorff, TheSampleCapKeepsTheMeanAndTheRefinementFindsTheMax) {
   HausdorffOptions bad;
   bad.refine_samples = 0;
   EXPECT_THROW(hausdorff(a, b, bad), InvalidOption);
+  bad = {};
+  bad.refine_faces = 1 << 16;
+  bad.refine_samples = 1 << 16;
+  EXPECT_THROW(hausdorff(a, b, bad), InvalidOption) << "2^32 refinement points would not fit";
+}
+
+// A max inside a face, far from every vertex and edge: one face of a coarse sphere measured
+// against a fine one bulges most at its centre. With one area sample the sampled max misses it;
+// the refinement finds it to within the grid's spacing (a dense count is the reference).
+TEST(Hausdorff, TheRefinementFindsAMaxInsideAFace) {
+  const TriMesh coarse = generate_sphere(2), fine = generate_sphere(32);
+  HausdorffOptions dense;
+  dense.faces_a = {0};
+  dense.samples = 200'000;
+  dense.refine_faces = 0;
+  HausdorffOptions one = dense;
+  one.samples = 1;
+  HausdorffOptions refined = one;
+  refined.refine_faces = 64;
+  const double d = hausdorff(coarse, fine, dense).max, s = hausdorff(coarse, fine, one).max,
+               r = hausdorff(coarse, fine, refined).max;
+  EXPECT_LT(s, 0.9 * d) << "one sample (and the face's vertices) misses the bulge";
+  EXPECT_NEAR(r, d, 2e-3 * d);
 }
 
 }  // namespace

@@ -288,6 +288,14 @@ TEST(Polish, NewtonStepsLowerL2BelowTheReweightingsStallAndTheWeightsReproduceTh
     ConvexMapSolver solver(p.disk.mesh, conn, p.disk.loop);
     const Eigen::MatrixX2d again = solver.solve(p.weights, border);
     EXPECT_LT((again - p.disk_uv).cwiseAbs().maxCoeff(), 1e-9);
+    // Above polish_max_vertices no polish, but the same kind of spring constants (a map read back
+    // gets these too): they give the reweighted map back.
+    StretchOptions capped;
+    capped.polish_max_vertices = 10;
+    const StretchResult big = minimize_stretch(p.disk.mesh, conn, p.disk.loop, border, capped);
+    EXPECT_EQ(big.polish_steps, 0);
+    EXPECT_DOUBLE_EQ(big.l2_stretch, plain.l2_stretch);
+    EXPECT_LT((solver.solve(big.weights, border) - big.uv).cwiseAbs().maxCoeff(), 1e-9);
   }
 }
 

@@ -105,8 +105,8 @@ ParamResult parameterize(const TriMesh& mesh, const ParamOptions& options = {}, 
 
 /// Rebuilds a ParamResult from a UV map on `mesh` (e.g. an OBJ written by `uvbrush param`): its
 /// chart must be one disk with every boundary UV on the unit square's perimeter. The spring
-/// constants are recovered by re-running Yoshizawa inside the given boundary; if that does not
-/// reproduce the given UVs to 1e-8, `*warning` says so and the mean value weights are used.
+/// constants are the map's reproducing_weights() (mean value coordinates in its UV rings; no
+/// solve), the ones parameterize() hands over; `*warning` says when the map cannot have them.
 /// Throws InvalidInput when the chart is not one square disk or has flipped triangles.
 ParamResult chart_from_uv(const TriMesh& mesh, const UvMap& uv, std::string* warning = nullptr);
 

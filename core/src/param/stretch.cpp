@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <limits>
+#include <new>
 #include <string>
 
 #include "uvbrush/assist/reparam.h"
@@ -125,24 +126,36 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   }
   r.factorizations = solver.n_factorizations();
   r.l2_before_polish = r.l2_stretch;
-  if (o.polish_steps > 0 && o.max_iterations > 0 && disk.n_vertices() <= o.polish_max_vertices) {
-    // The polish: Newton steps on L2^2 from the reweighted map (StretchOptions::polish_steps).
-    // Regions do not exist here: every face weighs 1 and only the border is frozen.
-    DescentOptions d;
-    d.global_steps = o.polish_steps;
-    d.max_sweeps = 0;
-    d.fallback_sweeps = 0;
-    d.relative_tolerance = 0;
-    const DescentResult p = descent_reparameterize(disk, conn, r.uv, Eigen::VectorXd::Ones(disk.n_faces()),
-                                                   std::vector<Region>(static_cast<size_t>(disk.n_faces()), Region::None), d);
-    const double l2 = map_l2(disk, p.uv);
-    if (p.global_steps > 0 && l2 < r.l2_stretch && count_invalid_faces(disk, p.uv) == 0) {
-      r.uv = p.uv;
-      r.l2_stretch = l2;
-      r.l2_history.push_back(l2);
-      r.polish_steps = p.global_steps;
-      r.weights = reproducing_weights(disk, conn, r.uv);
+  if (o.polish_steps > 0 && o.max_iterations > 0) {
+    if (disk.n_vertices() <= o.polish_max_vertices) {
+      // The polish: Newton steps on L2^2 from the reweighted map (StretchOptions::polish_steps).
+      // Regions do not exist here: every face weighs 1 and only the border is frozen. The
+      // reweighting's factorisation is not needed any more: freed before the Newton system's.
+      solver.release_factorization();
+      DescentOptions d;
+      d.global_steps = o.polish_steps;
+      d.max_sweeps = 0;
+      d.fallback_sweeps = 0;
+      d.relative_tolerance = 0;
+      const int rounds = r.rounds;
+      if (o.on_round) d.on_sweep = [&o, rounds](int k, double) { o.on_round(rounds + k, 0.0, true); };  // a job's cancel
+      try {
+        const DescentResult p = descent_reparameterize(disk, conn, r.uv, Eigen::VectorXd::Ones(disk.n_faces()),
+                                                       std::vector<Region>(static_cast<size_t>(disk.n_faces()), Region::None), d);
+        const double l2 = map_l2(disk, p.uv);
+        if (p.global_steps > 0 && l2 < r.l2_stretch && count_invalid_faces(disk, p.uv) == 0) {
+          r.uv = p.uv;
+          r.l2_stretch = l2;
+          r.l2_history.push_back(l2);
+          r.polish_steps = p.global_steps;
+        }
+      } catch (const SolverFailure&) {  // the Newton system could not be factorised: the reweighted map stands
+      } catch (const std::bad_alloc&) {
+      }
     }
+    // The spring constants handed on are the final map's reproducing weights, polished or not, so
+    // that a map read back (assist --init, the same function) gives the same spring as this one.
+    r.weights = reproducing_weights(disk, conn, r.uv);
   }
   return r;
 }

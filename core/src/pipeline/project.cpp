@@ -281,8 +281,9 @@ void check_options(const RemeshOptions& o) {
 void check_options(const HausdorffOptions& o) {
   in_range(static_cast<double>(o.samples), 0, 1e8, "samples");
   in_range(static_cast<double>(o.max_samples), 1, 1e8, "max_samples");
-  in_range(o.refine_faces, 0, 1 << 20, "refine_faces");
-  in_range(o.refine_samples, 1, 1 << 20, "refine_samples");
+  in_range(o.refine_faces, 0, 1 << 16, "refine_faces");
+  in_range(o.refine_samples, 1, 1 << 16, "refine_samples");
+  in_range(static_cast<double>(o.refine_faces) * o.refine_samples, 0, 1 << 24, "refine_faces x refine_samples");  // 16M points held at once
 }
 
 void check_options(const PipelineOptions& o) {
@@ -652,6 +653,7 @@ std::shared_ptr<ParamResult> Project::Impl::combine_parts(const std::vector<std:
     out->inserted_vertices += r.inserted_vertices;
     out->chords_on_a_side += r.chords_on_a_side;
     out->iterations = std::max(out->iterations, r.iterations);
+    out->polish_steps = std::max(out->polish_steps, r.polish_steps);
     for (const auto& [stage, t] : r.time_ms) out->time_ms[stage] += t;
   }
   out->metrics = uv_metrics(out->mesh, out->uv);

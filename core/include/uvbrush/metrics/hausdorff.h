@@ -13,16 +13,16 @@ struct HausdorffOptions {
   /// Area samples per direction; 0 = Metro's default 10 * max(#F_A, #F_B), capped at
   /// max_samples. Every vertex and about a tenth as many edge samples are measured on top.
   long samples = 0;
-  /// The cap of the default count: 2^20. Measured against Metro's full count (README "Hausdorff
-  /// at scale"): the mean moves by < 0.3 % (less than the full count's own seed-to-seed spread
-  /// on the max), and with refine_faces the max is within the full count's spread, at a third
-  /// of the time at 100k faces against a 513^2 remesh.
+  /// The cap of the default count: 2^20 (the edge samples, a tenth of the count, shrink with it).
+  /// Measured against Metro's full count (README "The sample budget"): the mean moves by 0.1 %,
+  /// and with refine_faces the max is seed-independent and at or above the full count's, at a
+  /// third of the time at 100k faces against a 513^2 remesh.
   long max_samples = 1L << 20;
   /// After the sampling, the faces of the largest sampled distances (this many per direction)
   /// are sampled again densely (refine_samples each), so that the max does not depend on the
   /// budget: the max is attained on a few faces, and sampling them finely finds it. 0 = off.
-  int refine_faces = 64;
-  int refine_samples = 1024;
+  int refine_faces = 64;      ///< [0, 2^16]; refine_faces x refine_samples at most 2^24
+  int refine_samples = 1024;  ///< [1, 2^16]
 
   std::uint64_t seed = 1;      ///< sampling RNG seed (results are identical for any thread count)
   /// When non-empty: sample A only on these faces and measure A -> B only (error on a region).
@@ -34,10 +34,10 @@ struct HausdorffOptions {
 
 /// One-sided distances from the samples of one surface to the other.
 struct OneSidedDistance {
-  double max = 0;    ///< over all samples (vertices, edge and area samples)
+  double max = 0;    ///< over all samples (vertices, edge and area samples, and the refinement's points)
   double mean = 0;   ///< area-weighted, over the area samples
   double rms = 0;
-  long samples = 0;
+  long samples = 0;  ///< points measured, the refinement's included
 };
 
 /// Metro-style distances (Cignoni, Rocchini, Scopigno 1998), exact point-triangle distances

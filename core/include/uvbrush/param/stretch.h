@@ -34,9 +34,12 @@ struct StretchOptions {
   /// its border: rounds after it rise even damped (halftunnel 1.193, rocker-arm 1.362, above
   /// CGAL's iterative authalic 1.186 / 1.358 on the same border). 2 by measurement on the
   /// shared meshes: the first step gains 1-7 % of L2, the second 1-5 % more, the fourth < 1 %,
-  /// each at about one factorisation of twice the size (README "Performance"). The map's
-  /// spring constants (StretchResult::weights) are then reproducing_weights() of the polished
-  /// map. Not run when max_iterations is 0 (a plain convex-combination map stays one).
+  /// each at about one factorisation of twice the size (README "The polish"). Whenever
+  /// polish_steps > 0 (and max_iterations > 0) the spring constants (StretchResult::weights) are
+  /// reproducing_weights() of the final map, polished or not, as for a map read back. Not run
+  /// when max_iterations is 0 (a plain convex-combination map stays one). A Newton system that
+  /// cannot be factorised (memory) leaves the reweighted map. Cancellation reaches every step
+  /// through on_round.
   int polish_steps = 2;
   /// No polish on disks with more vertices: the Hessian of 2n unknowns is what would set the peak
   /// (the 1.38M-face armadillo, 692k wedges: 4.17 GB with the polish against 2.4 GB without).

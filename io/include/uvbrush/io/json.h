@@ -42,7 +42,8 @@ nlohmann::json to_json(const AssistResult& r, const ParamResult& initial, const 
 nlohmann::json to_json(const HausdorffResult& r);
 
 /// JSON of the initial map (the `uvbrush param --json` contract): the metrics keys plus method,
-/// domain, iterations, l2_history, chords_on_a_side, stage_ms, uv_count, was_cut and, when cut,
+/// domain, iterations, l2_history, polish_steps, l2_before_polish, chords_on_a_side, stage_ms,
+/// uv_count, was_cut and, when cut,
 /// cut_edges, cut_percent, cut_nodes, cut_paths, augment_iterations, augment_l2, grid_intervals,
 /// inserted_vertices; `options` echoes the settings.
 nlohmann::json to_json(const ParamResult& r, const ParamOptions& options);

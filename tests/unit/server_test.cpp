@@ -689,7 +689,7 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   // Issue 19 item 4: a 64 MB selection took 2.1 GB, a 496 MB OBJ was parsed before the face
   // limit, a 2049 remesh of a small sphere asked 4.3 GB past --max-faces.
   uvbrush::server::ApiOptions o;
-  o.memory_budget_bytes = std::size_t(100) << 20;
+  o.memory_budget_bytes = std::size_t(115) << 20;
   o.max_faces = 100000;
   RunningServer srv(o);
   auto c = srv.client();
@@ -715,8 +715,9 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   EXPECT_EQ(r->status, 413) << r->body;
   EXPECT_NE(r->body.find("200000 faces"), std::string::npos) << r->body;
   // Tabs hold their meshes' estimate (36 MB for a 22.5k-face torus). While a's map job holds its
-  // 58 MB, b's torus must wait (429); with two tori resident a third can never fit (413, not a
-  // 429 that would never clear) until a tab goes.
+  // 73 MB (the Newton polish's system included), b's torus must wait (429); with two tori
+  // resident a third, larger one (32.4k faces, 52 MB) can never fit (413, not a 429 that would
+  // never clear) until a tab goes.
   r = c.Post(("/api/generate?session=" + a).c_str(), R"({"shape": "torus", "n": 150})", kJson);
   ASSERT_EQ(r->status, 200) << r->body;
   ASSERT_EQ(c.Post(("/api/jobs/param?session=" + a).c_str(), "{}", kJson)->status, 202);
@@ -727,15 +728,15 @@ TEST(Server, MemoryBudgetRefusesBeforeTheMemoryIsSpent) {
   ASSERT_EQ(wait_job(c, a)["state"], "done");
   r = c.Post(("/api/generate?session=" + b).c_str(), R"({"shape": "torus", "n": 150})", kJson);
   ASSERT_EQ(r->status, 200) << r->body;
-  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 180})", kJson);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 413) << r->body;
   EXPECT_NE(r->body.find("close a tab"), std::string::npos) << r->body;
   const json h = body_json(c.Get("/api/health"));
-  EXPECT_EQ(h["memory_budget"]["limit_bytes"], std::size_t(100) << 20);
+  EXPECT_EQ(h["memory_budget"]["limit_bytes"], std::size_t(115) << 20);
   EXPECT_GE(h["memory_budget"]["in_use_bytes"].get<std::size_t>(), 2 * 22500 * uvbrush::server::kSessionBytesPerFace);
   ASSERT_EQ(c.Delete(("/api/session?session=" + a).c_str())->status, 200);
-  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 150})", kJson);
+  r = c.Post(("/api/generate?session=" + cs).c_str(), R"({"shape": "torus", "n": 180})", kJson);
   ASSERT_TRUE(r);
   EXPECT_EQ(r->status, 200) << r->body;
   // A remesh whose output passes --max-faces: 413 before any work.

@@ -14,7 +14,7 @@ namespace uvbrush::server {
 // Estimates of peak memory, measured on this project's code (README "Threat model" has the runs):
 inline constexpr std::size_t kParseBytesPerUploadByte = 4;   ///< readers: 2.8-4.8x the file (uvbrush-bench io), the file (the body, reserved apart) included
 inline constexpr std::size_t kSessionBytesPerFace = 1600;    ///< a tab's mesh, Project, maps and spring preview (250k faces: 1.5 KB/face)
-inline constexpr std::size_t kMapJobBytesPerFace = 4608;     ///< a map job over its session (250k faces: 2.4 KB/face before the Yoshizawa polish, which adds 1.5-1.8 KB/face: its Newton system); twice with avoid_edges (Project::map may try alternatives)
+inline constexpr std::size_t kMapJobBytesPerFace = 3328;     ///< a map job over its session (250k faces: 2.4 KB/face before the Yoshizawa polish; its Newton system, allocated after the reweighting's factorisation is freed, adds 0.77 KB/face: a 125k-face torus 390 -> 486 MB); twice with avoid_edges (Project::map may try alternatives)
 inline constexpr std::size_t kAssistJobBytesPerFace = 3584;  ///< an assist job: the descent's Newton system and its LU factors (armadillo 1.7 KB/face, face.obj 2.3 KB/face over its 1 KB sweeps)
 inline constexpr std::size_t kRemeshJobBytesPerFace = 1024;  ///< a remesh job per output face (513^2: 0.86 KB/face)
 inline constexpr std::size_t kRemeshKeptBytesPerFace = 640;  ///< a remesh kept by its session (513^2: 0.6 KB/face)

@@ -150,8 +150,9 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
         std::lock_guard lock(sp->mutex);
         sp->initial_summary = nullptr;
         sp->assisted.reset();
-        sp->assisted_summary = nullptr;
+        sp->summaries.clear();
         sp->remeshes.clear();
+        sp->remesh_kept.clear();
       }
       throw;
     }
@@ -161,8 +162,9 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
       if (sp->project != project) throw JobCancelled("the mesh changed while the map was computed");
       sp->initial_summary = j;
       sp->assisted.reset();
-      sp->assisted_summary = nullptr;
+      sp->summaries.clear();
       sp->remeshes.clear();
+      sp->remesh_kept.clear();
     }
     return j;
   });
@@ -198,9 +200,11 @@ json Api::Impl::assist_job(const std::shared_ptr<Session>& s, json body) {
     if (auto sp = weak.lock()) {
       std::lock_guard lock(sp->mutex);
       if (sp->project != project) throw JobCancelled("the mesh changed while this ran");
-      sp->assisted = slot_of(o.solver);
-      sp->assisted_summary = j;
-      sp->remeshes.erase("assisted");
+      const MapSlot slot = slot_of(o.solver);
+      sp->assisted = slot;
+      sp->summaries[slot] = j;
+      sp->remeshes.erase(slot);
+      sp->remesh_kept.erase(slot);
     }
     return j;
   });
@@ -210,12 +214,14 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
   json body = body0;
   std::string which = "initial";
   if (body.contains("which")) {
-    which = get_string(body, "which", "initial", {"initial", "assisted"});
+    which = get_string(body, "which", "initial", {"initial", "assisted", "descent", "spring", "preview"});
     body.erase("which");
   }
   const auto initial = s->project->initial();
   if (!initial) throw HttpError(409, "run the initial map first");
   const MapSlot slot = s->slot_of_which(which);
+  // The map this remesh is of: a later assist or preview of the same slot drops the result.
+  const std::shared_ptr<const AssistResult> map = slot == MapSlot::Initial ? nullptr : s->project->assisted(slot);
   if (!s->initial_summary.is_object()) throw HttpError(409, "the initial map is not ready yet");
   if (s->initial_summary.value("domain", "square") != "square")
     throw HttpError(409, "geometry images need a square map");
@@ -245,17 +251,17 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
   const RegionSets sets = s->selection;
   const std::weak_ptr<Session> weak = s;
   return start_job(s, "remesh", std::move(hold),
-                   [project, sets, slot, which, o, weak, out_faces](const auto& progress, MemoryBudget::Hold& hold) mutable {
+                   [project, sets, slot, map, o, weak, out_faces](const auto& progress, MemoryBudget::Hold& hold) mutable {
                      o.on_progress = progress;
                      const auto r = project->remesh(slot, o, sets);
                      json j = io::to_json(*r);
-                     j["which"] = which;
+                     j["which"] = to_string(slot);
                      if (auto sp = weak.lock()) {
                        std::lock_guard lock(sp->mutex);
-                       if (sp->project != project || (which == "assisted" && sp->assisted != slot))
+                       if (sp->project != project || (slot != MapSlot::Initial && project->assisted(slot) != map))
                          throw JobCancelled("the map changed while this ran");
-                       sp->remeshes[which] = j;
-                       sp->remesh_kept[which] = hold.take(out_faces * kRemeshKeptBytesPerFace);  // the session keeps it
+                       sp->remeshes[slot] = j;
+                       sp->remesh_kept[slot] = hold.take(out_faces * kRemeshKeptBytesPerFace);  // the session keeps it
                      }
                      return j;
                    });

@@ -40,9 +40,16 @@ json Api::Impl::state_json(const Session& s) const {
   j["session"] = s.id;
   j["model"] = s.model ? s.model->info : json(nullptr);
   j["initial"] = s.initial_summary;
-  j["assisted"] = s.assisted_summary;
+  // "assisted" is the last assisted map (any solver or the preview); "slots" keeps each one.
+  j["assisted"] = s.assisted ? s.summary_of(*s.assisted) : json(nullptr);
+  j["assisted_slot"] = s.assisted ? json(to_string(*s.assisted)) : json(nullptr);
+  json slots = json::object();
+  if (s.initial_summary.is_object()) slots["initial"] = s.initial_summary;
+  for (const auto& [k, v] : s.summaries) slots[to_string(k)] = v;
+  j["slots"] = slots;
   json rm = json::object();
-  for (const auto& [k, v] : s.remeshes) rm[k] = v;
+  for (const auto& [k, v] : s.remeshes) rm[to_string(k)] = v;
+  if (s.assisted && s.remeshes.count(*s.assisted)) rm["assisted"] = s.remeshes.at(*s.assisted);
   j["remesh"] = rm;
   j["job"] = job_json(s.job);
   j["selection"] = {{"adjust", s.selection.adjust.size()}, {"fixed", s.selection.fixed.size()}};
@@ -62,10 +69,12 @@ ApiResponse Api::Impl::preview(Session& s, json body) {
   o.solver = AssistSolver::Spring;
   const auto r = s.project->preview(s.selection, o.strength);
   s.assisted = MapSlot::Preview;
-  s.assisted_summary = assist_summary(*r, *initial, o);
-  s.assisted_summary["preview"] = true;
-  s.remeshes.erase("assisted");
-  Frame frame(json{{"metrics", s.assisted_summary}});
+  json& summary = s.summaries[MapSlot::Preview];
+  summary = assist_summary(*r, *initial, o);
+  summary["preview"] = true;
+  s.remeshes.erase(MapSlot::Preview);
+  s.remesh_kept.erase(MapSlot::Preview);
+  Frame frame(json{{"metrics", summary}});
   add_uv_arrays(frame, initial->mesh, r->uv);
   return frame.response();
 }
@@ -76,8 +85,7 @@ ApiResponse Api::Impl::export_file(Session& s, const ApiRequest& req) {
     return it == req.params.end() ? d : it->second;
   };
   const std::string what = param("what", "obj"), which = param("which", "initial");
-  if (which != "initial" && which != "assisted")
-    throw HttpError(400, "which: '" + which + "' is not initial or assisted");
+  if (what != "selection") (void)s.slot_of_which(which);  // a bad word is refused before anything else
   std::string stem = s.model->name;
   if (const auto dot = stem.find_last_of('.'); dot != std::string::npos) stem = stem.substr(0, dot);
   ApiResponse r;
@@ -98,7 +106,7 @@ ApiResponse Api::Impl::export_file(Session& s, const ApiRequest& req) {
     return r;
   }
   if (what == "remesh" || what == "gi_png") {
-    if (!s.remeshes.count(which)) throw HttpError(409, "compute the " + which + " remesh first");
+    if (!s.remeshes.count(s.slot_of_which(which))) throw HttpError(409, "compute the " + which + " remesh first");
     const auto rm = s.project->last_remesh(s.slot_of_which(which));
     if (!rm) throw HttpError(409, "compute the " + which + " remesh first");
     const int n = rm->remesh.image.n;
@@ -313,23 +321,21 @@ const std::vector<Route>& route_table() {
       {"GET", "/api/uv", kSession | kModel,
        [](I&, const S& s, const ApiRequest& req) {
          const std::string which = param_or(req, "which", "initial");
-         if (which != "initial" && which != "assisted")
-           throw HttpError(400, "which: '" + which + "' is not initial or assisted");
+         const MapSlot slot = s->slot_of_which(which);  // a bad word first
          const auto initial = s->project->initial();
          if (!initial) throw HttpError(409, "run the initial map first");
-         const UvMap uv = s->project->uv(s->slot_of_which(which));
-         const json summary = which == "assisted" ? s->assisted_summary : s->initial_summary;
-         Frame frame(json{{"which", which}, {"metrics", summary}});
+         const UvMap uv = s->project->uv(slot);
+         Frame frame(json{{"which", which}, {"slot", to_string(slot)}, {"metrics", s->summary_of(slot)}});
          add_uv_arrays(frame, initial->mesh, uv);
          return frame.response();
        }},
       {"GET", "/api/remesh", kSession | kModel,
        [](I&, const S& s, const ApiRequest& req) {
          const std::string which = param_or(req, "which", "initial");
-         const auto summary = s->remeshes.find(which);
+         const auto summary = s->remeshes.find(s->slot_of_which(which));
          if (summary == s->remeshes.end())
            throw HttpError(409, "compute the " + which + " remesh first");
-         const auto rm = s->project->last_remesh(s->slot_of_which(which));
+         const auto rm = s->project->last_remesh(summary->first);
          if (!rm) throw HttpError(409, "compute the " + which + " remesh first");
          const TriMesh& m = rm->remesh.stitched;
          Frame frame(json{{"which", which}, {"summary", summary->second}});

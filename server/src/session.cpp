@@ -41,7 +41,7 @@ void Api::Session::reset_model(std::shared_ptr<const Model> m, Project p) {
   project = std::move(project_of);
   initial_summary = nullptr;
   assisted.reset();
-  assisted_summary = nullptr;
+  summaries.clear();
   remeshes.clear();
   remesh_kept.clear();
   selection = {};

@@ -48,13 +48,12 @@ struct Api::Session {
   std::shared_ptr<const detail::Model> model;
   std::shared_ptr<Project> project;  // the pipeline: maps, caches, spring preview
   json initial_summary;
-  std::optional<MapSlot> assisted;  // the slot the UI calls "assisted": the last assist or preview
-  json assisted_summary;
-  std::map<std::string, json>
-      remeshes;          // "initial" / "assisted" -> summary (the meshes live in the project)
+  std::optional<MapSlot> assisted;  // the slot "assisted" names: the last assist or preview
+  std::map<MapSlot, json> summaries;  // descent / spring / preview -> summary (each slot is kept)
+  std::map<MapSlot, json> remeshes;   // slot -> remesh summary (the meshes live in the project)
   RegionSets selection;  // input-face ids, the last one the client sent
   MemoryBudget::Hold resident;                           // the mesh, Project and maps (kSessionBytesPerFace)
-  std::map<std::string, MemoryBudget::Hold> remesh_kept;  // per kept remesh
+  std::map<MapSlot, MemoryBudget::Hold> remesh_kept;  // per kept remesh
   /// What this tab keeps resident (its mesh and remeshes): released when it loads another mesh.
   std::size_t resident_bytes() const {
     std::size_t n = resident.bytes();
@@ -68,10 +67,28 @@ struct Api::Session {
   void reset_model(std::shared_ptr<const detail::Model> m);
   /// The same with a project of that mesh made already (the server's startup mesh).
   void reset_model(std::shared_ptr<const detail::Model> m, Project project);
+  /// A `which` of the API: initial, descent, spring, preview, or assisted (the last of the
+  /// three). Throws 400 on another word and 409 when that map does not exist yet.
   MapSlot slot_of_which(const std::string& which) const {
     if (which == "initial") return MapSlot::Initial;
-    if (!assisted) throw detail::HttpError(409, "run the assisted map first");
-    return *assisted;
+    if (which == "assisted") {
+      if (!assisted) throw detail::HttpError(409, "run the assisted map first");
+      return *assisted;
+    }
+    if (which != "descent" && which != "spring" && which != "preview")
+      throw detail::HttpError(400, "which: '" + which + "' is not initial, assisted, descent, spring or preview");
+    const MapSlot slot = parse_map_slot(which);
+    if (!summaries.count(slot))
+      throw detail::HttpError(409, which == "preview" ? std::string("paint with the live preview on first")
+                                                      : "run the assisted map with the " + which + " solver first");
+    return slot;
+  }
+  /// The summary of a slot (initial or assisted); null when there is none.
+  const json& summary_of(MapSlot slot) const {
+    static const json none;
+    if (slot == MapSlot::Initial) return initial_summary;
+    const auto it = summaries.find(slot);
+    return it == summaries.end() ? none : it->second;
   }
 };
 

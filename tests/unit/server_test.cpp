@@ -209,6 +209,19 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   ASSERT_EQ(job["state"], "done") << job.dump();
   EXPECT_GT(job["result"]["adjust"]["density_after"].get<double>(), job["result"]["adjust"]["density_before"].get<double>());
   EXPECT_EQ(job["result"]["flipped"], 0);
+  // Result slots: the descent does not replace the preview; "assisted" names the last one.
+  json st = body_json(c.Get(("/api/state" + q).c_str()));
+  EXPECT_EQ(st["assisted_slot"], "descent");
+  for (const char* k : {"initial", "descent", "preview"}) EXPECT_TRUE(st["slots"].contains(k)) << k << " " << st["slots"].dump();
+  EXPECT_FALSE(st["slots"].contains("spring"));
+  EXPECT_EQ(st["slots"]["preview"]["preview"], true);
+  EXPECT_EQ(st["slots"]["descent"]["solver"], "descent");
+  r = c.Get(("/api/uv" + q + "&which=preview").c_str());
+  ASSERT_EQ(r->status, 200) << r->body;
+  std::memcpy(&head, r->body.data() + 4, 4);
+  EXPECT_EQ(json::parse(r->body.substr(8, head))["metrics"]["preview"], true);
+  expect_error(c.Get(("/api/uv" + q + "&which=spring").c_str()), 409, "spring solver");
+  expect_error(c.Get(("/api/remesh" + q + "&which=descent").c_str()), 409, "remesh first");
   r = c.Post(("/api/jobs/remesh" + q).c_str(), R"({"which": "assisted", "grid": 65})", kJson);
   ASSERT_EQ(r->status, 202) << r->body;
   job = wait_job(c, s);
@@ -216,6 +229,10 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   EXPECT_EQ(job["result"]["genus"], 0);
   EXPECT_EQ(job["result"]["boundary_loops"], 0);
   EXPECT_TRUE(job["result"]["manifold"].get<bool>());
+  st = body_json(c.Get(("/api/state" + q).c_str()));
+  EXPECT_TRUE(st["remesh"].contains("descent")) << st["remesh"].dump();
+  EXPECT_TRUE(st["remesh"].contains("assisted"));
+  EXPECT_FALSE(st["remesh"].contains("preview"));
   // The server says which sizes the map supports; one that does not fit the boundary quantum is
   // re-quantised, one below the cut's minimum is refused with the reason.
   const json grids = body_json(c.Get(("/api/grids" + q + "&n=64").c_str()));

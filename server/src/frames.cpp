@@ -39,6 +39,13 @@ void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv) {
     s[static_cast<std::size_t>(f)] =
         fs.area_uv(f) > 0 ? static_cast<float>(fs.l2(f) * norm) : -1.0f;  // -1: flipped
   frame.f32("stretch", s);
+  // Texel density: the face's share of the UV area over its share of the surface area (1 =
+  // the mean sampling rate; the metrics' R_a density is the same ratio over a region).
+  std::vector<float> density(static_cast<std::size_t>(fs.l2.size()));
+  for (Eigen::Index f = 0; f < fs.l2.size(); ++f)
+    density[static_cast<std::size_t>(f)] =
+        a2 > 0 && fs.area_3d(f) > 0 ? static_cast<float>((fs.area_uv(f) / a2) / (fs.area_3d(f) / a3)) : 0.0f;
+  frame.f32("density", density);
 }
 
 }  // namespace uvbrush::server::detail

@@ -118,7 +118,20 @@ json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po, co
   return j;
 }
 
-json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
+json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body0) {
+  // {"init": "file"}: the file's own UVs are the initial map (the CLI's --init), when the core
+  // takes them (one chart on the square); its refusal names why.
+  json body = body0;
+  std::shared_ptr<const Model> adopt;
+  if (body.is_object() && body.contains("init")) {
+    if (!body["init"].is_string() || body["init"] != "file")
+      throw HttpError(400, "init: only \"file\" (the mesh's own UVs) is known");
+    if (!s->model->uv)
+      throw HttpError(409, s->model->name + " has no UVs of its own (every face needs them: OBJ vt, glTF TEXCOORD_0, PLY s t)");
+    body.erase("init");
+    if (!body.empty()) throw HttpError(400, "init: \"file\" takes no other settings (they are the map's own)");
+    adopt = s->model;
+  }
   ParamOptions po = options_from([&] { return io::param_options_from_json(body); });
   auto project = s->project;
   const std::weak_ptr<Session> weak = s;
@@ -126,7 +139,7 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
   // hold them while it compares (Project::map).
   const std::size_t per_face = kMapJobBytesPerFace * (po.cut.avoid_edges.empty() ? 1 : 2);
   MemoryBudget::Hold hold = reserve(static_cast<std::size_t>(project->mesh().n_faces()) * per_face, "this map");
-  return start_job(s, "param", std::move(hold), [project, po, weak](const auto& progress, MemoryBudget::Hold&) mutable {
+  return start_job(s, "param", std::move(hold), [project, po, weak, adopt](const auto& progress, MemoryBudget::Hold&) mutable {
     const auto t0 = Clock::now();
     progress("cut", 0);
     po.cut.on_augment = [&](int step, double) {
@@ -138,12 +151,24 @@ json Api::Impl::param_job(const std::shared_ptr<Session>& s, const json& body) {
       progress("Yoshizawa round " + std::to_string(round),
                0.5 + 0.45 * std::min(1.0, round / 30.0));
     };
-    const auto r = project->map(po);
+    std::shared_ptr<const ParamResult> r;
+    if (adopt) {
+      progress("reading the file's UVs", 0.1);
+      try {
+        r = project->adopt_map(adopt->mesh, *adopt->uv);
+      } catch (const InvalidInput& e) {
+        throw InvalidInput(std::string("the file's UVs cannot be the initial map: ") + e.what());
+      }
+    } else {
+      r = project->map(po);
+    }
     json j;
     try {
       progress("spring preview setup", 0.97);
       if (r->metrics.flipped == 0 && project->parts() == 1) project->prepare_preview();  // assist needs one part
       j = initial_summary(*r, po, *project);
+      j["from_file"] = adopt != nullptr;
+      for (const auto& w : project->warnings()) j["warnings"].push_back(w);
     } catch (...) {
       // The project holds the new map already: the session forgets the old map's summaries.
       if (auto sp = weak.lock()) {

@@ -14,6 +14,7 @@ std::shared_ptr<const Model> make_model(io::LoadedMesh loaded, const std::string
   m->name = name;
   m->format = loaded.format;
   m->mesh = std::move(loaded.mesh);
+  m->uv = std::move(loaded.uv);
   return m;
 }
 
@@ -33,6 +34,7 @@ void Api::Session::reset_model(std::shared_ptr<const Model> m, Project p) {
     info["format"] = m->format;
     info["repairs"] = project_of->prepared().repairs;
     info["input_faces"] = m->mesh.n_faces();
+    info["has_uv"] = m->uv.has_value();  // POST /api/jobs/param {"init": "file"} starts from them
     auto with_info = std::make_shared<Model>(*m);
     with_info->info = std::move(info);
     m = std::move(with_info);

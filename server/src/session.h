@@ -20,6 +20,7 @@ namespace detail {
 struct Model {
   std::string name, format;
   TriMesh mesh;  // as loaded
+  std::optional<UvMap> uv;  // the file's own per-corner UVs, when every face has them
   json info;
 };
 

@@ -21,6 +21,7 @@
 #include "test_meshes.h"
 #include "uvbrush/io/mesh_io.h"
 #include "uvbrush/mesh/generate.h"
+#include "uvbrush/pipeline.h"
 #include "uvbrush/server/http.h"
 
 // Last: <httplib.h> pulls in <resolv.h>, whose `_res` macro breaks Eigen's headers.
@@ -165,6 +166,37 @@ TEST(Server, AssistJobTakesRatioTargetsAndNamedGroups) {
   EXPECT_NEAR(job["result"]["adjust_ratio"]["achieved"].get<double>() / 2.5, 1.0, 0.05) << job.dump();
   const json bad = {{"groups", {{{"name", "a"}, {"faces", half_a}}, {{"name", "a"}, {"faces", half_b}}}}};
   expect_error(c.Post(("/api/jobs/assist" + q).c_str(), json{{"selection", bad}}.dump(), kJson), 400, "two groups are named");
+}
+
+// Issue 18: a mesh's own UVs as the initial map (the CLI's --init) when they are one chart on the
+// square; otherwise the job fails with the core's reason, and a mesh without UVs is refused.
+TEST(Server, StartsFromTheFilesOwnUvsWhenTheyAreOneSquareChart) {
+  RunningServer srv;
+  auto c = srv.client();
+  const std::string s = new_session(c);
+  const std::string q = "?session=" + s;
+  ASSERT_EQ(c.Post(("/api/load" + q + "&name=cube.obj").c_str(), cube_obj(6), kBin)->status, 200);
+  ASSERT_EQ(body_json(c.Get(("/api/state" + q).c_str()))["model"]["has_uv"], false);
+  expect_error(c.Post(("/api/jobs/param" + q).c_str(), R"({"init": "file"})", kJson), 409, "no UVs of its own");
+  const uvbrush::TriMesh cube = uvbrush::generate_cube(6);
+  const uvbrush::ParamResult p = uvbrush::parameterize(cube);
+  ASSERT_EQ(c.Post(("/api/load" + q + "&name=cube_uv.obj").c_str(), uvbrush::io::obj_text(p.mesh, &p.uv), kBin)->status, 200);
+  ASSERT_EQ(body_json(c.Get(("/api/state" + q).c_str()))["model"]["has_uv"], true);
+  expect_error(c.Post(("/api/jobs/param" + q).c_str(), R"({"init": "mine"})", kJson), 400, "init");
+  expect_error(c.Post(("/api/jobs/param" + q).c_str(), R"({"init": "file", "grid": 65})", kJson), 400, "no other settings");
+  ASSERT_EQ(c.Post(("/api/jobs/param" + q).c_str(), R"({"init": "file"})", kJson)->status, 202);
+  json job = wait_job(c, s);
+  ASSERT_EQ(job["state"], "done") << job.dump();
+  EXPECT_EQ(job["result"]["from_file"], true);
+  EXPECT_NEAR(job["result"]["L2_stretch"].get<double>(), p.metrics.l2_stretch, 1e-9);
+  // The same UVs squeezed into half the square: not a square chart, the job says why.
+  uvbrush::UvMap half = p.uv;
+  half.uv *= 0.5;
+  ASSERT_EQ(c.Post(("/api/load" + q + "&name=half.obj").c_str(), uvbrush::io::obj_text(p.mesh, &half), kBin)->status, 200);
+  ASSERT_EQ(c.Post(("/api/jobs/param" + q).c_str(), R"({"init": "file"})", kJson)->status, 202);
+  job = wait_job(c, s);
+  EXPECT_EQ(job["state"], "failed") << job.dump();
+  EXPECT_NE(job["error"].get<std::string>().find("cannot be the initial map"), std::string::npos) << job.dump();
 }
 
 TEST(Server, FullFlowOnAGeneratedCube) {

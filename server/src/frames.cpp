@@ -1,6 +1,9 @@
 #include "frames.h"
 
+#include <algorithm>
+#include <array>
 #include <cmath>
+#include <unordered_map>
 
 #include "uvbrush/metrics/stretch_metrics.h"
 
@@ -46,6 +49,67 @@ void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv) {
     density[static_cast<std::size_t>(f)] =
         a2 > 0 && fs.area_3d(f) > 0 ? static_cast<float>((fs.area_uv(f) / a2) / (fs.area_3d(f) / a3)) : 0.0f;
   frame.f32("density", density);
+}
+
+// The chart boundary: every edge whose two faces do not share its UV corners (a cut edge, seen
+// from both sides: its mates) or that has one face (the input's boundary). "seam_sides": per
+// edge, face and corner of its first side, then of its mate (-1, -1 on the input's boundary);
+// the edge runs from that corner to the next. "seam_path": per edge, the cut-path it lies on (a
+// chain between seam vertices of degree != 2; -1 on the input's boundary), so that both mates
+// of a path can be drawn in one colour.
+void add_seam_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv) {
+  const int nf = mesh.n_faces();
+  std::unordered_map<std::uint64_t, int> first;  // (min, max) vertex pair -> corner 3 f + k
+  first.reserve(static_cast<std::size_t>(nf) * 2);
+  auto key = [](int a, int b) {
+    return (static_cast<std::uint64_t>(std::min(a, b)) << 32) | static_cast<std::uint32_t>(std::max(a, b));
+  };
+  std::vector<std::int32_t> mate(static_cast<std::size_t>(nf) * 3, -1);
+  for (int f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) {
+      const auto [it, fresh] = first.emplace(key(mesh.F(f, k), mesh.F(f, (k + 1) % 3)), 3 * f + k);
+      if (!fresh) mate[3 * static_cast<std::size_t>(f) + k] = it->second, mate[static_cast<std::size_t>(it->second)] = 3 * f + k;
+    }
+  std::vector<std::int32_t> sides;
+  std::vector<std::array<int, 2>> ends;
+  for (int c = 0; c < 3 * nf; ++c) {
+    const int f = c / 3, k = c % 3, m = mate[static_cast<std::size_t>(c)];
+    if (m >= 0 && m < c) continue;  // each edge once
+    bool seam = m < 0;
+    if (!seam) {
+      const int g = m / 3, j = m % 3;  // g runs the edge backwards
+      seam = uv.F_uv(f, k) != uv.F_uv(g, (j + 1) % 3) || uv.F_uv(f, (k + 1) % 3) != uv.F_uv(g, j);
+    }
+    if (!seam) continue;
+    sides.insert(sides.end(), {f, k, m < 0 ? -1 : m / 3, m < 0 ? -1 : m % 3});
+    ends.push_back({mesh.F(f, k), mesh.F(f, (k + 1) % 3)});
+  }
+  // Cut-paths: chains of cut edges through vertices of cut-degree 2.
+  const int ns = static_cast<int>(ends.size());
+  std::unordered_map<int, std::vector<int>> at;
+  for (int e = 0; e < ns; ++e)
+    if (sides[4 * static_cast<std::size_t>(e) + 2] >= 0) at[ends[e][0]].push_back(e), at[ends[e][1]].push_back(e);
+  std::vector<std::int32_t> path(static_cast<std::size_t>(ns), -1);
+  int paths = 0;
+  auto walk = [&](int v, int e) {
+    for (;;) {
+      path[static_cast<std::size_t>(e)] = paths;
+      const int w = ends[e][0] == v ? ends[e][1] : ends[e][0];
+      const auto& next = at[w];
+      if (next.size() != 2) return;
+      const int n = next[0] == e ? next[1] : next[0];
+      if (path[static_cast<std::size_t>(n)] >= 0) return;
+      v = w, e = n;
+    }
+  };
+  for (auto& [v, es] : at)
+    if (es.size() != 2)
+      for (int e : es)
+        if (path[static_cast<std::size_t>(e)] < 0) walk(v, e), ++paths;
+  for (int e = 0; e < ns; ++e)  // closed loops without a node
+    if (path[static_cast<std::size_t>(e)] < 0 && sides[4 * static_cast<std::size_t>(e) + 2] >= 0) walk(ends[e][0], e), ++paths;
+  frame.i32("seam_sides", sides);
+  frame.i32("seam_path", path);
 }
 
 }  // namespace uvbrush::server::detail

@@ -327,6 +327,7 @@ const std::vector<Route>& route_table() {
          const UvMap uv = s->project->uv(slot);
          Frame frame(json{{"which", which}, {"slot", to_string(slot)}, {"metrics", s->summary_of(slot)}});
          add_uv_arrays(frame, initial->mesh, uv);
+         if (slot == MapSlot::Initial) add_seam_arrays(frame, initial->mesh, uv);  // every slot has the initial map's cut
          return frame.response();
        }},
       {"GET", "/api/remesh", kSession | kModel,

@@ -12,6 +12,7 @@
 #include <atomic>
 #include <chrono>
 #include <future>
+#include <map>
 #include <set>
 #include <thread>
 
@@ -248,6 +249,18 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   EXPECT_FALSE(st["slots"].contains("spring"));
   EXPECT_EQ(st["slots"]["preview"]["preview"], true);
   EXPECT_EQ(st["slots"]["descent"]["solver"], "descent");
+  // The initial map's frame carries its seams: both mates of each cut edge, a path id per edge.
+  r = c.Get(("/api/uv" + q).c_str());
+  ASSERT_EQ(r->status, 200);
+  std::memcpy(&head, r->body.data() + 4, 4);
+  {
+    std::map<std::string, std::size_t> count;
+    const json uv_head = json::parse(r->body.substr(8, head));
+    for (const auto& a : uv_head["arrays"]) count[a["name"].get<std::string>()] = a["count"].get<std::size_t>();
+    EXPECT_GT(count["seam_sides"], 0u) << r->body.substr(8, head);
+    EXPECT_EQ(count["seam_sides"], 4 * count["seam_path"]);
+    EXPECT_EQ(count["density"], 768u);
+  }
   r = c.Get(("/api/uv" + q + "&which=preview").c_str());
   ASSERT_EQ(r->status, 200) << r->body;
   std::memcpy(&head, r->body.data() + 4, 4);

@@ -99,7 +99,7 @@ void Api::Impl::require_model(const Session& s) {
 }
 void Api::Impl::require_idle(const Session& s) {
   if (s.job.state == "running")
-    throw HttpError(409, "a " + s.job.kind + " job is running; cancel it or wait");
+    throw HttpError(409, "the " + s.job.kind + " job is still running; cancel it or wait");
 }
 
 Api::Api(ApiOptions options) : impl_(std::make_unique<Impl>(std::move(options))) {}

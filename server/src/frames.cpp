@@ -26,7 +26,7 @@ std::vector<std::uint32_t> faces_u32(const TriMesh& m) {
 }
 
 // Per-corner UVs (6 per face) and normalised per-face L2 stretch (1 = the mesh's ideal).
-void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv) {
+void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv, bool colours) {
   std::vector<float> c(static_cast<std::size_t>(uv.F_uv.rows()) * 6);
   for (int f = 0; f < uv.F_uv.rows(); ++f)
     for (int k = 0; k < 3; ++k)
@@ -34,6 +34,7 @@ void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv) {
         c[6 * static_cast<std::size_t>(f) + 2 * k + d] =
             static_cast<float>(uv.uv(uv.F_uv(f, k), d));
   frame.f32("uv", c);
+  if (!colours) return;  // the live preview's views need no stretch or density colouring
   const FaceStretch fs = face_stretch(mesh, uv);
   const double a3 = fs.area_3d.sum(), a2 = std::abs(fs.area_uv.sum());
   const double norm = a3 > 0 ? std::sqrt(a2 / a3) : 1;

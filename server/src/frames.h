@@ -28,6 +28,7 @@ class Frame {
   void i32(const std::string& name, const std::vector<std::int32_t>& a) {
     add(name, "i32", a.data(), a.size());
   }
+  void set(const std::string& key, json value) { header_[key] = std::move(value); }
   ApiResponse response() const {
     std::string head = dump(header_);
     head.resize((head.size() + 3) / 4 * 4, ' ');
@@ -54,7 +55,7 @@ class Frame {
 std::vector<float> positions_f32(const TriMesh& m);
 std::vector<std::uint32_t> faces_u32(const TriMesh& m);
 /// Per-corner UVs (6 per face) and normalised per-face L2 stretch (1 = the mesh's ideal).
-void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv);
+void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv, bool colours = true);
 /// The seams of a map: seam_sides (face, corner of each side), seam_path (the cut-path of each).
 void add_seam_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv);
 

@@ -105,6 +105,7 @@ json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po, co
     j["cut"] = {{"cut_edges", r.cut.cut_edges},
                 {"cut_percent", r.cut.cut_percent},
                 {"augment_iterations", r.cut.augment_iterations}};
+  j["assist_ready"] = r.metrics.flipped == 0 && project.parts() == 1;  // what assist() and the preview need
   j["grids"] = json::array();
   if (po.domain == Domain::Square) {
     try {

@@ -8,6 +8,8 @@
 #include <thread>
 #include <vector>
 
+#include <tbb/task_arena.h>
+
 #include "api_impl.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/image_io.h"
@@ -58,24 +60,42 @@ json Api::Impl::state_json(const Session& s) const {
 
 // The spring re-solve for the current strokes, synchronously (tens of ms on fandisk).
 ApiResponse Api::Impl::preview(Session& s, json body) {
+  const auto t0 = Clock::now();
   const auto initial = s.project->initial();
   if (!initial) throw HttpError(409, "run the initial map first");
   if (body.contains("selection")) {
     s.selection = parse_selection(s, body["selection"]);
     body.erase("selection");
   }
+  // "colours": false leaves out the per-face stretch and density (0.8 MB of 2.8 at 86k faces) when
+  // the views do not colour by them.
+  bool colours = true;
+  if (body.contains("colours")) {
+    if (!body["colours"].is_boolean()) throw HttpError(400, "colours: expected true or false");
+    colours = body["colours"].get<bool>();
+    body.erase("colours");
+  }
   allow_keys(body, {"strength"});
   AssistOptions o = options_from([&] { return io::assist_options_from_json(body); });
   o.solver = AssistSolver::Spring;
-  const auto r = s.project->preview(s.selection, o.strength);
+  const double parse_ms = ms_since(t0);
+  // One thread: the browser drawing the stroke shares the machine, and a two-thread solve waiting on
+  // a busy core took 110-170 ms on armadillo where one thread takes 63 ms (52-76 ms with both
+  // cores idle; measured with a CPU hog beside the server).
+  std::shared_ptr<const AssistResult> r;
+  tbb::task_arena one_thread(1);
+  one_thread.execute([&] { r = s.project->preview(s.selection, o.strength); });
+  const double core_ms = ms_since(t0) - parse_ms;
   s.assisted = MapSlot::Preview;
   json& summary = s.summaries[MapSlot::Preview];
   summary = assist_summary(*r, *initial, o);
   summary["preview"] = true;
   s.remeshes.erase(MapSlot::Preview);
   s.remesh_kept.erase(MapSlot::Preview);
+  const double solve_ms = ms_since(t0);
   Frame frame(json{{"metrics", summary}});
-  add_uv_arrays(frame, initial->mesh, r->uv);
+  add_uv_arrays(frame, initial->mesh, r->uv, colours);
+  frame.set("server_ms", {{"parse", parse_ms}, {"core", core_ms}, {"solve", solve_ms}, {"total", ms_since(t0)}});  // the client shows where a preview's time goes
   return frame.response();
 }
 

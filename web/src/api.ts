@@ -23,7 +23,7 @@ export function parseFrame(buf: ArrayBuffer): Frame {
   const arrays: Frame['arrays'] = {};
   for (const a of header.arrays as { name: string; type: string; count: number }[]) {
     const ctor = a.type === 'f32' ? Float32Array : a.type === 'u32' ? Uint32Array : Int32Array;
-    arrays[a.name] = new ctor(buf.slice(offset, offset + 4 * a.count));
+    arrays[a.name] = new ctor(buf, offset, a.count);  // a view, no copy: the server aligns arrays to 4 bytes
     offset += 4 * a.count;
   }
   return { header, arrays };

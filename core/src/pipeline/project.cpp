@@ -364,6 +364,7 @@ struct Project::Impl {
   std::optional<CutOptions> requested_cut;  // of the last map(); none for an adopted map
   std::shared_ptr<PreparedConvexMap> cut_solver;  // the cut's analysed system, until a map used it
   std::unique_ptr<Connectivity> preview_conn;
+  std::unique_ptr<Connectivity> preview_map_conn;  // of the initial map's mesh (face weights), built once per map
   std::unique_ptr<SpringReparameterizer> preview_spring;
   std::vector<int> preview_fixed;  // the R_f wedges preview_spring constrains
   bool weights_recovered = true;
@@ -1080,6 +1081,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
       std::shared_ptr<const ParamResult> kept = copy;
       impl_->preview_spring.reset();
       impl_->preview_conn.reset();
+      impl_->preview_map_conn.reset();
       impl_->publish_initial(kept, std::move(kept_warnings));
       return kept;
     }
@@ -1166,6 +1168,7 @@ std::shared_ptr<const ParamResult> Project::map(const ParamOptions& o) {
   if (impl_->prepare_ms > 0) r->time_ms["prepare"] = std::exchange(impl_->prepare_ms, 0.0);  // once per project
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
+  impl_->preview_map_conn.reset();
   impl_->weights_recovered = true;
   if (!r->cut.seams_refused.empty()) {
     std::string list;
@@ -1198,6 +1201,7 @@ std::shared_ptr<const ParamResult> Project::adopt_map(const TriMesh& map_mesh, c
   r->inserted_vertices = am->mesh.n_vertices() - m.n_vertices();
   impl_->preview_spring.reset();
   impl_->preview_conn.reset();
+  impl_->preview_map_conn.reset();
   impl_->weights_recovered = false;
   impl_->requested_cut.reset();
   impl_->publish_initial(r, {});
@@ -1270,6 +1274,7 @@ void Project::prepare_preview() {
   if (impl_->preview_spring) return;
   require(init->metrics.flipped == 0, "preview", "the initial map has flipped triangles");
   impl_->preview_conn = std::make_unique<Connectivity>(init->disk.mesh.F, init->disk.mesh.n_vertices());
+  impl_->preview_map_conn = std::make_unique<Connectivity>(init->mesh.F, init->mesh.n_vertices());
   impl_->make_preview_spring(*init, {});
 }
 
@@ -1284,7 +1289,8 @@ std::shared_ptr<const AssistResult> Project::preview(const RegionSets& sets, dou
   const auto init = impl_->require_initial();
   const std::vector<Region> labels = map_labels(sets);
   const TriMesh& m = init->mesh;
-  const Connectivity conn(m.F, m.n_vertices());
+  if (!impl_->preview_map_conn) impl_->preview_map_conn = std::make_unique<Connectivity>(init->mesh.F, init->mesh.n_vertices());
+  const Connectivity& conn = *impl_->preview_map_conn;
   // R_f is constrained: a stroke that changes R_f re-analyses the system, an R_a stroke does not.
   std::vector<int> fixed = fixed_wedges(init->disk.mesh, labels);
   if (fixed != impl_->preview_fixed) impl_->make_preview_spring(*init, std::move(fixed));

@@ -52,6 +52,20 @@ void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv, bool colo
   frame.f32("density", density);
 }
 
+void add_uv_faces(Frame& frame, const UvMap& uv) {
+  std::vector<std::uint32_t> f(static_cast<std::size_t>(uv.F_uv.rows()) * 3);
+  for (int i = 0; i < uv.F_uv.rows(); ++i)
+    for (int k = 0; k < 3; ++k) f[3 * static_cast<std::size_t>(i) + k] = static_cast<std::uint32_t>(uv.F_uv(i, k));
+  frame.u32("uv_faces", f);
+}
+
+void add_wedge_uv(Frame& frame, const UvMap& uv) {
+  std::vector<float> w(static_cast<std::size_t>(uv.uv.rows()) * 2);
+  for (Eigen::Index i = 0; i < uv.uv.rows(); ++i)
+    for (int d = 0; d < 2; ++d) w[2 * static_cast<std::size_t>(i) + d] = static_cast<float>(uv.uv(i, d));
+  frame.f32("wedge_uv", w);
+}
+
 // The chart boundary: every edge whose two faces do not share its UV corners (a cut edge, seen
 // from both sides: its mates) or that has one face (the input's boundary). "seam_sides": per
 // edge, face and corner of its first side, then of its mate (-1, -1 on the input's boundary);

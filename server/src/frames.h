@@ -56,6 +56,10 @@ std::vector<float> positions_f32(const TriMesh& m);
 std::vector<std::uint32_t> faces_u32(const TriMesh& m);
 /// Per-corner UVs (6 per face) and normalised per-face L2 stretch (1 = the mesh's ideal).
 void add_uv_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv, bool colours = true);
+/// The map's UV faces ("uv_faces", 3 wedge ids per face): with them a client expands a compact map.
+void add_uv_faces(Frame& frame, const UvMap& uv);
+/// The wedge UVs only ("wedge_uv", 2 per wedge): a map whose UV faces the client has.
+void add_wedge_uv(Frame& frame, const UvMap& uv);
 /// The seams of a map: seam_sides (face, corner of each side), seam_path (the cut-path of each).
 void add_seam_arrays(Frame& frame, const TriMesh& mesh, const UvMap& uv);
 

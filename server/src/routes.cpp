@@ -69,12 +69,15 @@ ApiResponse Api::Impl::preview(Session& s, json body) {
   }
   // "colours": false leaves out the per-face stretch and density (0.8 MB of 2.8 at 86k faces) when
   // the views do not colour by them.
-  bool colours = true;
-  if (body.contains("colours")) {
-    if (!body["colours"].is_boolean()) throw HttpError(400, "colours: expected true or false");
-    colours = body["colours"].get<bool>();
-    body.erase("colours");
-  }
+  // "compact": true sends the wedge UVs only (2 floats per wedge instead of 6 per face: a sixth at
+  // 100k faces); the client expands them with the initial map's uv_faces (the preview keeps them).
+  bool colours = true, compact = false;
+  for (const char* key : {"colours", "compact"})
+    if (body.contains(key)) {
+      if (!body[key].is_boolean()) throw HttpError(400, std::string(key) + ": expected true or false");
+      (std::string(key) == "colours" ? colours : compact) = body[key].get<bool>();
+      body.erase(key);
+    }
   allow_keys(body, {"strength"});
   AssistOptions o = options_from([&] { return io::assist_options_from_json(body); });
   o.solver = AssistSolver::Spring;
@@ -94,7 +97,12 @@ ApiResponse Api::Impl::preview(Session& s, json body) {
   s.remesh_kept.erase(MapSlot::Preview);
   const double solve_ms = ms_since(t0);
   Frame frame(json{{"metrics", summary}});
-  add_uv_arrays(frame, initial->mesh, r->uv, colours);
+  if (compact) {
+    add_wedge_uv(frame, r->uv);
+    if (colours) add_uv_arrays(frame, initial->mesh, r->uv, true);  // (the colours ride with the full arrays)
+  } else {
+    add_uv_arrays(frame, initial->mesh, r->uv, colours);
+  }
   frame.set("server_ms", {{"parse", parse_ms}, {"core", core_ms}, {"solve", solve_ms}, {"total", ms_since(t0)}});  // the client shows where a preview's time goes
   return frame.response();
 }
@@ -347,7 +355,10 @@ const std::vector<Route>& route_table() {
          const UvMap uv = s->project->uv(slot);
          Frame frame(json{{"which", which}, {"slot", to_string(slot)}, {"metrics", s->summary_of(slot)}});
          add_uv_arrays(frame, initial->mesh, uv);
-         if (slot == MapSlot::Initial) add_seam_arrays(frame, initial->mesh, uv);  // every slot has the initial map's cut
+         if (slot == MapSlot::Initial) {
+           add_seam_arrays(frame, initial->mesh, uv);  // every slot has the initial map's cut
+           add_uv_faces(frame, uv);                    // and its UV faces (compact previews)
+         }
          return frame.response();
        }},
       {"GET", "/api/remesh", kSession | kModel,

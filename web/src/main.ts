@@ -30,6 +30,7 @@ let inputFaces = 0;
 let vertexFaces: Uint32Array[] = [];
 let maps: Partial<Record<Slot, MapData>> = {};
 let seams: Seams | null = null;
+let uvFaces: Uint32Array | null = null;  // the initial map's UV faces (3 wedges per face)
 let show: Slot = 'initial';
 let compare: Slot | '' = '';
 let undo: Int8Array[] = [], redo: Int8Array[] = [];
@@ -362,8 +363,15 @@ async function runPreview(): Promise<void> {
   try {
     const sel = selectionJson();
     const t1 = performance.now();
-    const f: Frame = await api.postFrame('/api/preview', { strength: parseFloat($<HTMLInputElement>('strength').value) || 1, selection: sel, colours: coloursNeeded() });
+    const colours = coloursNeeded(), compact = !colours && uvFaces !== null;
+    const f: Frame = await api.postFrame('/api/preview', { strength: parseFloat($<HTMLInputElement>('strength').value) || 1, selection: sel, colours, compact });
     const t2 = performance.now();
+    if (compact) {
+      // Wedge UVs through the initial map's UV faces (the preview keeps them): a sixth of the bytes.
+      const w = f.arrays.wedge_uv as Float32Array, F = uvFaces!, uv = new Float32Array(2 * F.length);
+      for (let c = 0; c < F.length; ++c) (uv[2 * c] = w[2 * F[c]]), (uv[2 * c + 1] = w[2 * F[c] + 1]);
+      f.arrays.uv = uv;
+    }
     maps.preview = mapData(f);
     state.slots = { ...(state.slots ?? {}), preview: f.header.metrics };
     state.assisted_slot = 'preview';
@@ -652,6 +660,7 @@ async function showGridFit(): Promise<void> {
 function resetMeshState(): void {
   maps = {};
   seams = null;
+  uvFaces = null;
   show = 'initial';
   compare = '';
   undo = [];
@@ -686,11 +695,13 @@ async function loadGeometry(keepSelection: boolean): Promise<void> {
 async function loadMaps(): Promise<void> {
   maps = {};
   seams = null;
+  uvFaces = null;
   for (const s of SLOTS) {
     if (!state.slots?.[s]) continue;
     const f = await api.frame('/api/uv', { which: s });
     maps[s] = mapData(f);
     if (s === 'initial' && f.arrays.seam_sides) seams = { sides: f.arrays.seam_sides as Int32Array, path: f.arrays.seam_path as Int32Array };
+    if (s === 'initial') uvFaces = (f.arrays.uv_faces as Uint32Array) ?? null;
   }
   model.setSeams(seams);
   modelB.setSeams(seams);

@@ -107,13 +107,13 @@ json Api::Impl::initial_summary(const ParamResult& r, const ParamOptions& po, co
                 {"augment_iterations", r.cut.augment_iterations}};
   j["assist_ready"] = r.metrics.flipped == 0 && project.parts() == 1;  // what assist() and the preview need
   j["grids"] = json::array();
-  if (po.domain == Domain::Square) {
-    try {
-      const GridSupport g = project.grid_support();  // the core says which sizes the map (or atlas) serves
-      j["grid_support"] = io::to_json(g);
-      j["grids"] = g.suggested();
-    } catch (const InvalidInput&) {  // no chart on the square: no geometry image
-    }
+  j["geometry_image"] = nullptr;  // null when the map serves geometry images, else the core's reason
+  try {
+    const GridSupport g = project.grid_support();  // the core says which sizes the map (or atlas) serves
+    j["grid_support"] = io::to_json(g);
+    j["grids"] = g.suggested();
+  } catch (const InvalidInput& e) {  // no chart on the square: no geometry image
+    j["geometry_image"] = e.what();
   }
 
   return j;
@@ -277,11 +277,12 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
   const RegionSets sets = s->selection;
   const std::weak_ptr<Session> weak = s;
   return start_job(s, "remesh", std::move(hold),
-                   [project, sets, slot, map, o, weak, out_faces](const auto& progress, MemoryBudget::Hold& hold) mutable {
+                   [project, sets, slot, which, map, o, weak, out_faces](const auto& progress, MemoryBudget::Hold& hold) mutable {
                      o.on_progress = progress;
                      const auto r = project->remesh(slot, o, sets);
                      json j = io::to_json(*r);
-                     j["which"] = to_string(slot);
+                     j["which"] = which;          // as asked ("assisted" stays "assisted")
+                     j["slot"] = to_string(slot);  // the slot it is of
                      if (auto sp = weak.lock()) {
                        std::lock_guard lock(sp->mutex);
                        if (sp->project != project || (slot != MapSlot::Initial && project->assisted(slot) != map))

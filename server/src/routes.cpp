@@ -352,7 +352,15 @@ const std::vector<Route>& route_table() {
          const MapSlot slot = s->slot_of_which(which);  // a bad word first
          const auto initial = s->project->initial();
          if (!initial) throw HttpError(409, "run the initial map first");
-         const UvMap uv = s->project->uv(slot);
+         // One snapshot: the initial map's own UVs, or an assisted map of this initial map (a param
+         // job publishes its map before the session's summaries change).
+         UvMap uv = initial->uv;
+         if (slot != MapSlot::Initial) {
+           const auto a = s->project->assisted(slot);
+           if (!a || a->uv.F_uv.rows() != initial->mesh.n_faces())
+             throw HttpError(409, "the " + which + " map changed meanwhile; ask again");
+           uv = a->uv;
+         }
          Frame frame(json{{"which", which}, {"slot", to_string(slot)}, {"metrics", s->summary_of(slot)}});
          add_uv_arrays(frame, initial->mesh, uv);
          if (slot == MapSlot::Initial) {

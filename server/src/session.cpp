@@ -35,6 +35,10 @@ void Api::Session::reset_model(std::shared_ptr<const Model> m, Project p) {
     info["repairs"] = project_of->prepared().repairs;
     info["input_faces"] = m->mesh.n_faces();
     info["has_uv"] = m->uv.has_value();  // POST /api/jobs/param {"init": "file"} starts from them
+    // The up axis a viewer should start with: Z when the model is clearly tallest along Z (scans
+    // from Z-up tools), else Y.
+    const Eigen::Vector3d ext = m->mesh.V.colwise().maxCoeff() - m->mesh.V.colwise().minCoeff();
+    info["up"] = m->mesh.n_vertices() > 0 && ext.z() > 1.2 * ext.y() && ext.z() >= ext.x() ? "z" : "y";
     auto with_info = std::make_shared<Model>(*m);
     with_info->info = std::move(info);
     m = std::move(with_info);

@@ -132,6 +132,28 @@ void expect_error(const httplib::Result& r, int status, const std::string& needl
   EXPECT_NE(j["error"].get<std::string>().find(needle), std::string::npos) << j["error"];
 }
 
+// The arrays of a binary frame ("UVBF", u32 header length, JSON header, 4-byte arrays), by name.
+std::map<std::string, std::vector<std::uint32_t>> frame_arrays(const std::string& body, json* header = nullptr) {
+  std::uint32_t head = 0;
+  std::memcpy(&head, body.data() + 4, 4);
+  const json h = json::parse(body.substr(8, head));
+  if (header) *header = h;
+  std::map<std::string, std::vector<std::uint32_t>> out;
+  std::size_t offset = 8 + head;
+  for (const auto& a : h["arrays"]) {
+    std::vector<std::uint32_t> v(a["count"].get<std::size_t>());
+    std::memcpy(v.data(), body.data() + offset, 4 * v.size());
+    offset += 4 * v.size();
+    out[a["name"].get<std::string>()] = std::move(v);
+  }
+  return out;
+}
+float as_float(std::uint32_t bits) {
+  float f = 0;
+  std::memcpy(&f, &bits, 4);
+  return f;
+}
+
 std::string cube_obj(int n) { return uvbrush::io::obj_text(uvbrush::generate_cube(n), nullptr); }
 
 }  // namespace
@@ -253,14 +275,30 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   r = c.Get(("/api/uv" + q).c_str());
   ASSERT_EQ(r->status, 200);
   std::memcpy(&head, r->body.data() + 4, 4);
+  std::map<std::string, std::vector<std::uint32_t>> initial_arrays = frame_arrays(r->body);
   {
-    std::map<std::string, std::size_t> count;
-    const json uv_head = json::parse(r->body.substr(8, head));
-    for (const auto& a : uv_head["arrays"]) count[a["name"].get<std::string>()] = a["count"].get<std::size_t>();
-    EXPECT_GT(count["seam_sides"], 0u) << r->body.substr(8, head);
-    EXPECT_EQ(count["seam_sides"], 4 * count["seam_path"]);
-    EXPECT_EQ(count["density"], 768u);
+    // A closed cube: every seam edge has its mate, on a cut-path, and the mates' UVs differ (that
+    // is what makes it a seam).
+    const auto& sides = initial_arrays["seam_sides"];
+    const auto& path = initial_arrays["seam_path"];
+    const auto& uv = initial_arrays["uv"];
+    ASSERT_GT(path.size(), 0u);
+    ASSERT_EQ(sides.size(), 4 * path.size());
+    for (std::size_t e = 0; e < path.size(); ++e) {
+      const int f = static_cast<int>(sides[4 * e]), k = static_cast<int>(sides[4 * e + 1]);
+      const int g = static_cast<int>(sides[4 * e + 2]), j = static_cast<int>(sides[4 * e + 3]);
+      ASSERT_GE(g, 0) << "edge " << e << " has no mate on a closed mesh";
+      EXPECT_GE(static_cast<int>(path[e]), 0);
+      // The mate runs the edge backwards: (f, k) meets (g, j + 1) at one end.
+      const auto at = [&](int face, int corner, int d) { return as_float(uv[6 * face + 2 * ((corner % 3 + 3) % 3) + d]); };
+      const double gap = std::hypot(at(f, k, 0) - at(g, j + 1, 0), at(f, k, 1) - at(g, j + 1, 1)) +
+                         std::hypot(at(f, k + 1, 0) - at(g, j, 0), at(f, k + 1, 1) - at(g, j, 1));
+      EXPECT_GT(gap, 1e-6) << "seam edge " << e << " has the same UVs on both sides";
+    }
+    EXPECT_EQ(initial_arrays["density"].size(), 768u);
+    EXPECT_EQ(initial_arrays["uv_faces"].size(), 3u * 768u);
   }
+
   r = c.Get(("/api/uv" + q + "&which=preview").c_str());
   ASSERT_EQ(r->status, 200) << r->body;
   std::memcpy(&head, r->body.data() + 4, 4);
@@ -317,6 +355,22 @@ TEST(Server, FullFlowOnAGeneratedCube) {
   r = c.Get(("/api/export" + q + "&what=selection").c_str());
   EXPECT_EQ(json::parse(r->body)["adjust"].size(), sharp["adjust"].size());
   expect_error(c.Get(("/api/export" + q + "&what=passwd").c_str()), 400, "what");
+  // A compact preview: wedge UVs that the initial map's UV faces expand to the full preview.
+  r = c.Post(("/api/preview" + q).c_str(), json{{"selection", sharp}, {"compact", true}, {"colours", false}}.dump(), kJson);
+  ASSERT_EQ(r->status, 200) << r->body;
+  {
+    auto compact = frame_arrays(r->body);
+    EXPECT_EQ(compact.count("stretch"), 0u);
+    EXPECT_EQ(compact.count("uv"), 0u);
+    const auto& w = compact["wedge_uv"];
+    auto full = frame_arrays(c.Get(("/api/uv" + q + "&which=preview").c_str())->body);
+    const auto& F = initial_arrays["uv_faces"];
+    ASSERT_EQ(full["uv"].size(), 2 * F.size());
+    for (std::size_t corner = 0; corner < F.size(); ++corner)
+      for (int d = 0; d < 2; ++d) ASSERT_EQ(w.at(2 * F[corner] + d), full["uv"][2 * corner + d]) << corner;
+  }
+  expect_error(c.Post(("/api/preview" + q).c_str(), R"({"compact": 1})", kJson), 400, "compact");
+  expect_error(c.Get(("/api/uv" + q + "&which=assisted2").c_str()), 400, "which");
 }
 
 TEST(Server, TwoPartsMapAsAnAtlasAndRemeshPartByPart) {

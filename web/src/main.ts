@@ -5,7 +5,7 @@
 import './style.css';
 import * as THREE from 'three';
 import { Api, ApiError, Frame, Json } from './api';
-import { ADJUST, CAMERA_HELP, View3D, DENSITY_LOG2_RANGE, FIXED, ModelView, NONE, REGION_RGB, RemeshView, STRETCH_LOG2_RANGE, Surface, UpAxis, densityRgb, stretchRgb } from './viewer';
+import { ADJUST, CAMERA_HELP, View3D, orbitAround, DENSITY_LOG2_RANGE, FIXED, ModelView, NONE, REGION_RGB, RemeshView, STRETCH_LOG2_RANGE, Surface, UpAxis, densityRgb, stretchRgb } from './viewer';
 import type { Seams } from './viewer';
 import { UvColour, UvView } from './uvview';
 
@@ -31,6 +31,7 @@ let vertexFaces: Uint32Array[] = [];
 let maps: Partial<Record<Slot, MapData>> = {};
 let seams: Seams | null = null;
 let uvFaces: Uint32Array | null = null;  // the initial map's UV faces (3 wedges per face)
+let mapGeneration = 0;  // a new mesh or initial map: a preview still in flight is dropped
 let show: Slot = 'initial';
 let compare: Slot | '' = '';
 let undo: Int8Array[] = [], redo: Int8Array[] = [];
@@ -44,6 +45,7 @@ const stats = {
   ready: false,
   lastError: '',
   meshLoads: 0,
+  up: 'y',
 };
 const hooks = {
   /** Where face f's centroid appears on the model canvas, if the face is visible there. */
@@ -183,11 +185,14 @@ function regionCounts(): { a: number; f: number } {
   return { a, f };
 }
 
+let modelBLabelsDirty = true;  // the split half's region colours are older than the painting
 function selectionChanged(faces?: Iterable<number>): void {
   model.recolor(faces);
   if (!$('model-b').hidden) {
     modelB.labels = model.labels;
     modelB.recolor(faces);
+  } else {
+    modelBLabelsDirty = true;
   }
   const { a, f } = regionCounts();
   $('counts').innerHTML = `R<sub>a</sub> ${a} · R<sub>f</sub> ${f} faces`;
@@ -201,8 +206,20 @@ function uvRecolor(): void {
   if (!$('uv-b').hidden) uvViewB.recolor();
 }
 
+/** The painting as one label per input face: it survives a re-run initial map (chord splits renumber the display faces). */
+function inputLabels(): Int8Array {
+  const out = new Int8Array(inputFaces).fill(NONE);
+  const l = model.labels;
+  for (let f = 0; f < l.length; ++f) if (l[f] !== NONE) out[faceInput[f]] = l[f];
+  return out;
+}
+function setInputLabels(s: Int8Array): void {
+  const l = model.labels;
+  for (let f = 0; f < l.length; ++f) l[f] = s[faceInput[f]] ?? NONE;
+}
+
 function pushUndo(): void {
-  undo.push(model.labels.slice());
+  undo.push(inputLabels());
   if (undo.length > 100) undo.shift();
   redo.length = 0;
 }
@@ -210,8 +227,8 @@ function pushUndo(): void {
 function restore(from: Int8Array[], to: Int8Array[]): void {
   const s = from.pop();
   if (!s) return;
-  to.push(model.labels.slice());
-  model.labels.set(s);
+  to.push(inputLabels());
+  setInputLabels(s);
   selectionChanged();
   uvRecolor();
   schedulePreview();
@@ -360,12 +377,15 @@ function schedulePreview(): boolean {
 async function runPreview(): Promise<void> {
   previewBusy = true;
   const t0 = performance.now();
+  const gen = mapGeneration;
   try {
     const sel = selectionJson();
     const t1 = performance.now();
     const colours = coloursNeeded(), compact = !colours && uvFaces !== null;
     const f: Frame = await api.postFrame('/api/preview', { strength: parseFloat($<HTMLInputElement>('strength').value) || 1, selection: sel, colours, compact });
     const t2 = performance.now();
+    if (gen !== mapGeneration) return;  // another mesh or initial map meanwhile: this preview is of the old one
+    if (compact && !uvFaces) return;
     if (compact) {
       // Wedge UVs through the initial map's UV faces (the preview keeps them): a sixth of the bytes.
       const w = f.arrays.wedge_uv as Float32Array, F = uvFaces!, uv = new Float32Array(2 * F.length);
@@ -375,10 +395,13 @@ async function runPreview(): Promise<void> {
     maps.preview = mapData(f);
     state.slots = { ...(state.slots ?? {}), preview: f.header.metrics };
     state.assisted_slot = 'preview';
+    if (state.remesh) delete state.remesh.preview, delete state.remesh.assisted;  // the server dropped them
     // The preview never replaces the descent or spring result: it shows where the initial map or
-    // the preview is shown, and elsewhere only in its metrics column (and a split half showing it).
-    if (show === 'initial' || show === 'preview') show = 'preview';
-    refreshViews(false);
+    // the preview is shown (unless a split view compares with it), elsewhere only in its metrics
+    // column and a split half showing it.
+    const before = show;
+    if (compare === '' && (show === 'initial' || show === 'preview')) show = 'preview';
+    refreshViews(show !== before || show === 'preview');
     if (uvView.labelsDirty) uvRecolor();  // the stroke's labels, when the views show another slot
     const t3 = performance.now();
     model.renderNow();
@@ -396,7 +419,7 @@ async function runPreview(): Promise<void> {
     previewBusy = false;
     if (previewAgain) {
       previewAgain = false;
-      void runPreview();
+      schedulePreview();  // its checks again: the live box, a running job, a new mesh
     }
   }
 }
@@ -446,6 +469,8 @@ function refreshViews(remeshToo = true): void {
     modelB.labels = model.labels;
     const b = maps[compare as Slot]!;
     modelB.setUv(b.uv, b.stretch, b.density);
+    if (modelBLabelsDirty) modelB.recolor();
+    modelBLabelsDirty = false;
     uvViewB.setSeams(seams);
     uvViewB.set(b.uv, b.stretch, model.labels, b.density);
     uvViewB.copyView(uvView);
@@ -470,7 +495,10 @@ function refreshViews(remeshToo = true): void {
 
 function syncCamera(from: ModelView | RemeshView, to: ModelView | RemeshView): void {
   to.camera.position.copy(from.camera.position);
-  to.camera.up.copy(from.camera.up);
+  if (!to.camera.up.equals(from.camera.up)) {
+    to.camera.up.copy(from.camera.up);
+    orbitAround(to.controls, to.camera.up);
+  }
   to.controls.target.copy(from.controls.target);
   to.camera.near = from.camera.near;
   to.camera.far = from.camera.far;
@@ -507,7 +535,8 @@ function renderMetrics(): void {
   const S = (s: Slot) => state.slots[s] as Json;
   const R = (s: Slot) => state.remesh?.[s] as Json | undefined;
   // R_a density on the initial map: the density before of the latest assisted map.
-  const latest = slots.filter((s) => s !== 'initial').map(S).find((x) => x?.adjust) ?? null;
+  const last = state.assisted_slot as Slot | null;
+  const latest = last && state.slots?.[last] ? S(last) : null;
   const diag = (s: Slot) => R(s)?.hausdorff?.diag;
   const rows: [string, string, (s: Slot) => string][] = [
     ['L2 stretch', 'L2', (s) => fmt(S(s).L2_stretch)],
@@ -523,7 +552,7 @@ function renderMetrics(): void {
     ['remesh Hausdorff mean', 'h_mean', (s) => fmtPct(R(s)?.hausdorff?.mean_pct_diag)],
     ['remesh Hausdorff max', 'h_max', (s) => fmtPct(R(s)?.hausdorff?.max_pct_diag)],
     ['remesh Hausdorff mean on R_a', 'h_adjust', (s) => (R(s)?.hausdorff_adjust && diag(s) ? fmtPct((100 * R(s)!.hausdorff_adjust.mean) / diag(s)) : '—')],
-    ['solver', 'solver', (s) => (s === 'initial' ? `${S(s).method ?? '—'}${S(s).from_file ? ' (file UVs)' : ''}` : `${S(s).solver ?? '—'}${S(s).preview ? ' (preview)' : ''}`)],
+    ['solver', 'solver', (s) => (s === 'initial' ? (S(s).from_file ? 'file UVs' : `${S(s).method ?? '—'}`) : `${S(s).solver ?? '—'}${S(s).preview ? ' (preview)' : ''}`)],
     ['time', 'time', (s) => fmtMs(s === 'initial' ? S(s).time_ms : S(s).assist_ms ?? S(s).time_ms)],
   ];
   const table = $('metrics');
@@ -578,8 +607,7 @@ function canRemesh(): boolean {
 function remeshWhyNot(): string {
   if (!state.model) return 'load a mesh first';
   if (!maps.initial) return 'run the initial map first';
-  if (state.initial?.domain && state.initial.domain !== 'square') return 'geometry images need a square map: this one is on the circle';
-  if (!Array.isArray(state.initial?.grids) || !state.initial.grids.length) return 'this map serves no geometry-image size';
+  if (state.initial?.geometry_image) return `no geometry image: ${state.initial.geometry_image}`;  // the core's reason
   return '';
 }
 function setEnabled(id: string, why: string, title = ''): void {
@@ -658,6 +686,7 @@ async function showGridFit(): Promise<void> {
 
 /** Everything that belongs to one mesh goes: selection, undo stack, maps, seams, remesh, views. */
 function resetMeshState(): void {
+  ++mapGeneration;
   maps = {};
   seams = null;
   uvFaces = null;
@@ -729,11 +758,11 @@ async function refreshAll(): Promise<void> {
 
 function applyUp(): void {
   const choice = $<HTMLSelectElement>('up').value;
-  const size = model.box.getSize(new THREE.Vector3());
-  // auto: Z when the model is clearly tallest along Z (a scan lying in a Z-up frame), else Y.
-  const up: UpAxis = choice === 'z' || (choice === 'auto' && size.z > 1.2 * size.y && size.z >= size.x) ? 'z' : 'y';
+  // auto: the server's suggestion for this mesh (from its bounding box).
+  const up: UpAxis = choice === 'auto' ? (state.model?.up === 'z' ? 'z' : 'y') : (choice as UpAxis);
   model.setUp(up);  // the split half and the remesh follow its camera
-  $<HTMLSelectElement>('up').title = `up: ${up.toUpperCase()}${choice === 'auto' ? ' (auto, from the bounding box)' : ''}`;
+  $<HTMLSelectElement>('up').title = `up: ${up.toUpperCase()}${choice === 'auto' ? ' (auto: the server suggests it from the bounding box)' : ''}`;
+  stats.up = up;
 }
 $('up').addEventListener('change', () => applyUp());
 
@@ -769,6 +798,7 @@ async function runJob(path: string, body: Json): Promise<Json> {
 $('cancel').addEventListener('click', () => guarded(async () => void (await api.post('/api/job/cancel'))));
 
 async function afterInitialMap(): Promise<void> {
+  ++mapGeneration;
   applyState(await api.get('/api/state'));
   await loadGeometry(true);  // chord splits may have added faces; the painting stays
   show = 'initial';

@@ -76,6 +76,15 @@ function checkerTexture(): THREE.Texture {
   return t;
 }
 
+/** OrbitControls (three r187) fixes its orbit axis from camera.up when it is made: a new up axis
+ * must reach its rotation too, or orbits turn around world Y while the screen's up is Z. */
+export function orbitAround(controls: OrbitControls, up: THREE.Vector3): void {
+  const c = controls as unknown as { _quat?: THREE.Quaternion; _quatInverse?: THREE.Quaternion };
+  if (!c._quat || !c._quatInverse) throw new Error('OrbitControls changed: no _quat to set the up axis with');
+  c._quat.setFromUnitVectors(up, new THREE.Vector3(0, 1, 0));
+  c._quatInverse.copy(c._quat).invert();
+}
+
 /** Camera bindings, the same in every view: left orbits in the orbit tool (Alt+left in a brush),
  * right-drag orbits, middle-drag or Shift+right pans, the wheel zooms toward the cursor. */
 export const CAMERA_HELP = 'right-drag or Alt+left: orbit · middle-drag or Shift+right: pan · wheel: zoom to cursor · F: frame · Home: reset';
@@ -120,6 +129,7 @@ export class View3D {
   setUp(up: UpAxis): void {
     this.up = up;
     this.camera.up.set(0, up === 'y' ? 1 : 0, up === 'z' ? 1 : 0);
+    orbitAround(this.controls, this.camera.up);
     this.resetView();
   }
 

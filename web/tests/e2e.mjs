@@ -339,7 +339,7 @@ try {
   await stroke(mc, { x: mc.x - 100, y: mc.y - 40 }, 10);
   await page.keyboard.up('Alt');
   v = await view();
-  check(moved(v.camera, cam1) > 0 && v.labels === labels0, `Alt+left-drag orbits in the brush tool (${v.labels - labels0} faces painted)`);
+  check(moved(v.camera, cam1) > 0.01 * moved(home.camera, home.target) && v.labels === labels0, `Alt+left-drag orbits in the brush tool (${v.labels - labels0} faces painted)`);
   await page.keyboard.down('Shift');
   for (let i = 0; i < 3; ++i) await stroke({ x: mb.x + 20, y: mc.y }, { x: mb.x + mb.width - 20, y: mc.y }, 8, 'right');
   await page.keyboard.up('Shift');
@@ -361,6 +361,14 @@ try {
   v = await view();
   check(moved(v.camera, home.camera) < 1e-6 * (1 + d0) && moved(v.target, home.target) < 1e-6 * (1 + d0), 'Home resets the view');
   check((await page.locator('#camera-help').innerText()).includes('Alt+left'), 'the UI says how the camera moves');
+  // Up axis Z: the camera's up is Z and a horizontal orbit turns around Z (its height stays).
+  await page.selectOption('#up', 'z');
+  v = await view();
+  const h0 = v.camera[2] - v.target[2], d1 = moved(v.camera, v.target);
+  await stroke(mc, { x: mc.x + 150, y: mc.y }, 12, 'right');
+  const vz = await view();
+  check(vz.up[2] === 1 && Math.abs(vz.camera[2] - vz.target[2] - h0) < 0.02 * d1 && moved(vz.camera, v.camera) > 0.1 * d1, `up Z: a horizontal right-drag orbits around Z (height ${r2(h0)} -> ${r2(vz.camera[2] - vz.target[2])}, moved ${r2(moved(vz.camera, v.camera))})`);
+  await page.selectOption('#up', 'auto');
   await shot('camera', '#model-fig');
 
   // ---- a second tab has its own state ----
@@ -458,6 +466,16 @@ try {
   const left = cents.filter((p) => p[0] < cx0).length, right = cents.filter((p) => p[0] > cx0).length;
   check(left > 5 && right > 5 && Math.abs(left - right) <= 0.25 * Math.max(left, right), `X-mirror painting: ${left} faces on one side, ${right} on the other`);
   summary.mirror = { left, right };
+  // The undo stack survives a re-run initial map (its faces are renumbered by chord splits).
+  const painted = (await counts()).a;
+  await page.selectOption('#mirror', '');
+  await stroke({ x: sc.x - 60, y: sc.y + 20 }, { x: sc.x - 40, y: sc.y + 50 }, 6);
+  check((await counts()).a > painted, 'a second stroke paints more');
+  await runParam();
+  await page.keyboard.press('Control+z');
+  check((await counts()).a === painted, `Ctrl+Z after a new initial map restores the painting before the last stroke (${(await counts()).a} = ${painted})`);
+  await page.keyboard.press('Control+Shift+z');
+  check((await counts()).a > painted, 'Ctrl+Shift+Z redoes it');
   await shot('mirror_shortcuts', '#model-fig');
   await page.selectOption('#mirror', '');
 
@@ -500,18 +518,8 @@ try {
   await page.fill('#radius', '2');
   const tb = await modelBox();
   const tc = { x: tb.x + tb.width / 2, y: tb.y + tb.height / 2 };
-  // A point on the torus: scan right of the hole for a pickable face.
-  const on = await page.evaluate((p) => {
-    for (let dx = 40; dx < 400; dx += 10) {
-      const f = window.uvbrush.view();
-      if (f) {
-        const el = document.getElementById('model');
-        const r = el.getBoundingClientRect();
-        if (p.x + dx < r.right - 20) return { x: p.x + dx, y: p.y };
-      }
-    }
-    return p;
-  }, tc);
+  // Strokes across the ring right of the hole (the default view looks at the torus from above and to the side).
+  const on = { x: tc.x + 40, y: tc.y };
   await page.evaluate(() => (window.uvbrush.paintSegmentsMs.length = 0, window.uvbrush.previewMs.length = 0));
   for (let i = 0; i < 8; ++i) await previewAfter(() => stroke({ x: on.x + 8 * i, y: on.y - 40 }, { x: on.x + 8 * i + 5, y: on.y + 40 }, 8));
   const torusPaint = await page.evaluate(() => window.uvbrush.paintSegmentsMs.slice());
@@ -538,7 +546,7 @@ try {
   const f1280 = await fontAt();
   // A job running: the export buttons stay on screen.
   await page.click('#run-param');
-  await page.waitForFunction(() => !document.getElementById('job').hidden, null, { timeout: 10000 }).catch(() => {});
+  await page.waitForFunction(() => !document.getElementById('job').hidden, null, { timeout: 10000 });
   const exp = await page.locator('#export-selection').boundingBox();
   check(exp && exp.y + exp.height <= 800, `1280x800 with a job running: the export buttons end at ${exp && Math.round(exp.y + exp.height)} px (<= 800)`);
   await shot('layout_1280x800');

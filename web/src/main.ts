@@ -31,7 +31,8 @@ let vertexFaces: Uint32Array[] = [];
 let maps: Partial<Record<Slot, MapData>> = {};
 let seams: Seams | null = null;
 let uvFaces: Uint32Array | null = null;  // the initial map's UV faces (3 wedges per face)
-let mapGeneration = 0;  // a new mesh or initial map: a preview still in flight is dropped
+let mapGeneration = 0;
+let lastRun: Slot | null = null;  // the last solver run (descent / spring): what "after" shows before a preview  // a new mesh or initial map: a preview still in flight is dropped
 let show: Slot = 'initial';
 let compare: Slot | '' = '';
 let undo: Int8Array[] = [], redo: Int8Array[] = [];
@@ -135,15 +136,18 @@ function showError(e: unknown): void {
   const msg = e instanceof Error ? e.message : String(e);
   stats.lastError = msg;
   const box = $('error');
+  status(`failed: ${msg}`);
   box.textContent = msg;
   box.hidden = false;
   clearTimeout(errorTimer);
   errorTimer = window.setTimeout(() => (box.hidden = true), 8000);
-  status(`failed: ${msg}`);
 }
 /** The status line: the running job, or the last result or failure. */
 function status(s: string): void {
-  $('status').textContent = s;
+  const el = $('status');
+  el.textContent = s;
+  el.title = s;  // the whole text when the line is cut
+  if (!s.startsWith('failed')) $('error').hidden = true;  // a later result replaces an old failure's toast
 }
 async function guarded(f: () => Promise<void>): Promise<void> {
   try {
@@ -267,8 +271,10 @@ function setTool(t: string): void {
 }
 function toolChanged(): void {
   const t = tool();
-  $('model').style.cursor = t === 'orbit' ? 'grab' : 'crosshair';
-  if (t === 'orbit') model.showBrush(null, 0);
+  for (const v of [model, modelB]) {
+    v.canvas.style.cursor = t === 'orbit' ? 'grab' : 'crosshair';
+    if (t === 'orbit') v.showBrush(null, 0);
+  }
 }
 function brushRadius(): number {
   return (parseFloat($<HTMLInputElement>('radius').value) / 100) * model.diag;
@@ -284,13 +290,14 @@ function faceHash(f: number): number {
   return ((h ^ (h >>> 16)) >>> 0) / 4294967296;
 }
 
-let stroke: { last: THREE.Vector3 | null } | null = null;
+let stroke: { last: THREE.Vector3 | null; view: ModelView } | null = null;
 
-function paintAt(clientX: number, clientY: number): void {
+/** One stroke segment under the cursor on `view` (either half of the split view: one painting). */
+function paintAt(view: ModelView, clientX: number, clientY: number): void {
   const t0 = performance.now();
-  const hit = model.pick(clientX, clientY);
+  const hit = view.pick(clientX, clientY);
   const radius = brushRadius(), axis = mirrorAxis();
-  model.showBrush(hit, radius, axis);
+  view.showBrush(hit, radius, axis);
   if (!hit || !stroke) return;
   const value = tool() === 'adjust' ? ADJUST : tool() === 'fixed' ? FIXED : NONE;
   const soft = $<HTMLSelectElement>('falloff').value === 'soft';
@@ -300,10 +307,10 @@ function paintAt(clientX: number, clientY: number): void {
     for (let i = 1; i <= steps; ++i) centers.push(stroke.last.clone().lerp(hit.point, i / (steps + 1)));
   }
   stroke.last = hit.point.clone();
-  if (axis) for (const c of centers.slice()) centers.push(model.mirror(c, axis));
+  if (axis) for (const c of centers.slice()) centers.push(view.mirror(c, axis));
   const changed: number[] = [];
   for (const c of centers)
-    for (const { face, dist } of model.facesInBall(c, radius)) {
+    for (const { face, dist } of view.facesInBall(c, radius)) {
       // soft: the outer 40 % of the ball paints a share of its faces that falls to 0 at the rim.
       if (soft && dist > 0.6 * radius && faceHash(face) >= (radius - dist) / (0.4 * radius)) continue;
       if (model.labels[face] !== value) {
@@ -312,32 +319,11 @@ function paintAt(clientX: number, clientY: number): void {
       }
     }
   if (changed.length) selectionChanged(changed);
-  model.renderNow();
-  model.renderer.getContext().finish();  // the measured time includes drawing the frame
+  view.renderNow();
+  view.renderer.getContext().finish();  // the measured time includes drawing the frame
   stats.paintSegmentsMs.push(performance.now() - t0);
 }
 
-const modelCanvas = $('model');
-modelCanvas.addEventListener(
-  'pointerdown',
-  (e) => {
-    // Left paints in a brush tool; Alt+left, right and middle always move the camera.
-    if (e.button !== 0 || e.altKey || tool() === 'orbit' || !model.mesh) return;
-    e.stopImmediatePropagation();  // capture phase: OrbitControls never sees a painting stroke
-    modelCanvas.setPointerCapture(e.pointerId);
-    pushUndo();
-    stroke = { last: null };
-    paintAt(e.clientX, e.clientY);
-  },
-  true,
-);
-modelCanvas.addEventListener('pointermove', (e) => {
-  if (stroke) return paintAt(e.clientX, e.clientY);
-  if (e.buttons) return;  // the camera is moving
-  const hit = model.pick(e.clientX, e.clientY);
-  if (tool() !== 'orbit') model.showBrush(hit, brushRadius(), mirrorAxis());
-  hoverFace(hit ? hit.face : -1);
-});
 const endStroke = () => {
   if (!stroke) return;
   stroke = null;
@@ -345,12 +331,35 @@ const endStroke = () => {
   // would take the CPU from the server's re-solve (software GL shares the machine's cores).
   if (!schedulePreview()) uvRecolor();
 };
-modelCanvas.addEventListener('pointerup', endStroke);
-modelCanvas.addEventListener('pointercancel', endStroke);
-modelCanvas.addEventListener('pointerleave', () => {
-  model.showBrush(null, 0);
-  hoverFace(-1);
-});
+for (const view of [model, modelB]) {
+  const canvas = view.canvas;
+  canvas.addEventListener(
+    'pointerdown',
+    (e) => {
+      // Left paints in a brush tool; Alt+left, right and middle always move the camera.
+      if (e.button !== 0 || e.altKey || tool() === 'orbit' || !view.mesh) return;
+      e.stopImmediatePropagation();  // capture phase: OrbitControls never sees a painting stroke
+      canvas.setPointerCapture(e.pointerId);
+      pushUndo();
+      stroke = { last: null, view };
+      paintAt(view, e.clientX, e.clientY);
+    },
+    true,
+  );
+  canvas.addEventListener('pointermove', (e) => {
+    if (stroke) return stroke.view === view ? paintAt(view, e.clientX, e.clientY) : undefined;
+    if (e.buttons) return;  // the camera is moving
+    const hit = view.pick(e.clientX, e.clientY);
+    if (tool() !== 'orbit') view.showBrush(hit, brushRadius(), mirrorAxis());
+    hoverFace(hit ? hit.face : -1);
+  });
+  canvas.addEventListener('pointerup', endStroke);
+  canvas.addEventListener('pointercancel', endStroke);
+  canvas.addEventListener('pointerleave', () => {
+    view.showBrush(null, 0);
+    hoverFace(-1);
+  });
+}
 
 /** The face under the cursor, highlighted in the model and the UV views alike. */
 function hoverFace(f: number): void {
@@ -412,7 +421,8 @@ async function runPreview(): Promise<void> {
     performance.clearResourceTimings();
     (stats as any).previewParts = { selection: t1 - t0, request: t2 - t1, wait: rt ? rt.responseStart - rt.requestStart : null, download: rt ? rt.responseEnd - rt.responseStart : null, connect: rt ? rt.requestStart - rt.startTime : null, server: f.header.server_ms, views: t3 - t2, render: t4 - t3 };
     stats.previews++;
-    status(`preview in ${fmtMs(t4 - t0)}: R_a density ${fmt(f.header.metrics?.adjust?.density_after, 3)}`);
+    const pm = f.header.metrics ?? {};
+    status(`preview in ${fmtMs(t4 - t0)}${pm.adjust?.faces ? `: R_a density ${fmt(pm.adjust.density_after, 3)}` : ''}`);
   } catch (e) {
     showError(e);
   } finally {
@@ -455,6 +465,7 @@ function refreshViews(remeshToo = true): void {
   uvView.set(m ? m.uv : null, m ? m.stretch : null, model.labels, m ? m.density : null);
   $('uv-empty').hidden = !!m;
   const split = compare !== '';
+  const wasSplit = !$('model-b').hidden;
   $('model-b').hidden = $('uv-b').hidden = !split;
   $('model-fig').classList.toggle('split', split);
   $('uv-fig').classList.toggle('split', split);
@@ -474,6 +485,7 @@ function refreshViews(remeshToo = true): void {
     uvViewB.setSeams(seams);
     uvViewB.set(b.uv, b.stretch, model.labels, b.density);
     uvViewB.copyView(uvView);
+    if (!wasSplit) requestAnimationFrame(() => model.frameModel());  // the halves are narrower: frame again once laid out
   }
   const label = (s: Slot) => `${SLOT_LABEL[s]}: L2 ${fmt(maps[s]!.metrics?.L2_stretch)}, ${maps[s]!.metrics?.flipped ?? '?'} flipped`;
   $('model-caption').textContent = m ? `(${SLOT_LABEL[show]}${split ? ` | ${SLOT_LABEL[compare as Slot]}` : ''})` : '';
@@ -543,8 +555,8 @@ function renderMetrics(): void {
     ['L∞ stretch', 'Linf', (s) => fmt(S(s).Linf_stretch)],
     ['flipped faces', 'flipped', (s) => String(S(s).flipped ?? '—')],
     ['R_a faces', 'adjust_faces', (s) => String((s === 'initial' ? latest?.adjust?.faces : S(s).adjust?.faces) ?? '—')],
-    ['R_a density', 'density', (s) => fmt(s === 'initial' ? latest?.adjust?.density_before : S(s).adjust?.density_after)],
-    ['R_a L2 stretch', 'adjust_L2', (s) => (s === 'initial' ? '—' : fmt(S(s).adjust?.L2_stretch))],
+    ['R_a density', 'density', (s) => (!(s === 'initial' ? latest : S(s))?.adjust?.faces ? '—' : fmt(s === 'initial' ? latest?.adjust?.density_before : S(s).adjust?.density_after))],
+    ['R_a L2 stretch', 'adjust_L2', (s) => (s === 'initial' || !S(s).adjust?.faces ? '—' : fmt(S(s).adjust?.L2_stretch))],
     ['R_f max UV change', 'fixed_change', (s) => (s === 'initial' ? '—' : S(s).fixed?.faces ? fmt(S(s).max_fixed_uv_change) : 'no R_f')],
     ['edge distortion', 'edge', (s) => fmt(S(s).edge_distortion)],
     ['angle distortion', 'angle', (s) => fmt(S(s).angle_distortion)],
@@ -577,14 +589,14 @@ function scaleLegend(title: string, rgb: (x: number) => [number, number, number]
     const label = t === range[0] ? `≤${fmt(x, 2)}` : t === range[1] ? `≥${fmt(x, 2)}` : fmt(x, 2);
     ticks.push(`<span style="left:${((100 * (t - range[0])) / (range[1] - range[0])).toFixed(1)}%">${label}</span>`);
   }
-  return `<div class="title">${title}</div><div class="bar" style="background:linear-gradient(to right,${stops.join(',')})"></div><div class="ticks">${ticks.join('')}</div><div class="note">${extra}</div>`;
+  return `<span class="title">${title}</span><span class="scale"><span class="bar" style="background:linear-gradient(to right,${stops.join(',')})"></span><span class="ticks">${ticks.join('')}</span></span><span class="note">${extra}</span>`;
 }
 function regionLegend(): string {
   const sw = (v: number, name: string) => {
     const c = REGION_RGB[v];
     return `<span class="swatch" style="background:rgb(${c.map((x) => Math.round(x * 255)).join(',')})"></span>${name}`;
   };
-  return `<div>${sw(ADJUST, 'R<sub>a</sub>')} ${sw(FIXED, 'R<sub>f</sub>')} ${sw(NONE, 'unpainted')}</div>`;
+  return `<span>${sw(ADJUST, 'R<sub>a</sub>')} ${sw(FIXED, 'R<sub>f</sub>')} ${sw(NONE, 'unpainted')}</span>`;
 }
 function legendFor(kind: string): string {
   if (kind === 'stretch') return scaleLegend('per-face L2 stretch', stretchRgb, STRETCH_LOG2_RANGE, 'log scale; 1 = the mesh mean; red: under-sampled; black: flipped');
@@ -594,7 +606,7 @@ function legendFor(kind: string): string {
 function renderLegends(): void {
   const surface = $<HTMLSelectElement>('surface').value;
   const m = maps[show];
-  $('model-legend').innerHTML = surface === 'checker' ? (m ? `${regionLegend()}<div class="note">checker: ${$<HTMLInputElement>('checker').value} squares per UV unit</div>` : regionLegend()) : legendFor(surface);
+  $('model-legend').innerHTML = surface === 'checker' ? (m ? `${regionLegend()}<span class="note">checker: ${$<HTMLInputElement>('checker').value} squares per UV unit</span>` : regionLegend()) : legendFor(surface);
   $('uv-legend').innerHTML = m ? legendFor($<HTMLSelectElement>('uv-color').value) : '';
   $('uv-legend').hidden = !m;
 }
@@ -625,14 +637,14 @@ function updateControls(): void {
   setEnabled('run-param', busy || noMesh, 'cut, then map onto the square or circle');
   setEnabled('run-adopt', busy || noMesh || (state.model?.has_uv ? '' : 'this mesh has no UVs of its own (OBJ vt, glTF TEXCOORD_0, PLY s t)'), 'use the file\'s own UVs as the initial map (one chart on the square)');
   setEnabled('run-assist', busy || noMesh || noMap || (state.initial?.assist_ready === false ? 'this map cannot be assisted (it has several parts or flipped faces)' : '') || (painted ? 'paint R_a or R_f first' : ''), '');
-  setEnabled('run-remesh', busy || remeshWhyNot(), 'geometry-image remesh of the shown map');
+  setEnabled('run-remesh', busy || remeshWhyNot() || gridWhyNot, 'geometry-image remesh of the shown map');
   setEnabled('remesh-grid', remeshWhyNot());
   for (const id of ['grow', 'shrink', 'clear']) setEnabled(id, noMesh || painted);
   setEnabled('undo', undo.length ? '' : 'nothing to undo', 'Ctrl+Z');
   setEnabled('redo', redo.length ? '' : 'nothing to redo', 'Ctrl+Shift+Z or Ctrl+Y');
   setEnabled('sharp', noMesh);
   setEnabled('export-obj', noMesh || (maps[show] ? '' : 'run the initial map first'), `the ${SLOT_LABEL[show]} map as an OBJ with UVs`);
-  const remeshed = state.remesh?.[show] ? '' : `remesh the ${SLOT_LABEL[show]} map first`;
+  const remeshed = remeshWhyNot() || (state.remesh?.[show] ? '' : `remesh the ${SLOT_LABEL[show]} map first`);
   setEnabled('export-gi', noMesh || remeshed, 'the geometry image as a 16-bit PNG');
   setEnabled('export-remesh', noMesh || remeshed, 'the remesh as an OBJ');
   setEnabled('export-selection', noMesh || painted);
@@ -643,6 +655,7 @@ function updateControls(): void {
   afterRadio.disabled = slotsPresent().every((s) => s === 'initial');
   afterRadio.parentElement!.title = afterRadio.disabled ? 'no assisted map yet: paint (live preview) or run the assisted map' : '';
   for (const t of document.querySelectorAll<HTMLInputElement>('input[name=tool]')) t.disabled = !!noMesh;
+  setEnabled('checker', $<HTMLSelectElement>('surface').value === 'checker' ? '' : 'the surface is not the checkerboard');
   const solver = $<HTMLSelectElement>('solver').value;
   $('solver-note').textContent = solver === 'spring'
     ? 'spring: one linear re-solve; R_f is held as a constraint (its UVs do not move), and a step that would fold a triangle is shortened'
@@ -669,27 +682,35 @@ function applyState(s: Json): void {
 }
 
 // How the map serves the chosen size, as the server says.
+let gridWhyNot = '';  // the server's answer for the chosen n: '' when it can be made
 async function showGridFit(): Promise<void> {
-  const n = parseInt($<HTMLInputElement>('remesh-grid').value);
+  const raw = $<HTMLInputElement>('remesh-grid').value.trim();
   const out = $('grid-fit');
-  if (!(n >= 2) || !state?.initial) {
+  if (!state?.initial || remeshWhyNot()) {
     out.textContent = '';
-    return;
+    gridWhyNot = '';
+    return updateControls();
   }
   try {
-    const g = await api.get('/api/grids', { n });
-    out.textContent = g.fit === 'exact' ? 'exact fit' : g.fit === 'requantize' ? 're-quantised' : `too coarse (min ${g.min_grid})`;
+    const g = await api.get('/api/grids', { n: raw });  // the server checks the number too
+    gridWhyNot = g.fit === 'too coarse' ? `n = ${g.n} is too coarse for this cut (the smallest is ${g.min_grid})` : g.allowed === false ? `n = ${g.n} is more than this server makes (at most ${g.max_grid})` : '';
+    out.textContent = g.fit === 'exact' ? 'exact fit' : g.fit === 'requantize' ? 're-quantised' : gridWhyNot;
   } catch (e) {
-    out.textContent = (e as Error).message;
+    gridWhyNot = (e as Error).message;
+    out.textContent = gridWhyNot;
   }
+  updateControls();
 }
 
 /** Everything that belongs to one mesh goes: selection, undo stack, maps, seams, remesh, views. */
 function resetMeshState(): void {
   ++mapGeneration;
+  $<HTMLInputElement>('remesh-grid').value = '';  // the next map suggests its own size
+  gridWhyNot = '';
   maps = {};
   seams = null;
   uvFaces = null;
+  lastRun = null;
   show = 'initial';
   compare = '';
   undo = [];
@@ -717,6 +738,7 @@ async function loadGeometry(keepSelection: boolean): Promise<void> {
   vertexFaces = Array.from(count, (c) => new Uint32Array(c));
   count.fill(0);
   for (let t = 0; t < F.length; ++t) vertexFaces[F[t]][count[F[t]]++] = Math.floor(t / 3);
+  uvView.shades = uvViewB.shades = model.faceShades();
   if (previous) applySelection(previous);
   else selectionChanged();
 }
@@ -799,6 +821,7 @@ $('cancel').addEventListener('click', () => guarded(async () => void (await api.
 
 async function afterInitialMap(): Promise<void> {
   ++mapGeneration;
+  lastRun = null;
   applyState(await api.get('/api/state'));
   await loadGeometry(true);  // chord splits may have added faces; the painting stays
   show = 'initial';
@@ -834,12 +857,13 @@ $('run-assist').addEventListener('click', () =>
       selection: selectionJson(),
     });
     applyState(await api.get('/api/state'));
-    show = solver;
+    show = lastRun = solver;
     await loadMaps();
   }),
 );
 
 $('remesh-grid').addEventListener('change', () => void showGridFit());
+$('remesh-grid').addEventListener('input', () => void showGridFit());
 $('run-remesh').addEventListener('click', () =>
   guarded(async () => {
     if (show !== 'initial') await api.post('/api/selection', selectionJson());  // R_a's distances are of the painted faces
@@ -886,7 +910,8 @@ $('generate').addEventListener('click', () =>
   guarded(async () => {
     const shape = $<HTMLSelectElement>('shape').value;
     status(`generating ${shape}…`);
-    await newMesh(await api.post('/api/generate', { shape, n: parseInt($<HTMLInputElement>('shape-n').value) || 30 }));
+    const n = Number($<HTMLInputElement>('shape-n').value);  // the server says what is out of range
+    await newMesh(await api.post('/api/generate', { shape, n: Number.isFinite(n) ? n : 30 }));
     status(`${state.model?.name} generated: ${state.model?.faces} faces`);
   }),
 );
@@ -950,11 +975,12 @@ $('sharp').addEventListener('click', () =>
     applySelection(r, true);
     uvRecolor();
     schedulePreview();
+    status(`${r.adjust.length} faces at edges sharper than ${$<HTMLInputElement>('sharp-angle').value}° added to R_a`);
   }),
 );
 for (const el of document.querySelectorAll<HTMLInputElement>('input[name=which]'))
   el.addEventListener('change', () => {
-    show = el.value === 'initial' ? 'initial' : ((state.assisted_slot as Slot) ?? slotsPresent().filter((s) => s !== 'initial').pop() ?? 'initial');
+    show = el.value === 'initial' ? 'initial' : (lastRun && maps[lastRun] ? lastRun : (state.assisted_slot as Slot) ?? slotsPresent().filter((s) => s !== 'initial').pop() ?? 'initial');
     refreshViews();
     void guarded(ensureColours);
   });

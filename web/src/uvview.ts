@@ -28,6 +28,7 @@ export class UvView {
   private edgesDirty = true;
   private seamLines: THREE.LineSegments | null = null;
   private readonly hover: THREE.Mesh;
+  private readonly hoverRing: THREE.Mesh;
   private readonly frameBox: THREE.LineLoop;
   private bvh: MeshBVH | null = null;
   private meanEdge = 0;
@@ -55,6 +56,10 @@ export class UvView {
     this.hover.position.z = 0.3;
     this.hover.visible = false;
     this.scene.add(this.hover);
+    // A ring of 10 px around the hovered face (scaled in drawNow): a face of a dense chart is a pixel.
+    this.hoverRing = new THREE.Mesh(new THREE.RingGeometry(0.75, 1, 32), new THREE.MeshBasicMaterial({ color: 0xff00cc, side: THREE.DoubleSide, depthTest: false }));
+    this.hoverRing.visible = false;
+    this.scene.add(this.hoverRing);
     new ResizeObserver(() => this.resize()).observe(canvas);
     this.bindInput();
   }
@@ -205,11 +210,15 @@ export class UvView {
     this.edges = null;
   }
 
+  /** Per-face shade from the surface's normals (null: flat). */
+  shades: Float32Array | null = null;
+
   faceRgb(f: number): [number, number, number] {
     if (this.colorBy === 'stretch' && this.stretch) return stretchRgb(this.stretch[f]);
     if (this.colorBy === 'density' && this.density) return densityRgb(this.density[f]);
-    const c = REGION_RGB[this.labels[f] ?? NONE];
-    return this.labels[f] === NONE || this.labels[f] === undefined ? [0.8, 0.83, 0.88] : c;
+    const c = this.labels[f] === NONE || this.labels[f] === undefined ? [0.84, 0.87, 0.92] : REGION_RGB[this.labels[f]];
+    const k = this.shades && f < this.shades.length ? this.shades[f] : 1;
+    return [c[0] * k, c[1] * k, c[2] * k];
   }
 
   /** Recolours every face (regions changed, or the colouring). */
@@ -294,7 +303,7 @@ export class UvView {
   highlight(f: number): void {
     this.hovered = f;
     if (f < 0 || !this.uv || 6 * f + 5 >= this.uv.length) {
-      this.hover.visible = false;
+      this.hover.visible = this.hoverRing.visible = false;
       return this.draw();
     }
     const a = this.hover.geometry.getAttribute('position') as THREE.BufferAttribute;
@@ -303,6 +312,8 @@ export class UvView {
     a.needsUpdate = true;
     this.hover.geometry.computeBoundingSphere();
     this.hover.visible = true;
+    this.hoverRing.position.set((arr[0] + arr[3] + arr[6]) / 3, (arr[1] + arr[4] + arr[7]) / 3, 0.35);
+    this.hoverRing.visible = true;
     this.draw();
   }
 
@@ -365,6 +376,8 @@ export class UvView {
     if (this.seamLines) this.seamLines.renderOrder = 3;
     if (this.edges) this.edges.renderOrder = 2;
     this.hover.renderOrder = 4;
+    this.hoverRing.renderOrder = 5;
+    this.hoverRing.scale.setScalar(10 / s);
     this.renderer.render(this.scene, this.camera);
     if (View3D.finishFrames) this.renderer.getContext().finish();
     this.frameMs.push(performance.now() - t0);

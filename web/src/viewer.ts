@@ -152,7 +152,10 @@ export class View3D {
     this.controls.target.copy(c);
     this.camera.near = r / 100;
     this.camera.far = r * 100;
-    this.camera.position.copy(c).add(dir.multiplyScalar((r / Math.sin(THREE.MathUtils.degToRad(this.camera.fov / 2))) * 0.85));
+    // The bounding sphere inside the narrower of the two fields of view (a split half is tall and thin).
+    const half = THREE.MathUtils.degToRad(this.camera.fov / 2);
+    const fit = Math.min(half, Math.atan(Math.tan(half) * this.camera.aspect));
+    this.camera.position.copy(c).add(dir.multiplyScalar((r / Math.sin(fit)) * 0.85));
     this.camera.updateProjectionMatrix();
     this.controls.update();
     this.requestRender();
@@ -193,6 +196,7 @@ export class ModelView extends View3D {
   private readonly brushRing: THREE.Mesh;
   private readonly mirrorRing: THREE.Mesh;
   private readonly hover: THREE.Mesh;
+  private readonly hoverRing: THREE.Mesh;
   private seamLines: THREE.LineSegments | null = null;
 
   constructor(canvas: HTMLCanvasElement) {
@@ -213,6 +217,10 @@ export class ModelView extends View3D {
     this.hover.visible = false;
     this.hover.renderOrder = 11;
     this.scene.add(this.hover);
+    this.hoverRing = new THREE.Mesh(new THREE.RingGeometry(0.7, 1, 32), new THREE.MeshBasicMaterial({ color: 0xff00cc, side: THREE.DoubleSide, depthTest: false, transparent: true, opacity: 0.9 }));
+    this.hoverRing.visible = false;
+    this.hoverRing.renderOrder = 11;
+    this.scene.add(this.hoverRing);
   }
 
   get faceCount(): number {
@@ -357,7 +365,7 @@ export class ModelView extends View3D {
   highlight(f: number): void {
     this.hovered = f;
     if (f < 0 || !this.mesh || f >= this.faceCount) {
-      this.hover.visible = false;
+      this.hover.visible = this.hoverRing.visible = false;
       this.requestRender();
       return;
     }
@@ -367,6 +375,15 @@ export class ModelView extends View3D {
     a.needsUpdate = true;
     this.hover.geometry.computeBoundingSphere();
     this.hover.visible = true;
+    // A ring around it as well: a face of a dense mesh is a pixel or two.
+    const arr = a.array as Float32Array;
+    const p0 = new THREE.Vector3(arr[0], arr[1], arr[2]), p1 = new THREE.Vector3(arr[3], arr[4], arr[5]), p2 = new THREE.Vector3(arr[6], arr[7], arr[8]);
+    const centre = p0.clone().add(p1).add(p2).divideScalar(3);
+    const n = p1.clone().sub(p0).cross(p2.clone().sub(p0)).normalize();
+    this.hoverRing.position.copy(centre);
+    this.hoverRing.scale.setScalar(0.015 * this.diag);
+    this.hoverRing.lookAt(centre.clone().add(n));
+    this.hoverRing.visible = true;
     this.requestRender();
   }
   hovered = -1;
@@ -405,6 +422,21 @@ export class ModelView extends View3D {
         return false;
       },
     });
+    return out;
+  }
+
+  /** A light-from-the-camera-side shade per face in [0.72, 1] (the UV view's unpainted faces show the surface through it). */
+  faceShades(): Float32Array {
+    const F = this.faces, P = this.positions, nf = this.faceCount, out = new Float32Array(nf);
+    const light = new THREE.Vector3(-0.4, 0.8, 0.45).normalize();
+    const a = new THREE.Vector3(), b = new THREE.Vector3(), c = new THREE.Vector3();
+    for (let f = 0; f < nf; ++f) {
+      a.fromArray(P, 3 * F[3 * f]);
+      b.fromArray(P, 3 * F[3 * f + 1]).sub(a);
+      c.fromArray(P, 3 * F[3 * f + 2]).sub(a);
+      const n = b.cross(c).normalize();
+      out[f] = 0.72 + 0.28 * Math.abs(n.dot(light));
+    }
     return out;
   }
 

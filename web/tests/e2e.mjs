@@ -216,6 +216,17 @@ try {
   const split = await page.evaluate(() => [...document.querySelectorAll('#model, #model-b, #uv, #uv-b')].map((e) => e.getBoundingClientRect().width));
   check(split.every((w) => w > 100), `split view: four canvases ${split.map(Math.round).join(', ')} px wide`);
   await page.selectOption('#surface', 'checker');
+  await page.waitForTimeout(200);
+  // The right half paints and hovers as the left one does (one painting).
+  const bBox = await page.locator('#model-b').boundingBox();
+  const before = (await counts()).a;
+  await page.keyboard.press('b');
+  await stroke({ x: bBox.x + bBox.width * 0.45, y: bBox.y + bBox.height * 0.45 }, { x: bBox.x + bBox.width * 0.55, y: bBox.y + bBox.height * 0.55 }, 6);
+  check((await counts()).a > before, `painting on the split view's right half (${before} -> ${(await counts()).a} R_a faces)`);
+  await page.mouse.move(bBox.x + bBox.width * 0.5, bBox.y + bBox.height * 0.5);
+  await page.mouse.move(bBox.x + bBox.width * 0.5 + 1, bBox.y + bBox.height * 0.5);
+  v = await view();
+  check(v.hoverModel >= 0 && v.hoverUv === v.hoverModel, `hover on the right half lights face ${v.hoverModel} in the UV views`);
   await shot('split_view', '.views');
   await page.check('input[name=which][value=initial]');
   check((await view()).show === 'initial', 'the before/after toggle still works in split view');

@@ -127,6 +127,14 @@ try {
     await page.waitForFunction((k) => window.uvbrush.previews > k, n, { timeout: 30000 });
   };
   const modelBox = async () => page.locator('#model').boundingBox();
+  // The speed figures of one mesh: painting segments, orbit frames, live previews (ms).
+  const speed = async (paint, orbit, preview) => ({
+    faces: (await view()).faces,
+    paint_segment_ms: { n: paint.length, median: r2(median(paint)), p95: r2(pct(paint, 95)) },
+    orbit_frame_ms: { n: orbit.length, median: r2(median(orbit)), p95: r2(pct(orbit, 95)) },
+    preview_ms: { n: preview.length, median: r2(median(preview)), max: r2(Math.max(...preview)) },
+    preview_parts: await page.evaluate(() => window.uvbrush.previewParts),
+  });
 
   // ---- disabled controls: no mesh yet ----
   let why = await disabledWhy('run-param');
@@ -437,13 +445,7 @@ try {
   await stroke(ac, { x: ac.x + 200, y: ac.y + 40 }, 40, 'right');
   await page.waitForTimeout(100);
   const armOrbit = (await page.evaluate(() => window.uvbrush.frameMs())).model;
-  summary.armadillo = {
-    faces: (await view()).faces,
-    paint_segment_ms: { n: armPaint.length, median: r2(median(armPaint)), p95: r2(pct(armPaint, 95)) },
-    orbit_frame_ms: { n: armOrbit.length, median: r2(median(armOrbit)), p95: r2(pct(armOrbit, 95)) },
-    preview_ms: { n: armPreview.length, median: r2(median(armPreview)), max: r2(Math.max(...armPreview)) },
-    preview_parts: await page.evaluate(() => window.uvbrush.previewParts),
-  };
+  summary.armadillo = await speed(armPaint, armOrbit, armPreview);
   check(armPaint.length >= 30, `armadillo painting: ${armPaint.length} segments, p95 ${r2(pct(armPaint, 95))} ms`);
   check(armOrbit.length >= 10, `armadillo orbit: ${armOrbit.length} frames, p95 ${r2(pct(armOrbit, 95))} ms`);
   // The issue's target is 250 ms; the check fails at 400 ms (a regression toward the 1.5 s of the
@@ -539,13 +541,7 @@ try {
   await stroke(tc, { x: tc.x + 200, y: tc.y + 50 }, 40, 'right');
   await page.waitForTimeout(100);
   const torusOrbit = (await page.evaluate(() => window.uvbrush.frameMs())).model;
-  summary.torus100k = {
-    faces: (await view()).faces,
-    paint_segment_ms: { n: torusPaint.length, median: r2(median(torusPaint)), p95: r2(pct(torusPaint, 95)) },
-    orbit_frame_ms: { n: torusOrbit.length, median: r2(median(torusOrbit)), p95: r2(pct(torusOrbit, 95)) },
-    preview_ms: { n: torusPreview.length, median: r2(median(torusPreview)), max: r2(Math.max(...torusPreview)) },
-    preview_parts: await page.evaluate(() => window.uvbrush.previewParts),
-  };
+  summary.torus100k = await speed(torusPaint, torusOrbit, torusPreview);
   check(summary.torus100k.faces >= 100000, `generated torus: ${summary.torus100k.faces} faces`);
   check(torusPaint.length >= 20 && (await counts()).a > 0, `100k torus painting: ${torusPaint.length} segments, p95 ${r2(pct(torusPaint, 95))} ms`);
   check(median(torusPreview) <= 400, `100k torus live preview median ${r2(median(torusPreview))} ms (target 250 ms: ${median(torusPreview) <= 250 ? 'met' : 'MISSED'})`);

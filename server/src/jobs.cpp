@@ -287,7 +287,9 @@ json Api::Impl::remesh_job(const std::shared_ptr<Session>& s, const json& body0)
                        std::lock_guard lock(sp->mutex);
                        if (sp->project != project || (slot != MapSlot::Initial && project->assisted(slot) != map))
                          throw JobCancelled("the map changed while this ran");
-                       sp->remeshes[slot] = j;
+                       json kept = j;
+                       kept["which"] = to_string(slot);  // the session's copy names its slot ("assisted" moves on)
+                       sp->remeshes[slot] = std::move(kept);
                        sp->remesh_kept[slot] = hold.take(out_faces * kRemeshKeptBytesPerFace);  // the session keeps it
                      }
                      return j;

@@ -32,7 +32,8 @@ let maps: Partial<Record<Slot, MapData>> = {};
 let seams: Seams | null = null;
 let uvFaces: Uint32Array | null = null;  // the initial map's UV faces (3 wedges per face)
 let mapGeneration = 0;
-let lastRun: Slot | null = null;  // the last solver run (descent / spring): what "after" shows before a preview  // a new mesh or initial map: a preview still in flight is dropped
+let lastRun: Slot | null = null;
+let reloading = false;  // a new mesh or initial map is being fetched: no preview of the old one starts  // the last solver run (descent / spring): what "after" shows before a preview  // a new mesh or initial map: a preview still in flight is dropped
 let show: Slot = 'initial';
 let compare: Slot | '' = '';
 let undo: Int8Array[] = [], redo: Int8Array[] = [];
@@ -89,6 +90,11 @@ const hooks = {
       undo: undo.length, faces: model.faceCount,
       box: [model.box.min.toArray(), model.box.max.toArray()],
     };
+  },
+  /** Painted input faces (ids of the mesh as loaded, which a re-map does not renumber). */
+  inputCounts(): { adjust: number; fixed: number } {
+    const s = selectionJson();
+    return { adjust: s.adjust.length, fixed: s.fixed.length };
   },
   /** Centroids of the faces in each region (the mirror test). */
   regionCentroids(): { adjust: number[][] } {
@@ -374,7 +380,7 @@ uvView.onHover = uvViewB.onHover = (f) => hoverFace(f);
 let previewBusy = false, previewAgain = false;
 /** Starts (or queues) a preview; false when the live preview is off or cannot run. */
 function schedulePreview(): boolean {
-  if (!$<HTMLInputElement>('live').checked || !maps.initial || jobRunning || !state.initial?.assist_ready) return false;
+  if (!$<HTMLInputElement>('live').checked || !maps.initial || jobRunning || reloading || !state.initial?.assist_ready) return false;
   if (previewBusy) {
     previewAgain = true;
     return true;
@@ -485,7 +491,12 @@ function refreshViews(remeshToo = true): void {
     uvViewB.setSeams(seams);
     uvViewB.set(b.uv, b.stretch, model.labels, b.density);
     uvViewB.copyView(uvView);
-    if (!wasSplit) requestAnimationFrame(() => model.frameModel());  // the halves are narrower: frame again once laid out
+    if (!wasSplit)
+      requestAnimationFrame(() => {
+        model.resize();  // the halves are narrower: the new aspect first, then the frame that fits it
+        modelB.resize();
+        model.frameModel();
+      });
   }
   const label = (s: Slot) => `${SLOT_LABEL[s]}: L2 ${fmt(maps[s]!.metrics?.L2_stretch)}, ${maps[s]!.metrics?.flipped ?? '?'} flipped`;
   $('model-caption').textContent = m ? `(${SLOT_LABEL[show]}${split ? ` | ${SLOT_LABEL[compare as Slot]}` : ''})` : '';
@@ -683,19 +694,23 @@ function applyState(s: Json): void {
 
 // How the map serves the chosen size, as the server says.
 let gridWhyNot = '';  // the server's answer for the chosen n: '' when it can be made
+let gridAsk = 0;  // the latest /api/grids question (older answers are dropped)
 async function showGridFit(): Promise<void> {
   const raw = $<HTMLInputElement>('remesh-grid').value.trim();
   const out = $('grid-fit');
-  if (!state?.initial || remeshWhyNot()) {
+  if (!state?.initial || state.initial.geometry_image) {
     out.textContent = '';
     gridWhyNot = '';
     return updateControls();
   }
+  const ask = ++gridAsk;
   try {
     const g = await api.get('/api/grids', { n: raw });  // the server checks the number too
+    if (ask !== gridAsk) return;  // a later keystroke asked again
     gridWhyNot = g.fit === 'too coarse' ? `n = ${g.n} is too coarse for this cut (the smallest is ${g.min_grid})` : g.allowed === false ? `n = ${g.n} is more than this server makes (at most ${g.max_grid})` : '';
     out.textContent = g.fit === 'exact' ? 'exact fit' : g.fit === 'requantize' ? 're-quantised' : gridWhyNot;
   } catch (e) {
+    if (ask !== gridAsk) return;
     gridWhyNot = (e as Error).message;
     out.textContent = gridWhyNot;
   }
@@ -759,14 +774,21 @@ async function loadMaps(): Promise<void> {
   uvView.setSeams(seams);
   uvViewB.setSeams(seams);
   refreshViews();
+  void showGridFit();
 }
 
 /** A new mesh on the server (upload or generate): every per-mesh state starts afresh. */
 async function newMesh(s: Json): Promise<void> {
   resetMeshState();
-  applyState(s);
-  await loadGeometry(false);
-  await loadMaps();
+  reloading = true;
+  try {
+    applyState(s);
+    await loadGeometry(false);
+    await loadMaps();
+  } finally {
+    reloading = false;
+    ++mapGeneration;
+  }
   stats.meshLoads++;
 }
 
@@ -822,11 +844,17 @@ $('cancel').addEventListener('click', () => guarded(async () => void (await api.
 async function afterInitialMap(): Promise<void> {
   ++mapGeneration;
   lastRun = null;
-  applyState(await api.get('/api/state'));
-  await loadGeometry(true);  // chord splits may have added faces; the painting stays
-  show = 'initial';
-  compare = '';
-  await loadMaps();
+  reloading = true;
+  try {
+    applyState(await api.get('/api/state'));
+    await loadGeometry(true);  // chord splits may have added faces; the painting stays
+    show = 'initial';
+    compare = '';
+    await loadMaps();
+  } finally {
+    reloading = false;
+    ++mapGeneration;
+  }
 }
 $('run-param').addEventListener('click', () =>
   guarded(async () => {
@@ -910,8 +938,8 @@ $('generate').addEventListener('click', () =>
   guarded(async () => {
     const shape = $<HTMLSelectElement>('shape').value;
     status(`generating ${shape}…`);
-    const n = Number($<HTMLInputElement>('shape-n').value);  // the server says what is out of range
-    await newMesh(await api.post('/api/generate', { shape, n: Number.isFinite(n) ? n : 30 }));
+    const raw = $<HTMLInputElement>('shape-n').value.trim(), n = Number(raw);  // the server says what is out of range
+    await newMesh(await api.post('/api/generate', { shape, n: raw === '' || !Number.isFinite(n) ? 30 : n }));
     status(`${state.model?.name} generated: ${state.model?.faces} faces`);
   }),
 );

@@ -480,15 +480,19 @@ try {
   check(left > 5 && right > 5 && Math.abs(left - right) <= 0.25 * Math.max(left, right), `X-mirror painting: ${left} faces on one side, ${right} on the other`);
   summary.mirror = { left, right };
   // The undo stack survives a re-run initial map (its faces are renumbered by chord splits).
-  const painted = (await counts()).a;
+  // (Counted in input faces: the map's chord splits renumber the display faces.)
+  const inputA = async () => (await page.evaluate(() => window.uvbrush.inputCounts())).adjust;
+  const painted = await inputA();
   await page.selectOption('#mirror', '');
   await stroke({ x: sc.x - 60, y: sc.y + 20 }, { x: sc.x - 40, y: sc.y + 50 }, 6);
-  check((await counts()).a > painted, 'a second stroke paints more');
+  const painted2 = await inputA();
+  check(painted2 > painted, 'a second stroke paints more');
   await runParam();
+  check((await inputA()) === painted2, 'a new initial map keeps the painting');
   await page.keyboard.press('Control+z');
-  check((await counts()).a === painted, `Ctrl+Z after a new initial map restores the painting before the last stroke (${(await counts()).a} = ${painted})`);
+  check((await inputA()) === painted, `Ctrl+Z after a new initial map restores the painting before the last stroke (${await inputA()} = ${painted} input faces)`);
   await page.keyboard.press('Control+Shift+z');
-  check((await counts()).a > painted, 'Ctrl+Shift+Z redoes it');
+  check((await inputA()) === painted2, 'Ctrl+Shift+Z redoes it');
   await shot('mirror_shortcuts', '#model-fig');
   await page.selectOption('#mirror', '');
 

@@ -208,8 +208,12 @@ function selectionChanged(faces?: Iterable<number>): void {
   $('counts').innerHTML = `R<sub>a</sub> ${a} · R<sub>f</sub> ${f} faces`;
   uvView.labels = uvViewB.labels = model.labels;
   uvView.labelsDirty = uvViewB.labelsDirty = true;  // recoloured at the stroke's end (uvRecolor) or by the next map
-  updateControls();
+  // A stroke segment (`faces` given) changes what the controls allow only when the painting
+  // becomes empty or not: the rest of a stroke leaves the DOM's controls alone.
+  const painted = a + f > 0;
+  if (!faces || painted !== controlsSawPainting) updateControls();
 }
+let controlsSawPainting = false;  // whether the controls were last set for a painted mesh
 
 function uvRecolor(): void {
   uvView.recolor();
@@ -232,6 +236,7 @@ function pushUndo(): void {
   undo.push(inputLabels());
   if (undo.length > 100) undo.shift();
   redo.length = 0;
+  updateControls();  // Undo becomes possible, Redo not
 }
 
 function restore(from: Int8Array[], to: Int8Array[]): void {
@@ -644,6 +649,7 @@ function updateControls(): void {
   const noMesh = state.model ? '' : 'load or generate a mesh first';
   const noMap = maps.initial ? '' : 'run the initial map first';
   const { a, f } = regionCounts();
+  controlsSawPainting = a + f > 0;
   const painted = a + f > 0 ? '' : 'nothing is painted';
   setEnabled('run-param', busy || noMesh, 'cut, then map onto the square or circle');
   setEnabled('run-adopt', busy || noMesh || (state.model?.has_uv ? '' : 'this mesh has no UVs of its own (OBJ vt, glTF TEXCOORD_0, PLY s t)'), 'use the file\'s own UVs as the initial map (one chart on the square)');

@@ -2,6 +2,8 @@
 // and method picked by the first byte, then "query\0body" (query as k=v&k=v). The session has a
 // small mesh and a map, so the map-dependent routes run too. Every answer must be a response
 // with a status below 500 and, for 4xx, a JSON {"error": ...}; Api::handle must never throw.
+// Each input waits for the jobs it starts, so that a leak is the input's own and is reproducible.
+#include <chrono>
 #include <cstdlib>
 #include <iostream>
 #include <thread>
@@ -67,6 +69,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   if (!(data[1] & 0x80)) req.params["session"] = session();
   if (req.path == "/api/session" && req.method == "DELETE") return 0;  // keep the one session
   const uvbrush::server::ApiResponse r = api().handle(req);
+  // A job started by this input finishes within it: libFuzzer's leak check runs per input, and
+  // a job still allocating in the background when the next input ends is no leak of that input
+  // (CI once reported one). Jobs have a 5 s limit, well under -timeout.
+  while (api().running_jobs() > 0) std::this_thread::sleep_for(std::chrono::milliseconds(1));
   if (r.status >= 500) {
     std::cerr << "fuzz_server: " << req.method << " " << req.path << " -> " << r.status << " " << r.body << "\n";
     std::abort();

@@ -21,6 +21,9 @@ void add_cut(CLI::App& app, Action& action) {
   cmd->add_option("-o,--output", a->out, "output mesh of the opened disk (wedges as vertices): .obj, .glb, .gltf or .ply")->required();
   cmd->add_option("--max-augment", a->options.max_augment, "cut augmentation steps at most")->capture_default_str();
   cmd->add_option("--seed-face", a->options.seed_face, "face the peeling starts from")->capture_default_str();
+  cmd->add_option("--coarse-above", a->options.coarse_above, "meshes with more faces plan the augmentation on a coarse copy (faster at 1M faces; -1 = off, 0 = always)")
+      ->capture_default_str();
+  cmd->add_option("--coarse-faces", a->options.coarse_faces, "faces of that coarse copy")->capture_default_str();
   cmd->add_flag("--augment", a->augment, "force cut augmentation (also on single-loop disks)");
   cmd->add_flag("--no-augment", a->no_augment, "no cut augmentation");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
@@ -48,6 +51,7 @@ void add_cut(CLI::App& app, Action& action) {
       nlohmann::json j{{"cut_edges", r.cut_edges},       {"cut_percent", r.cut_percent},
                        {"cut_nodes", r.cut_nodes},       {"cut_paths", r.cut_paths},
                        {"augment_iterations", r.augment_iterations}, {"augment_l2", r.augment_l2},
+                       {"augment_coarse_faces", r.augment_coarse_faces},
                        {"disk_vertices", r.disk.mesh.n_vertices()}, {"disk_faces", r.disk.mesh.n_faces()},
                        {"time_ms", ms}};
       if (a->json) {

@@ -39,6 +39,9 @@ void add_param_flags(CLI::App* cmd, ParamFlags& f) {
   cmd->add_option("--max-augment", o.cut.max_augment, "cut augmentation steps at most")->capture_default_str();
   cmd->add_option("--augment-rounds", o.cut.circle_rounds, "Yoshizawa rounds of each circle map inside the augmentation")
       ->capture_default_str();
+  cmd->add_option("--coarse-above", o.cut.coarse_above, "meshes with more faces plan the cut augmentation on a coarse copy (faster at 1M faces; -1 = off, 0 = always)")
+      ->capture_default_str();
+  cmd->add_option("--coarse-faces", o.cut.coarse_faces, "faces of that coarse copy")->capture_default_str();
   cmd->add_option("--initial-cut", f.initial_cut, "closed meshes with handles: auto (the one whose circle map stretches less), peel or loops (shortest system of loops)")
       ->default_str(to_string(o.cut.initial));
   cmd->add_option("--loop-bases", o.cut.loop_bases, "base points tried for the shortest loops")->capture_default_str();

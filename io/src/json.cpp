@@ -191,7 +191,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
   j["inserted_vertices"] = r.inserted_vertices;
   if (!r.was_cut || !r.charts.empty()) {  // not cut, or an atlas (each chart says its cut): the keys are null
     for (const char* k : {"cut_edges", "cut_percent", "initial_cut", "cut_nodes", "cut_paths", "augment_iterations", "straightened_paths",
-                          "tightened_paths", "augment_l2", "avoided_cut", "seams_honoured", "seams_refused"})
+                          "tightened_paths", "augment_l2", "augment_coarse_faces", "avoided_cut", "seams_honoured", "seams_refused"})
       j[k] = nullptr;
   } else if (r.was_cut) {
     j["cut_edges"] = r.cut.cut_edges;
@@ -203,6 +203,7 @@ json to_json(const ParamResult& r, const ParamOptions& o) {
     j["straightened_paths"] = r.cut.straightened_paths;
     j["tightened_paths"] = r.cut.tightened_paths;
     j["augment_l2"] = r.cut.augment_l2;
+    j["augment_coarse_faces"] = r.cut.augment_coarse_faces;
     j["avoided_cut"] = r.cut.avoided_cut;
     j["seams_honoured"] = r.cut.seams_honoured;
     j["seams_refused"] = r.cut.seams_refused;
@@ -313,6 +314,8 @@ json to_json(const ParamOptions& o) {
           {"augment", augment_name(o.cut.augment)},
           {"max_augment", o.cut.max_augment},
           {"augment_rounds", o.cut.circle_rounds},
+          {"coarse_above", o.cut.coarse_above},
+          {"coarse_faces", o.cut.coarse_faces},
           {"initial_cut", to_string(o.cut.initial)},
           {"loop_bases", o.cut.loop_bases},
           {"homology_bases", o.cut.homology_bases},
@@ -326,7 +329,7 @@ json to_json(const ParamOptions& o) {
 
 ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   only_keys(j, {"domain", "method", "grid", "max_iterations", "eta", "damping", "damping_min_gain", "tolerance", "polish_steps", "start", "lu",
-                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams", "texture_size", "gutter"},
+                "corner_candidates", "insert", "augment", "max_augment", "augment_rounds", "coarse_above", "coarse_faces", "initial_cut", "loop_bases", "homology_bases", "tighten_steps", "avoid_soft", "avoid_edges", "seams", "texture_size", "gutter"},
             "map options");
   std::string s;
   if (j.contains("avoid_edges")) o.cut.avoid_edges = vertex_pairs(j["avoid_edges"], "avoid_edges");
@@ -356,6 +359,8 @@ ParamOptions param_options_from_json(const json& j, ParamOptions o) {
   take(j, "insert", o.allow_insertion);
   take(j, "max_augment", o.cut.max_augment);
   take(j, "augment_rounds", o.cut.circle_rounds);
+  take(j, "coarse_above", o.cut.coarse_above);
+  take(j, "coarse_faces", o.cut.coarse_faces);
   take(j, "texture_size", o.pack.texture_size);
   take(j, "gutter", o.pack.gutter_texels);
   check_options(o);

@@ -1,8 +1,12 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 #include <map>
+#include <utility>
+#include <vector>
 
+#include "cut/cut_internal.h"
 #include "test_meshes.h"
 #include "uvbrush/errors.h"
 #include "uvbrush/io/mesh_io.h"
@@ -208,6 +212,61 @@ TEST(ShortestLoops, TighteningShortensTheCut) {
         EXPECT_TRUE(t.is_cut[e]) << name << " edge " << e;
       }
   }
+}
+
+// The coarse copy the hierarchical augmentation decides on keeps the topology (components, genus,
+// boundary loops and every boundary vertex), names input vertices at their own positions, keeps
+// every triangle's orientation consistent (Connectivity would throw otherwise) and hits its size.
+TEST(CoarseCopy, KeepsTheTopologyAndNamesInputVertices) {
+  TriMesh open_holes = generate_holes(2, 8);
+  // Two boundary loops: drop two faces far apart.
+  open_holes.F.row(0) = open_holes.F.row(open_holes.n_faces() - 1);
+  open_holes.F.row(open_holes.n_faces() / 2) = open_holes.F.row(open_holes.n_faces() - 2);
+  open_holes.F.conservativeResize(open_holes.n_faces() - 2, 3);
+  for (const auto& [name, mesh] : std::vector<std::pair<std::string, TriMesh>>{
+           {"torus", generate_torus(80)}, {"sphere", generate_sphere(40)}, {"holes with 2 loops", open_holes}}) {
+    const Connectivity fine(mesh.F, mesh.n_vertices());
+    const int target = mesh.n_faces() / 3;
+    const detail::CoarseCopy cc = detail::coarse_copy(mesh, target);
+    const Connectivity coarse(cc.mesh.F, cc.mesh.n_vertices());
+    EXPECT_LE(cc.mesh.n_faces(), target) << name;
+    EXPECT_GE(cc.mesh.n_faces(), target - 2) << name;
+    EXPECT_EQ(coarse.n_components(), 1) << name;
+    EXPECT_EQ(coarse.genus(), fine.genus()) << name;
+    EXPECT_EQ(coarse.n_boundary_loops(), fine.n_boundary_loops()) << name;
+    ASSERT_EQ(static_cast<int>(cc.fine_vertex.size()), cc.mesh.n_vertices()) << name;
+    std::vector<char> seen(static_cast<size_t>(mesh.n_vertices()), 0);
+    int boundary = 0, fine_boundary = 0;
+    for (int v = 0; v < cc.mesh.n_vertices(); ++v) {
+      const int w = cc.fine_vertex[static_cast<size_t>(v)];
+      ASSERT_TRUE(w >= 0 && w < mesh.n_vertices() && !seen[static_cast<size_t>(w)]) << name;
+      seen[static_cast<size_t>(w)] = 1;
+      EXPECT_TRUE(cc.mesh.V.row(v) == mesh.V.row(w)) << name;
+      boundary += coarse.is_boundary_vertex(v);
+    }
+    for (int v = 0; v < mesh.n_vertices(); ++v) fine_boundary += fine.is_boundary_vertex(v);
+    EXPECT_EQ(boundary, fine_boundary) << name;
+  }
+}
+
+// Hierarchical augmentation (CutOptions::coarse_above, opt-in): the armadillo's augmentation
+// planned on a 40k-face copy gives a square chart with matching seams, every planned path on the
+// cut, and an L2 within 10 % of the full-size trials' (measured +5.0 % here; from -2.3 % to
+// +9.6 % on six meshes of 0.32-1.38M faces with 100k-face copies: README "Performance at scale").
+TEST(Cut, HierarchicalAugmentationMatchesTheFullSizeTrials) {
+  UVBRUSH_LOAD_SHARED(in, "armadillo.obj");
+  ParamOptions full;  // coarse_above = -1, the default
+  ParamOptions coarse;
+  coarse.cut.coarse_above = 0;
+  coarse.cut.coarse_faces = 40000;
+  const ParamResult a = parameterize(in.mesh, full), b = parameterize(in.mesh, coarse);
+  EXPECT_EQ(a.cut.augment_coarse_faces, 0);
+  EXPECT_GT(b.cut.augment_coarse_faces, 30000);
+  EXPECT_LE(b.cut.augment_coarse_faces, 40000);
+  EXPECT_GE(b.cut.augment_iterations, 3);
+  EXPECT_EQ(b.cut.augment_starts.size(), static_cast<size_t>(b.cut.augment_iterations));
+  EXPECT_LE(b.metrics.l2_stretch, 1.10 * a.metrics.l2_stretch);
+  expect_square_chart(in.mesh, b, "armadillo, hierarchical");
 }
 
 }  // namespace

@@ -17,6 +17,16 @@ namespace uvbrush::detail {
 CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& options,
                       std::shared_ptr<PreparedConvexMap>* keep_solver);
 
+/// A coarse copy of a mesh for CutOptions::coarse_above: rounds of independent shortest-edge
+/// collapses (boundary vertices stay, topology and triangle orientations are kept) until at most
+/// target_faces faces or a round removes < 1 %. fine_vertex[i] is the input vertex that coarse
+/// vertex i is (at its own position).
+struct CoarseCopy {
+  TriMesh mesh;
+  std::vector<int> fine_vertex;
+};
+CoarseCopy coarse_copy(const TriMesh& mesh, int target_faces);
+
 /// parameterize() with a precomputed cut of `mesh` (may be null) and that cut's prepared system
 /// (may be null; used only while its disk is the one mapped). `own_cut`: the precomputed cut is
 /// cut_to_disk() of options.cut, so the untightened cut may be tried as well (a null cut may too).

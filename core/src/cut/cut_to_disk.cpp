@@ -1143,6 +1143,71 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     }
     circle_proxy = circle_l2_of;
   }
+  // The augmentation's path (ALGORITHMS.md 3.5): the shortest edge path from `start` through
+  // vertices off the cut to the first cut vertex (avoided edges cost the whole edge length);
+  // empty when nothing on the cut can be reached.
+  const auto ve_all = vertex_edges(conn);
+  const double avoid_cost = total_edge_length(mesh, conn);
+  auto path_to_cut = [&](int start, const std::vector<char>& on_cut) {
+    std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+    std::vector<int> via(mesh.n_vertices(), -1);
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+    dist[start] = 0;
+    pq.push({0, start});
+    int hit = -1;
+    while (!pq.empty()) {
+      const auto [dv, v] = pq.top();
+      pq.pop();
+      if (dv > dist[v]) continue;
+      if (on_cut[v]) { hit = v; break; }
+      for (int e : ve_all[v]) {
+        const int h = conn.edge_halfedge(e);
+        const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
+        const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
+        if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
+      }
+    }
+    std::vector<int> path;
+    for (int v = hit; hit >= 0 && v != start;) {
+      const int e = via[v];
+      path.push_back(e);
+      const int h = conn.edge_halfedge(e);
+      v = conn.from(h) == v ? conn.to(h) : conn.from(h);
+    }
+    return path;
+  };
+  // Hierarchical augmentation (CutOptions::coarse_above): the coarse copy's cut decides which
+  // vertices the paths start from, once for every candidate cut.
+  struct CoarsePlan {
+    int faces = 0;  // 0: no plan (the copy could not be made smaller or cut): full-size trials
+    std::vector<int> starts;
+    std::vector<double> l2;
+  };
+  std::optional<CoarsePlan> coarse_plan;
+  auto plan_on_coarse_copy = [&]() {
+    CoarsePlan p;
+    CoarseCopy cc = coarse_copy(mesh, o.coarse_faces);
+    if (cc.mesh.n_faces() > 0.6 * mesh.n_faces()) return p;
+    const Connectivity cconn(cc.mesh.F, cc.mesh.n_vertices());
+    if (cconn.n_components() != 1 || cconn.genus() != g || cconn.n_boundary_loops() != b) return p;
+    CutOptions co = o;
+    co.coarse_above = -1;
+    co.on_augment = {};
+    co.seed_face = 0;
+    CutResult cr;
+    try {
+      cr = detail::cut_to_disk(cc.mesh, cconn, co, nullptr);
+    } catch (const InvalidInput& e) {
+      return p;
+    } catch (const SolverFailure& e) {
+      return p;
+    }
+    p.faces = cc.mesh.n_faces();
+    for (int v : cr.augment_starts) p.starts.push_back(cc.fine_vertex[v]);
+    p.l2 = cr.augment_l2;
+    return p;
+  };
   // Seams, slicing and augmentation of one candidate cut; returns its final circle L2 (NaN when
   // augmentation is off).
   auto finish = [&](CutResult& cr, std::shared_ptr<PreparedConvexMap>* keep) {
@@ -1154,11 +1219,52 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     cr.disk = slice_along(mesh, conn, cr.is_cut);
 
     const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;
+    auto cut_vertices = [&](const std::vector<char>& is_cut) {
+      std::vector<char> on_cut(mesh.n_vertices(), 0);
+      for (int e = 0; e < conn.n_edges(); ++e)
+        if (is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
+      return on_cut;
+    };
+    if (augment && o.coarse_above >= 0 && mesh.n_faces() > o.coarse_above && o.seams.empty() && o.avoid_edges.empty() && o.max_augment > 0) {
+      if (!coarse_plan) coarse_plan = plan_on_coarse_copy();
+      if (coarse_plan->faces > 0) {
+        // The coarse copy's paths, in its order, each from its start to this cut as it grows.
+        std::vector<char> is_cut = cr.is_cut;
+        std::vector<char> on_cut = cut_vertices(is_cut);
+        std::vector<int> starts;
+        for (int start : coarse_plan->starts) {
+          if (on_cut[start]) continue;
+          const std::vector<int> path = path_to_cut(start, on_cut);
+          if (path.empty()) continue;
+          for (int e : path) {
+            is_cut[e] = 1;
+            on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
+          }
+          starts.push_back(start);
+        }
+        Disk d2;
+        bool sliced = true;
+        try {
+          d2 = slice_along(mesh, conn, is_cut);
+        } catch (const InvalidInput&) {
+          sliced = false;  // not one disk (cannot happen for paths to a connected cut): full-size trials
+        }
+        if (sliced) {
+          cr.is_cut = std::move(is_cut);
+          cr.disk = std::move(d2);
+          cr.augment_starts = std::move(starts);
+          cr.augment_iterations = static_cast<int>(cr.augment_starts.size());
+          cr.augment_coarse_faces = coarse_plan->faces;
+          cr.augment_l2 = coarse_plan->l2;  // the copy's circle L2 (no circle map at full size)
+          if (keep) keep->reset();
+          if (o.on_augment) o.on_augment(cr.augment_iterations, cr.augment_l2.empty() ? 0.0 : cr.augment_l2.back());
+          return final_l2;  // NaN: a candidate's circle L2 is measured by circle_proxy when needed
+        }
+      }
+    }
     if (augment) {
       // Augmentation loop on the circle (ALGORITHMS.md 3.5): cut to the worst-stretch vertex by
       // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
-      const auto ve = vertex_edges(conn);
-      const double avoid_cost = total_edge_length(mesh, conn);  // an avoided edge only when nothing else reaches the cut
       Eigen::MatrixX2d uv;
       double S0 = 0;  // the current cut's first-solve L2
       double S = circle_l2(cr.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep);
@@ -1166,9 +1272,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       cr.augment_l2.push_back(S);
       for (int step = 0; step < o.max_augment; ++step) {
         if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
-        std::vector<char> on_cut(mesh.n_vertices(), 0);
-        for (int e = 0; e < conn.n_edges(); ++e)
-          if (cr.is_cut[e]) on_cut[conn.from(conn.edge_halfedge(e))] = on_cut[conn.to(conn.edge_halfedge(e))] = 1;
+        const std::vector<char> on_cut = cut_vertices(cr.is_cut);
         const Eigen::VectorXd sigma = vertex_stretch(cr.disk.mesh, uv);
         std::vector<int> order;
         for (int w = 0; w < cr.disk.mesh.n_vertices(); ++w)
@@ -1176,34 +1280,10 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
         if (order.empty()) break;
         const int start = cr.disk.wedge_vertex[order[0]];
-        // Dijkstra from `start` through uncut vertices to the first cut vertex.
-        std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
-        std::vector<int> via(mesh.n_vertices(), -1);
-        using Item = std::pair<double, int>;
-        std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
-        dist[start] = 0;
-        pq.push({0, start});
-        int hit = -1;
-        while (!pq.empty()) {
-          const auto [dv, v] = pq.top();
-          pq.pop();
-          if (dv > dist[v]) continue;
-          if (on_cut[v]) { hit = v; break; }
-          for (int e : ve[v]) {
-            const int h = conn.edge_halfedge(e);
-            const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
-            const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
-            if (nd < dist[w]) dist[w] = nd, via[w] = e, pq.push({nd, w});
-          }
-        }
-        if (hit < 0) break;
+        const std::vector<int> path = path_to_cut(start, on_cut);
+        if (path.empty()) break;
         std::vector<char> trial = cr.is_cut;
-        for (int v = hit; v != start;) {
-          const int e = via[v];
-          trial[e] = 1;
-          const int h = conn.edge_halfedge(e);
-          v = conn.from(h) == v ? conn.to(h) : conn.from(h);
-        }
+        for (int e : path) trial[e] = 1;
         Disk d2;
         try {
           d2 = slice_along(mesh, conn, trial);
@@ -1217,6 +1297,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         if (!(S2 < S * (1 - 1e-4))) break;
         S0 = S20;
         cr.is_cut = std::move(trial);
+        cr.augment_starts.push_back(start);
         cr.disk = std::move(d2);
         if (keep) keep->reset();  // it was the old disk's
         uv = std::move(uv2);

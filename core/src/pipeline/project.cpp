@@ -47,6 +47,7 @@ int count_both(const RegionSets& s) {
 bool same_cut_options(const CutOptions& a, const CutOptions& b) {
   return a.seed_face == b.seed_face && a.initial == b.initial && a.loop_bases == b.loop_bases && a.homology_bases == b.homology_bases && a.tighten_steps == b.tighten_steps && a.avoid_soft == b.avoid_soft && a.augment == b.augment && a.max_augment == b.max_augment && a.avoid_edges == b.avoid_edges && a.seams == b.seams &&
          a.circle_rounds == b.circle_rounds && a.screen_margin == b.screen_margin && a.candidates == b.candidates &&
+         a.coarse_above == b.coarse_above && a.coarse_faces == b.coarse_faces &&
          a.stretch.start == b.stretch.start && a.stretch.eta == b.stretch.eta && a.stretch.damping == b.stretch.damping &&
          a.stretch.damping_min_gain == b.stretch.damping_min_gain &&
          a.stretch.relative_tolerance == b.stretch.relative_tolerance && a.stretch.backend == b.stretch.backend;
@@ -256,6 +257,8 @@ void check_options(const ParamOptions& o) {
   if (o.cut.avoid_soft != 0) in_range(o.cut.avoid_soft, 1, 1e6, "avoid_soft");  // below 1 would draw the cut onto them
   in_range(o.cut.circle_rounds, 0, 100, "augment_rounds");
   in_range(o.cut.augment, -1, 1, "augment");
+  in_range(o.cut.coarse_above, -1, 2147483647.0, "coarse_above");
+  in_range(o.cut.coarse_faces, 1000, 2147483647.0, "coarse_faces");
   in_range(o.cut.seed_face, 0, 2147483647.0, "seed_face");
   in_range(o.pack.texture_size, 16, 65536, "texture_size");
   in_range(o.pack.gutter_texels, 0, 64, "gutter");

@@ -58,6 +58,16 @@ struct CutOptions {
   /// Infinity turns the screen off.
   double screen_margin = 0.01;
   int candidates = 16;         ///< worst-stretch vertices tried per step
+  /// Hierarchical augmentation, opt-in: a mesh with more faces than coarse_above (a negative
+  /// value = off, the default) plans its augmentation on a coarse copy of about coarse_faces
+  /// faces (shortest-edge collapses keeping the topology; each copy vertex is an input vertex):
+  /// the copy's cut runs the trials, and its accepted paths' start vertices are joined in the
+  /// same order to the full mesh's cut by the same shortest paths, with no circle map at full
+  /// size. Off with seams or avoided edges (they name input edges). Not the default: on six
+  /// meshes of 0.32-1.38M faces its square L2 ranged from 2.3 % lower to 9.6 % higher than the
+  /// full-size trials' (README "Performance at scale"), at half the map time on 1.38M faces.
+  int coarse_above = -1;
+  int coarse_faces = 100000;
   /// Edges (vertex pairs) the cut keeps off where the topology allows: the peeling crosses them
   /// first, and the genus-0 seed cut, shortcuts, straightening and augmentation paths never take
   /// them. For polygons fan-triangulated by a front end (their diagonals) and painted regions.
@@ -84,10 +94,13 @@ struct CutResult {
   int cut_nodes = 0;               ///< cut vertices of cut-degree != 2 (input boundary edges count)
   int cut_paths = 0;               ///< boundary paths of the disk between node wedges
   InitialCut initial = InitialCut::Peel;  ///< which initial cut was kept (Peel or Loops)
-  int augment_iterations = 0;      ///< accepted augmentation steps
+  int augment_iterations = 0;      ///< accepted augmentation steps (paths added)
+  std::vector<int> augment_starts; ///< the input vertex each of those paths starts from, in order
+  int augment_coarse_faces = 0;    ///< faces of the coarse copy the augmentation was decided on (0 = none)
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)
   int tightened_paths = 0;         ///< cut-paths replaced by the shortest path across their annulus
-  std::vector<double> augment_l2;  ///< circle L2 stretch before and after each accepted step
+  /// Circle L2 stretch before and after each accepted step (with a coarse plan: the copy's).
+  std::vector<double> augment_l2;
   int screened_trials = 0;         ///< trials rejected by CutOptions::screen_margin
   int avoided_cut = 0;             ///< CutOptions::avoid_edges edges the topology still needed on the cut
   int seams_honoured = 0;          ///< CutOptions::seams on the cut

@@ -40,7 +40,8 @@ int collapse_round(TriMesh& m, std::vector<int>& keep, int budget) {
     }
   };
   int done = 0;
-  for (const auto& [length, e] : order) {
+  for (const auto& item : order) {
+    const int e = item.second;
     if (done >= budget) break;
     const int h = c.edge_halfedge(e);
     int a = c.from(h), b = c.to(h);

@@ -1047,7 +1047,17 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     so.screen_above = screen_above;
     prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
     if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
-    const StretchResult s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
+    StretchResult s;
+    try {
+      s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
+    } catch (const SolverFailure&) {
+      // No usable circle map: squeezed past double precision (a closed mesh of 350k faces with
+      // its two-edge seed cut) or a singular system. Infinitely stretched: a trial is rejected,
+      // and a first map sends the augmentation toward the farthest vertex instead.
+      uv->resize(0, 2);
+      *first = std::numeric_limits<double>::infinity();
+      return std::numeric_limits<double>::infinity();
+    }
     prep->solver->release_factorization();
     if (keep) *keep = std::move(prep);
     *uv = s.uv;
@@ -1177,6 +1187,29 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     }
     return path;
   };
+  // The vertex off the cut farthest (by edge paths) from it; -1 when every vertex is on it.
+  auto farthest_from_cut = [&](const std::vector<char>& on_cut) {
+    std::vector<double> dist(mesh.n_vertices(), std::numeric_limits<double>::infinity());
+    using Item = std::pair<double, int>;
+    std::priority_queue<Item, std::vector<Item>, std::greater<>> pq;
+    for (int v = 0; v < mesh.n_vertices(); ++v)
+      if (on_cut[v]) dist[v] = 0, pq.push({0, v});
+    int far_v = -1;
+    double far_d = 0;
+    while (!pq.empty()) {
+      const auto [dv, v] = pq.top();
+      pq.pop();
+      if (dv > dist[v]) continue;
+      if (dv > far_d) far_d = dv, far_v = v;
+      for (int e : ve_all[v]) {
+        const int h = conn.edge_halfedge(e);
+        const int w = conn.from(h) == v ? conn.to(h) : conn.from(h);
+        const double nd = dv + edge_length(mesh, conn, e) + (avoid[e] ? avoid_cost : 0.0);
+        if (nd < dist[w]) dist[w] = nd, pq.push({nd, w});
+      }
+    }
+    return far_v;
+  };
   // Hierarchical augmentation (CutOptions::coarse_above): the coarse copy's cut decides which
   // vertices the paths start from, once for every candidate cut.
   struct CoarsePlan {
@@ -1273,13 +1306,21 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       for (int step = 0; step < o.max_augment; ++step) {
         if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
         const std::vector<char> on_cut = cut_vertices(cr.is_cut);
-        const Eigen::VectorXd sigma = vertex_stretch(cr.disk.mesh, uv);
-        std::vector<int> order;
-        for (int w = 0; w < cr.disk.mesh.n_vertices(); ++w)
-          if (!on_cut[cr.disk.wedge_vertex[w]]) order.push_back(w);
-        std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
-        if (order.empty()) break;
-        const int start = cr.disk.wedge_vertex[order[0]];
+        // Without a usable map (blind), the path starts at the vertex farthest from the cut and
+        // is kept whatever the next map gives, until a map is usable (at most max_augment steps).
+        const bool blind = !std::isfinite(S);
+        int start = -1;
+        if (blind) {
+          start = farthest_from_cut(on_cut);
+        } else {
+          const Eigen::VectorXd sigma = vertex_stretch(cr.disk.mesh, uv);
+          std::vector<int> order;
+          for (int w = 0; w < cr.disk.mesh.n_vertices(); ++w)
+            if (!on_cut[cr.disk.wedge_vertex[w]]) order.push_back(w);
+          std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
+          if (!order.empty()) start = cr.disk.wedge_vertex[order[0]];
+        }
+        if (start < 0) break;
         const std::vector<int> path = path_to_cut(start, on_cut);
         if (path.empty()) break;
         std::vector<char> trial = cr.is_cut;
@@ -1293,8 +1334,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         Eigen::MatrixX2d uv2;
         double S20 = 0;
         const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin), nullptr);
-        if (std::isinf(S2)) ++cr.screened_trials;
-        if (!(S2 < S * (1 - 1e-4))) break;
+        if (std::isinf(S2) && !blind) ++cr.screened_trials;
+        if (!blind && !(S2 < S * (1 - 1e-4))) break;
         S0 = S20;
         cr.is_cut = std::move(trial);
         cr.augment_starts.push_back(start);

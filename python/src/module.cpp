@@ -402,7 +402,7 @@ PYBIND11_MODULE(uvbrush, m) {
         const nlohmann::json j = io::to_json(*r.initial, r.initial->options);
         nlohmann::json c{{"was_cut", r.initial->was_cut}};
         for (const char* k : {"cut_edges", "cut_percent", "cut_nodes", "cut_paths", "augment_iterations", "augment_l2",
-                              "avoided_cut", "seams_honoured", "seams_refused", "inserted_vertices"})
+                              "augment_coarse_faces", "avoided_cut", "seams_honoured", "seams_refused", "inserted_vertices"})
           if (j.contains(k)) c[k] = j[k];
         return to_python(c);
       }, "the cut report (was_cut, cut_edges, cut_percent, cut_nodes, cut_paths, ...)")

@@ -127,7 +127,7 @@ CoarseCopy coarse_copy(const TriMesh& mesh, int target_faces) {
     const int before = r.mesh.n_faces();
     // Two faces go per collapse: stop at the target rather than below it.
     const int collapsed = collapse_round(r.mesh, r.fine_vertex, (before - target_faces + 1) / 2);
-    if (collapsed * 100 < before / 2) break;  // < 1 % of the faces went
+    if (collapsed == 0 || collapsed * 100 < before / 2) break;  // < 1 % of the faces went
   }
   return r;
 }

@@ -1141,7 +1141,11 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         Eigen::MatrixX2d uv;
         double first = 0;
         return circle_l2(slice_along(mesh, conn, cut), &uv, &first, std::numeric_limits<double>::infinity(), nullptr);
-      } catch (const std::exception&) {
+      } catch (const InvalidInput&) {  // not one disk: no candidate (a job's cancel goes through)
+        return std::numeric_limits<double>::infinity();
+      } catch (const SolverFailure&) {
+        return std::numeric_limits<double>::infinity();
+      } catch (const std::bad_alloc&) {
         return std::numeric_limits<double>::infinity();
       }
     };
@@ -1222,14 +1226,14 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     CoarsePlan p;
     CoarseCopy cc = coarse_copy(mesh, o.coarse_faces);
     if (cc.mesh.n_faces() > 0.6 * mesh.n_faces()) return p;
-    const Connectivity cconn(cc.mesh.F, cc.mesh.n_vertices());
-    if (cconn.n_components() != 1 || cconn.genus() != g || cconn.n_boundary_loops() != b) return p;
     CutOptions co = o;
     co.coarse_above = -1;
     co.on_augment = {};
     co.seed_face = 0;
     CutResult cr;
     try {
+      const Connectivity cconn(cc.mesh.F, cc.mesh.n_vertices());
+      if (cconn.n_components() != 1 || cconn.genus() != g || cconn.n_boundary_loops() != b) return p;
       cr = detail::cut_to_disk(cc.mesh, cconn, co, nullptr);
     } catch (const InvalidInput& e) {
       return p;
@@ -1363,8 +1367,10 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     double loops_l2 = std::numeric_limits<double>::infinity();
     try {
       loops_l2 = finish(loops, keep_solver ? &keep_loops : nullptr);
-    } catch (const std::exception&) {
+    } catch (const InvalidInput&) {  // a job's cancel (thrown by on_progress) goes through
       if (loops_only) throw;  // Auto keeps the peeling's cut when the loops' one cannot be used
+    } catch (const SolverFailure&) {
+      if (loops_only) throw;
     }
     const double a = loops_only ? 0.0 : std::isnan(peel_l2) ? circle_proxy(r.is_cut) : peel_l2;
     const double l = std::isnan(loops_l2) ? circle_proxy(loops.is_cut) : loops_l2;

@@ -58,14 +58,16 @@ struct CutOptions {
   /// Infinity turns the screen off.
   double screen_margin = 0.01;
   int candidates = 16;         ///< worst-stretch vertices tried per step
-  /// Hierarchical augmentation, opt-in: a mesh with more faces than coarse_above (a negative
-  /// value = off, the default) plans its augmentation on a coarse copy of about coarse_faces
+  /// Hierarchical augmentation, opt-in: a mesh with more faces than coarse_above (-1 = off, the
+  /// default) plans its augmentation on a coarse copy of about coarse_faces
   /// faces (shortest-edge collapses keeping the topology; each copy vertex is an input vertex):
   /// the copy's cut runs the trials, and its accepted paths' start vertices are joined in the
   /// same order to the full mesh's cut by the same shortest paths, with no circle map at full
   /// size. Off with seams or avoided edges (they name input edges). Not the default: on six
   /// meshes of 0.32-1.38M faces its square L2 ranged from 2.3 % lower to 9.6 % higher than the
   /// full-size trials' (README "Performance at scale"), at half the map time on 1.38M faces.
+  /// On a closed mesh with handles the plan is the copy's own (Auto) cut's, applied to both full
+  /// candidates, and each candidate is still compared by one full-size circle map.
   int coarse_above = -1;
   int coarse_faces = 100000;
   /// Edges (vertex pairs) the cut keeps off where the topology allows: the peeling crosses them
@@ -94,7 +96,7 @@ struct CutResult {
   int cut_nodes = 0;               ///< cut vertices of cut-degree != 2 (input boundary edges count)
   int cut_paths = 0;               ///< boundary paths of the disk between node wedges
   InitialCut initial = InitialCut::Peel;  ///< which initial cut was kept (Peel or Loops)
-  int augment_iterations = 0;      ///< accepted augmentation steps (paths added)
+  int augment_iterations = 0;      ///< accepted augmentation steps (paths added; with a coarse plan, its starts not already on the cut)
   std::vector<int> augment_starts; ///< the input vertex each of those paths starts from, in order
   int augment_coarse_faces = 0;    ///< faces of the coarse copy the augmentation was decided on (0 = none)
   int straightened_paths = 0;      ///< cut-paths replaced by shorter ones (Gu et al. 2002)

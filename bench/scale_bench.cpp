@@ -56,34 +56,6 @@ long parse_size(std::string s) {
   return static_cast<long>(std::stod(s) * mult);
 }
 
-// Each face split into four at its edge midpoints (shared midpoints welded): a closed manifold
-// stays closed and keeps its genus.
-TriMesh midpoint_subdivide(const TriMesh& m) {
-  std::map<std::pair<int, int>, int> mid;
-  std::vector<Eigen::RowVector3d> V;
-  for (int v = 0; v < m.n_vertices(); ++v) V.push_back(m.V.row(v));
-  auto midpoint = [&](int a, int b) {
-    const auto key = std::minmax(a, b);
-    const auto it = mid.find(key);
-    if (it != mid.end()) return it->second;
-    V.push_back(0.5 * (m.V.row(a) + m.V.row(b)));
-    return mid[key] = static_cast<int>(V.size()) - 1;
-  };
-  TriMesh out;
-  out.F.resize(4 * m.n_faces(), 3);
-  for (int f = 0; f < m.n_faces(); ++f) {
-    const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2);
-    const int ab = midpoint(a, b), bc = midpoint(b, c), ca = midpoint(c, a);
-    out.F.row(4 * f) << a, ab, ca;
-    out.F.row(4 * f + 1) << ab, b, bc;
-    out.F.row(4 * f + 2) << ca, bc, c;
-    out.F.row(4 * f + 3) << ab, bc, ca;
-  }
-  out.V.resize(static_cast<Eigen::Index>(V.size()), 3);
-  for (size_t i = 0; i < V.size(); ++i) out.V.row(static_cast<Eigen::Index>(i)) = V[i];
-  return out;
-}
-
 TriMesh noisy_torus(long faces) {
   const int n = std::max(10, static_cast<int>(std::lround(std::sqrt(static_cast<double>(faces)))) & ~1);
   TriMesh t = generate_torus(n);

@@ -215,38 +215,13 @@ TEST(ShortestLoops, TighteningShortensTheCut) {
   }
 }
 
-// Midpoint subdivision (each triangle into four; the shape stays the same).
-TriMesh midpoint_subdivided(const TriMesh& m) {
-  std::map<std::pair<int, int>, int> mid;
-  std::vector<Eigen::Vector3d> V;
-  for (int v = 0; v < m.n_vertices(); ++v) V.push_back(m.V.row(v));
-  auto at = [&](int a, int b) {
-    const auto key = std::minmax(a, b);
-    const auto [it, fresh] = mid.try_emplace({key.first, key.second}, static_cast<int>(V.size()));
-    if (fresh) V.push_back((Eigen::Vector3d(m.V.row(a)) + Eigen::Vector3d(m.V.row(b))) / 2);
-    return it->second;
-  };
-  TriMesh r;
-  r.F.resize(4 * m.n_faces(), 3);
-  for (int f = 0; f < m.n_faces(); ++f) {
-    const int a = m.F(f, 0), b = m.F(f, 1), c = m.F(f, 2), ab = at(a, b), bc = at(b, c), ca = at(c, a);
-    r.F.row(4 * f) << a, ab, ca;
-    r.F.row(4 * f + 1) << ab, b, bc;
-    r.F.row(4 * f + 2) << ca, bc, c;
-    r.F.row(4 * f + 3) << ab, bc, ca;
-  }
-  r.V.resize(static_cast<Eigen::Index>(V.size()), 3);
-  for (size_t i = 0; i < V.size(); ++i) r.V.row(static_cast<Eigen::Index>(i)) = V[i];
-  return r;
-}
-
 // The cow midpoint-subdivided once (22k faces): the circle map of its two-edge seed cut is
 // squeezed past double precision (5 degenerate triangles; the whole map failed before). The
 // augmentation then grows the cut toward the farthest vertex until a map is usable, and goes on
 // as usual: a flip-free square chart.
 TEST(Cut, AnUnusableFirstCircleMapGrowsTheCutTowardTheFarthestVertex) {
   UVBRUSH_LOAD_SHARED(in, "cow.off");
-  const TriMesh cow = midpoint_subdivided(in.mesh);
+  const TriMesh cow = midpoint_subdivide(in.mesh);
   const ParamResult r = parameterize(cow);
   ASSERT_FALSE(r.cut.augment_l2.empty());
   EXPECT_FALSE(std::isfinite(r.cut.augment_l2.front()));

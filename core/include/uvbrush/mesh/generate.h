@@ -26,6 +26,10 @@ TriMesh generate_grid(int n);
 /// n x n quad grid, triangulated (a polycube: sharp edges, flat faces, long and thin).
 TriMesh generate_holes(int genus, int n);
 
+/// Each face split into four at its edge midpoints (shared midpoints welded; the input vertices
+/// keep their indices): the shape stays the same, a closed manifold stays closed with its genus.
+TriMesh midpoint_subdivide(const TriMesh& mesh);
+
 /// The built-in shapes by name: "cube", "torus", "sphere", "grid" or "holes" (of `genus`) (the
 /// CLI's `generate`, the bindings). Throws InvalidInput on another name or a bad n.
 inline constexpr int kDefaultShapeResolution = 30;  ///< the thesis's Cube at n = 30

@@ -4,6 +4,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <cmath>
 #include <random>
 #include <vector>
 
@@ -208,4 +209,95 @@ TEST(Solver, AutoPicksByRowCount) {
   EXPECT_EQ(large.backend(), LuBackend::Multifrontal);
   EXPECT_EQ(parse_lu_backend("multifrontal"), LuBackend::Multifrontal);
   EXPECT_STREQ(to_string(LuBackend::Multifrontal), "multifrontal");
+}
+
+// A given elimination order replaces AMD's: the analysis's own order gives the same fill and the
+// same solution, an order restricted to a principal submatrix (rows taken out, as a cut's path
+// takes vertices out of a disk's system) makes no more fill than the full order did, and an
+// order that is not a permutation is refused.
+TEST(Solver, MultifrontalTakesAGivenOrdering) {
+  const Eigen::SparseMatrix<double> A = convex_system(120, 5u);
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(A.rows(), 2);
+  detail::MultifrontalLu amd;
+  amd.analyze(A);
+  ASSERT_TRUE(amd.factorize(A));
+  const std::vector<int> order = amd.ordering();
+  ASSERT_EQ(static_cast<Eigen::Index>(order.size()), A.rows());
+  std::vector<char> seen(order.size(), 0);
+  for (int k : order) {
+    ASSERT_TRUE(k >= 0 && k < A.rows() && !seen[static_cast<size_t>(k)]);
+    seen[static_cast<size_t>(k)] = 1;
+  }
+  detail::MultifrontalLu given;
+  given.analyze(A, 1, false, &order);
+  ASSERT_TRUE(given.factorize(A));
+  EXPECT_EQ(given.factor_entries(), amd.factor_entries());
+  Eigen::MatrixXd X = B, Y = B;
+  amd.solve_in_place(X);
+  given.solve_in_place(Y);
+  EXPECT_LT(relative_residual(A, Y, B), 1e-13);
+  EXPECT_LT((X - Y).cwiseAbs().maxCoeff(), 1e-12 * X.cwiseAbs().maxCoeff());
+
+  // Every third row of the middle band out: the kept rows' submatrix, ordered as before.
+  std::vector<int> keep_index(static_cast<size_t>(A.rows()), -1);
+  int kept = 0;
+  for (int r = 0; r < A.rows(); ++r)
+    if (!(r > A.rows() / 3 && r < 2 * A.rows() / 3 && r % 3 == 0)) keep_index[static_cast<size_t>(r)] = kept++;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < A.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(A, j); it; ++it)
+      if (keep_index[static_cast<size_t>(it.row())] >= 0 && keep_index[static_cast<size_t>(j)] >= 0)
+        t.emplace_back(keep_index[static_cast<size_t>(it.row())], keep_index[static_cast<size_t>(j)], it.value());
+  Eigen::SparseMatrix<double> S(kept, kept);
+  S.setFromTriplets(t.begin(), t.end());
+  S.makeCompressed();
+  std::vector<int> restricted;
+  for (int r : order)
+    if (keep_index[static_cast<size_t>(r)] >= 0) restricted.push_back(keep_index[static_cast<size_t>(r)]);
+  SparseLuSolver sub(LuBackend::Multifrontal);
+  sub.analyze(S, &restricted);
+  sub.factorize(S);
+  const Eigen::MatrixXd BS = Eigen::MatrixXd::Random(kept, 2);
+  EXPECT_LT(relative_residual(S, sub.solve(BS), BS), 1e-13);
+  detail::MultifrontalLu sub_mf;
+  sub_mf.analyze(S, 1, false, &restricted);
+  EXPECT_LE(sub_mf.factor_entries(), amd.factor_entries());
+  EXPECT_EQ(sub.ordering().size(), static_cast<size_t>(kept));
+
+  std::vector<int> bad = order;
+  bad[1] = bad[0];
+  detail::MultifrontalLu refused;
+  EXPECT_THROW(refused.analyze(A, 1, false, &bad), InvalidInput);
+  bad.pop_back();
+  EXPECT_THROW(refused.analyze(A, 1, false, &bad), InvalidInput);
+}
+
+// ConvexMapSolver with a vertex order: the same map as with its own; vertex_order() lists every
+// interior vertex once; an order missing a row is ignored rather than trusted.
+TEST(Solver, ConvexMapSolverReusesAVertexOrder) {
+  const TriMesh grid = generate_grid(60);
+  const Connectivity conn(grid.F, grid.n_vertices());
+  const std::vector<int>& loop = conn.boundary_loops()[0];
+  Eigen::MatrixX2d buv(static_cast<Eigen::Index>(loop.size()), 2);
+  for (size_t i = 0; i < loop.size(); ++i) {
+    const double a = 2 * 3.141592653589793 * static_cast<double>(i) / static_cast<double>(loop.size());
+    buv.row(static_cast<Eigen::Index>(i)) << 0.5 + 0.5 * std::cos(a), 0.5 + 0.5 * std::sin(a);
+  }
+  const Eigen::VectorXd w = convex_weights(grid, conn, WeightKind::MeanValue);
+  ConvexMapSolver own(grid, conn, loop, LuBackend::Multifrontal);
+  const std::vector<int> order = own.vertex_order();
+  int interior = 0;
+  for (int v = 0; v < grid.n_vertices(); ++v) interior += !conn.is_boundary_vertex(v);
+  EXPECT_EQ(static_cast<int>(order.size()), interior);
+  std::vector<int> with_loop = loop;  // boundary vertices in the list are skipped
+  with_loop.insert(with_loop.end(), order.rbegin(), order.rend());
+  ConvexMapSolver reused(grid, conn, loop, LuBackend::Multifrontal, &with_loop);
+  const Eigen::MatrixX2d a = own.solve(w, buv), b = reused.solve(w, buv);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT(reused.last_residual(), 1e-12);
+  EXPECT_EQ(reused.vertex_order().size(), order.size());
+  std::vector<int> short_order(order.begin() + 1, order.end());
+  ConvexMapSolver ignored(grid, conn, loop, LuBackend::Multifrontal, &short_order);
+  EXPECT_LT((ignored.solve(w, buv) - a).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_EQ(ignored.vertex_order().size(), order.size());
 }

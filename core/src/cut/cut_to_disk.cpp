@@ -950,14 +950,16 @@ std::vector<int> add_seams(const TriMesh& m, const Connectivity& c, std::vector<
 
 }  // namespace
 
-Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut) {
+Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut,
+                 std::unique_ptr<Connectivity>* disk_conn) {
   const int nv = mesh.n_vertices();
   Disk d;
   // corner_wedge[h] = wedge of the corner of face(h) at from(h).
   std::vector<int> corner_wedge(conn.n_halfedges(), -1);
+  std::vector<int> out;
   for (int v = 0; v < nv; ++v) {
     if (conn.out_halfedge(v) < 0) continue;
-    const std::vector<int> out = conn.outgoing(v);
+    conn.outgoing(v, out);
     const int n = static_cast<int>(out.size());
     int start = 0;
     if (!conn.is_boundary_vertex(v))
@@ -978,11 +980,12 @@ Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vecto
   d.mesh.F.resize(mesh.n_faces(), 3);
   for (int f = 0; f < mesh.n_faces(); ++f)
     for (int k = 0; k < 3; ++k) d.mesh.F(f, k) = corner_wedge[3 * f + k];
-  const Connectivity dc(d.mesh.F, d.mesh.n_vertices());
-  if (dc.n_boundary_loops() != 1 || dc.euler_characteristic() != 1 || dc.n_components() != 1)
-    throw InvalidInput("slice: the cut does not open the mesh into one disk (got " + std::to_string(dc.n_boundary_loops()) +
-                       " loops, chi " + std::to_string(dc.euler_characteristic()) + ")");
-  d.loop = dc.boundary_loops()[0];
+  auto dc = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
+  if (dc->n_boundary_loops() != 1 || dc->euler_characteristic() != 1 || dc->n_components() != 1)
+    throw InvalidInput("slice: the cut does not open the mesh into one disk (got " + std::to_string(dc->n_boundary_loops()) +
+                       " loops, chi " + std::to_string(dc->euler_characteristic()) + ")");
+  d.loop = dc->boundary_loops()[0];
+  if (disk_conn) *disk_conn = std::move(dc);
   return d;
 }
 
@@ -1034,10 +1037,16 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
   // The circle map of a disk with circle_rounds Yoshizawa rounds (as each augmentation trial):
   // returns its L2 (infinity when screened out) and the first solve's L2 in *first. With `keep`,
   // the analysed system stays in *keep with the mean-value factorisation stashed.
-  auto circle_l2 = [&](const Disk& d, Eigen::MatrixX2d* uv, double* first, double screen_above,
-                       std::shared_ptr<PreparedConvexMap>* keep) {
+  // `dconn` is the disk's connectivity when the slice kept it (null: built here). `order_in`
+  // (input vertex ids, may be null) is the elimination order to analyse with: a trial's system
+  // is the accepted disk's without the path's vertices, so that disk's order serves it and no
+  // fill-reducing ordering is computed (an order restricted to fewer rows makes no more fill).
+  // `order_out` (may be null) receives this analysis's order, as input vertex ids.
+  auto circle_l2 = [&](const Disk& d, std::unique_ptr<Connectivity> dconn, Eigen::MatrixX2d* uv, double* first,
+                       double screen_above, std::shared_ptr<PreparedConvexMap>* keep, const std::vector<int>* order_in,
+                       std::vector<int>* order_out) {
     auto prep = std::make_shared<PreparedConvexMap>();
-    prep->conn = std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
+    prep->conn = dconn ? std::move(dconn) : std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
     const Connectivity& dc = *prep->conn;
     const BoundaryUv bu = circle_boundary(d.mesh, d.loop);
     StretchOptions so = o.stretch;
@@ -1045,7 +1054,22 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     so.max_iterations = o.circle_rounds;
     so.polish_steps = 0;  // a trial's proxy: the reweighting rounds only
     so.screen_above = screen_above;
-    prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend);
+    std::vector<int> wedge_order;  // order_in as d's interior wedges
+    if (order_in) {
+      std::vector<int> interior(static_cast<size_t>(mesh.n_vertices()), -1);
+      std::vector<char> on_loop(static_cast<size_t>(d.mesh.n_vertices()), 0);
+      for (int w : d.loop) on_loop[static_cast<size_t>(w)] = 1;
+      for (int w = 0; w < d.mesh.n_vertices(); ++w)
+        if (!on_loop[static_cast<size_t>(w)]) interior[static_cast<size_t>(d.wedge_vertex[w])] = w;
+      wedge_order.reserve(order_in->size());
+      for (int v : *order_in)
+        if (interior[static_cast<size_t>(v)] >= 0) wedge_order.push_back(interior[static_cast<size_t>(v)]);
+    }
+    prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend, order_in ? &wedge_order : nullptr);
+    if (order_out) {
+      *order_out = prep->solver->vertex_order();
+      for (int& w : *order_out) w = d.wedge_vertex[w];
+    }
     if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
     StretchResult s;
     try {
@@ -1140,7 +1164,9 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       try {
         Eigen::MatrixX2d uv;
         double first = 0;
-        return circle_l2(slice_along(mesh, conn, cut), &uv, &first, std::numeric_limits<double>::infinity(), nullptr);
+        std::unique_ptr<Connectivity> dconn;
+        const Disk d = slice_along(mesh, conn, cut, &dconn);
+        return circle_l2(d, std::move(dconn), &uv, &first, std::numeric_limits<double>::infinity(), nullptr, nullptr, nullptr);
       } catch (const InvalidInput&) {  // not one disk: no candidate (a job's cancel goes through)
         return std::numeric_limits<double>::infinity();
       } catch (const SolverFailure&) {
@@ -1253,7 +1279,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       cr.seams_refused = add_seams(mesh, conn, cr.is_cut, avoid, o.seams);
       cr.seams_honoured = static_cast<int>(o.seams.size() - cr.seams_refused.size());
     }
-    cr.disk = slice_along(mesh, conn, cr.is_cut);
+    std::unique_ptr<Connectivity> disk_conn;  // cr.disk's, for its first circle map
+    cr.disk = slice_along(mesh, conn, cr.is_cut, &disk_conn);
 
     const bool augment = o.augment < 0 ? (b == 0 || g > 0 || b > 1) : o.augment > 0;
     auto cut_vertices = [&](const std::vector<char>& is_cut) {
@@ -1304,7 +1331,8 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
       Eigen::MatrixX2d uv;
       double S0 = 0;  // the current cut's first-solve L2
-      double S = circle_l2(cr.disk, &uv, &S0, std::numeric_limits<double>::infinity(), keep);
+      std::vector<int> order;  // the accepted disk's elimination order (input vertex ids)
+      double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, nullptr, &order);
       final_l2 = S;
       cr.augment_l2.push_back(S);
       for (int step = 0; step < o.max_augment; ++step) {
@@ -1317,12 +1345,12 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         if (blind) {
           start = farthest_from_cut(on_cut);
         } else {
+          // The first wedge off the cut of largest stretch (NaN never wins).
           const Eigen::VectorXd sigma = vertex_stretch(cr.disk.mesh, uv);
-          std::vector<int> order;
+          int worst = -1;
           for (int w = 0; w < cr.disk.mesh.n_vertices(); ++w)
-            if (!on_cut[cr.disk.wedge_vertex[w]]) order.push_back(w);
-          std::stable_sort(order.begin(), order.end(), [&](int a, int bb) { return sigma(a) > sigma(bb); });
-          if (!order.empty()) start = cr.disk.wedge_vertex[order[0]];
+            if (!on_cut[cr.disk.wedge_vertex[w]] && (worst < 0 || sigma(w) > sigma(worst) || std::isnan(sigma(worst)))) worst = w;
+          if (worst >= 0) start = cr.disk.wedge_vertex[worst];
         }
         if (start < 0) break;
         const std::vector<int> path = path_to_cut(start, on_cut);
@@ -1330,20 +1358,24 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         std::vector<char> trial = cr.is_cut;
         for (int e : path) trial[e] = 1;
         Disk d2;
+        std::unique_ptr<Connectivity> d2_conn;
         try {
-          d2 = slice_along(mesh, conn, trial);
+          d2 = slice_along(mesh, conn, trial, &d2_conn);
         } catch (const InvalidInput&) {
           break;
         }
         Eigen::MatrixX2d uv2;
         double S20 = 0;
-        const double S2 = circle_l2(d2, &uv2, &S20, S0 * (1 + o.screen_margin), nullptr);
+        std::vector<int> order2;
+        const double S2 = circle_l2(d2, std::move(d2_conn), &uv2, &S20, S0 * (1 + o.screen_margin), nullptr,
+                                    order.empty() ? nullptr : &order, &order2);
         if (std::isinf(S2) && !blind) ++cr.screened_trials;
         if (!blind && !(S2 < S * (1 - 1e-4))) break;
         S0 = S20;
         cr.is_cut = std::move(trial);
         cr.augment_starts.push_back(start);
         cr.disk = std::move(d2);
+        order = std::move(order2);
         if (keep) keep->reset();  // it was the old disk's
         uv = std::move(uv2);
         S = S2;

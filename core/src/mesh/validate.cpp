@@ -23,17 +23,28 @@ struct EdgeUse {
   bool forward;  // traversed from the smaller to the larger vertex index
 };
 
+// Every face's three edge uses, sorted by (key, face): a counting sort by the smaller vertex, then
+// a sort of each vertex's few uses (O(F) instead of a sort of all 3F; 1.38M faces: 4M uses).
+// Vertex indices must be >= 0; the larger may be any int.
 std::vector<EdgeUse> edge_uses(const Eigen::MatrixX3i& F) {
-  std::vector<EdgeUse> uses;
-  uses.reserve(3 * F.rows());
-  for (int f = 0; f < F.rows(); ++f)
+  const Eigen::Index nf = F.rows();
+  int max_v = -1;
+  for (Eigen::Index f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) max_v = std::max(max_v, F(f, k));
+  std::vector<int> start(static_cast<size_t>(max_v) + 2, 0);
+  for (Eigen::Index f = 0; f < nf; ++f)
+    for (int k = 0; k < 3; ++k) ++start[static_cast<size_t>(std::min(F(f, k), F(f, (k + 1) % 3))) + 1];
+  for (size_t v = 1; v < start.size(); ++v) start[v] += start[v - 1];
+  std::vector<EdgeUse> uses(static_cast<size_t>(3 * nf));
+  std::vector<int> put(start.begin(), start.end() - 1);
+  for (Eigen::Index f = 0; f < nf; ++f)
     for (int k = 0; k < 3; ++k) {
       const auto a = static_cast<std::uint64_t>(F(f, k)), b = static_cast<std::uint64_t>(F(f, (k + 1) % 3));
-      uses.push_back({std::min(a, b) << 32 | std::max(a, b), f, a < b});
+      uses[static_cast<size_t>(put[static_cast<size_t>(std::min(a, b))]++)] = {std::min(a, b) << 32 | std::max(a, b), static_cast<int>(f), a < b};
     }
-  std::sort(uses.begin(), uses.end(), [](const EdgeUse& x, const EdgeUse& y) {
-    return x.key != y.key ? x.key < y.key : x.face < y.face;
-  });
+  auto less = [](const EdgeUse& x, const EdgeUse& y) { return x.key != y.key ? x.key < y.key : x.face < y.face; };
+  for (size_t v = 0; v + 1 < start.size(); ++v)
+    std::sort(uses.begin() + start[v], uses.begin() + start[v + 1], less);
   return uses;
 }
 
@@ -47,14 +58,19 @@ int find(std::vector<int>& p, int x) {
 std::vector<char> orientation_flips(const Eigen::MatrixX3i& F, const std::vector<EdgeUse>& uses,
                                     int* conflict_face) {
   const int nf = static_cast<int>(F.rows());
-  std::vector<std::vector<std::pair<int, bool>>> adj(nf);  // (neighbour, same direction)
+  // At most one neighbour per edge, so three per face: (neighbour, same direction), in the order
+  // of the sorted uses; -1 ends a face's list.
+  std::vector<std::array<std::pair<int, bool>, 3>> adj(static_cast<size_t>(nf));
+  for (auto& a : adj) a.fill({-1, false});
+  std::vector<unsigned char> n_adj(static_cast<size_t>(nf), 0);
   for (size_t i = 0; i < uses.size();) {
     size_t j = i;
     while (j < uses.size() && uses[j].key == uses[i].key) ++j;
     if (j - i == 2) {
       const bool same = uses[i].forward == uses[i + 1].forward;
-      adj[uses[i].face].push_back({uses[i + 1].face, same});
-      adj[uses[i + 1].face].push_back({uses[i].face, same});
+      const int f = uses[i].face, g = uses[i + 1].face;
+      if (n_adj[static_cast<size_t>(f)] < 3) adj[static_cast<size_t>(f)][n_adj[static_cast<size_t>(f)]++] = {g, same};
+      if (n_adj[static_cast<size_t>(g)] < 3) adj[static_cast<size_t>(g)][n_adj[static_cast<size_t>(g)]++] = {f, same};
     }
     i = j;
   }
@@ -67,7 +83,8 @@ std::vector<char> orientation_flips(const Eigen::MatrixX3i& F, const std::vector
     while (!stack.empty()) {
       const int f = stack.back();
       stack.pop_back();
-      for (auto [g, same] : adj[f]) {
+      for (auto [g, same] : adj[static_cast<size_t>(f)]) {
+        if (g < 0) break;
         const char want = static_cast<char>(flip[f] ^ (same ? 1 : 0));
         if (!seen[g]) {
           seen[g] = 1;

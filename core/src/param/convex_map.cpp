@@ -6,6 +6,9 @@
 
 #include "uvbrush/errors.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+
 namespace uvbrush {
 
 WeightKind parse_weight_kind(const std::string& name) {
@@ -33,11 +36,13 @@ double angle_between(const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
 // Mean value weights of one interior vertex: spokes d_k in CCW order (Floater 2003).
 void mean_value_ring(const std::vector<Eigen::Vector3d>& d, double* w) {
   const size_t n = d.size();
-  std::vector<double> alpha(n);
-  for (size_t k = 0; k < n; ++k) alpha[k] = angle_between(d[k], d[(k + 1) % n]);
+  // w[k] holds tan(alpha_k / 2) until its turn (no work array: this runs once per vertex).
+  for (size_t k = 0; k < n; ++k) w[k] = std::tan(angle_between(d[k], d[(k + 1) % n]) / 2);
+  double prev = w[n - 1];
   for (size_t k = 0; k < n; ++k) {
-    const double prev = alpha[(k + n - 1) % n];
-    w[k] = (std::tan(prev / 2) + std::tan(alpha[k] / 2)) / d[k].norm();
+    const double t = w[k];
+    w[k] = (prev + t) / d[k].norm();
+    prev = t;
   }
 }
 
@@ -98,26 +103,30 @@ bool floater_ring(const std::vector<Eigen::Vector3d>& d, double* w) {
 
 Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, WeightKind kind) {
   Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
-  std::vector<Eigen::Vector3d> spokes;
-  std::vector<double> ring;
-  for (int v = 0; v < conn.n_vertices(); ++v) {
-    if (conn.out_halfedge(v) < 0 || conn.is_boundary_vertex(v)) continue;
-    const std::vector<int> out = conn.outgoing(v);
-    spokes.resize(out.size());
-    ring.resize(out.size());
-    for (size_t k = 0; k < out.size(); ++k)
-      spokes[k] = disk.V.row(conn.to(out[k])) - disk.V.row(v);
-    switch (kind) {
-      case WeightKind::Tutte: std::fill(ring.begin(), ring.end(), 1.0); break;
-      case WeightKind::MeanValue: mean_value_ring(spokes, ring.data()); break;
-      case WeightKind::Floater:
-        // Degenerate rings (nearly flat fans folded onto themselves) fall back to mean value,
-        // which is positive for any ring with non-zero angles.
-        if (!floater_ring(spokes, ring.data())) mean_value_ring(spokes, ring.data());
-        break;
+  // Each vertex writes only its own outgoing half-edges: the rings run in parallel.
+  tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_vertices(), 4096), [&](const tbb::blocked_range<int>& range) {
+    std::vector<int> out;
+    std::vector<Eigen::Vector3d> spokes;
+    std::vector<double> ring;
+    for (int v = range.begin(); v < range.end(); ++v) {
+      if (conn.out_halfedge(v) < 0 || conn.is_boundary_vertex(v)) continue;
+      conn.outgoing(v, out);
+      spokes.resize(out.size());
+      ring.resize(out.size());
+      for (size_t k = 0; k < out.size(); ++k)
+        spokes[k] = disk.V.row(conn.to(out[k])) - disk.V.row(v);
+      switch (kind) {
+        case WeightKind::Tutte: std::fill(ring.begin(), ring.end(), 1.0); break;
+        case WeightKind::MeanValue: mean_value_ring(spokes, ring.data()); break;
+        case WeightKind::Floater:
+          // Degenerate rings (nearly flat fans folded onto themselves) fall back to mean value,
+          // which is positive for any ring with non-zero angles.
+          if (!floater_ring(spokes, ring.data())) mean_value_ring(spokes, ring.data());
+          break;
+      }
+      for (size_t k = 0; k < out.size(); ++k) w(out[k]) = ring[k];
     }
-    for (size_t k = 0; k < out.size(); ++k) w(out[k]) = ring[k];
-  }
+  });
   return w;
 }
 
@@ -135,7 +144,7 @@ struct ConvexMapSolver::Impl {
   std::vector<int> row_of;         // vertex -> interior row, -1 on the boundary
   std::vector<int> loop_pos;       // vertex -> position in loop, -1 inside
   std::vector<int> rows;           // interior vertices in row order
-  std::vector<std::vector<int>> out;  // outgoing half-edges per row
+  std::vector<int> out_at, out_h;  // outgoing half-edges of row r: out_h[out_at[r] .. out_at[r + 1])
   std::vector<int> value_index;    // half-edge -> index into A's values (-1: boundary target)
   std::vector<int> diag_index;     // row -> index of its diagonal entry
   Eigen::SparseMatrix<double> A;
@@ -148,7 +157,7 @@ struct ConvexMapSolver::Impl {
 };
 
 ConvexMapSolver::ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
-                                 LuBackend backend)
+                                 LuBackend backend, const std::vector<int>* vertex_order)
     : impl_(std::make_unique<Impl>(backend)) {
   Impl& m = *impl_;
   m.conn = &conn;
@@ -165,31 +174,69 @@ ConvexMapSolver::ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, 
     m.rows.push_back(v);
   }
   const int n = static_cast<int>(m.rows.size());
-  std::vector<Eigen::Triplet<double>> trip;
-  m.out.resize(n);
-  for (int r = 0; r < n; ++r) {
-    m.out[r] = conn.outgoing(m.rows[r]);
-    trip.emplace_back(r, r, 1.0);
-    for (int h : m.out[r])
-      if (m.row_of[conn.to(h)] >= 0) trip.emplace_back(r, m.row_of[conn.to(h)], -1.0);
+  // Outgoing half-edges per row (CSR), then A's pattern straight in compressed columns: the
+  // pattern is symmetric (an interior neighbour's column holds this row), so column c lists c
+  // and its interior neighbours, sorted.
+  m.out_at.assign(static_cast<size_t>(n) + 1, 0);
+  for (int r = 0; r < n; ++r) m.out_at[static_cast<size_t>(r) + 1] = m.out_at[static_cast<size_t>(r)] + conn.valence(m.rows[r]);
+  m.out_h.resize(static_cast<size_t>(m.out_at[static_cast<size_t>(n)]));
+  {
+    std::vector<int> buf;
+    for (int r = 0; r < n; ++r) {
+      conn.outgoing(m.rows[r], buf);
+      require(static_cast<int>(buf.size()) == m.out_at[static_cast<size_t>(r) + 1] - m.out_at[static_cast<size_t>(r)],
+              "ConvexMapSolver", "an interior vertex's fan does not close");
+      std::copy(buf.begin(), buf.end(), m.out_h.begin() + m.out_at[static_cast<size_t>(r)]);
+    }
+  }
+  std::vector<int> outer(static_cast<size_t>(n) + 1, 0), inner;
+  inner.reserve(m.out_h.size() + static_cast<size_t>(n));
+  for (int c = 0; c < n; ++c) {
+    const size_t begin = inner.size();
+    inner.push_back(c);
+    for (int q = m.out_at[static_cast<size_t>(c)]; q < m.out_at[static_cast<size_t>(c) + 1]; ++q)
+      if (const int r = m.row_of[conn.to(m.out_h[static_cast<size_t>(q)])]; r >= 0) inner.push_back(r);
+    std::sort(inner.begin() + static_cast<std::ptrdiff_t>(begin), inner.end());
+    inner.erase(std::unique(inner.begin() + static_cast<std::ptrdiff_t>(begin), inner.end()), inner.end());
+    outer[static_cast<size_t>(c) + 1] = static_cast<int>(inner.size());
   }
   m.A.resize(n, n);
-  m.A.setFromTriplets(trip.begin(), trip.end());
-  m.A.makeCompressed();
+  m.A.resizeNonZeros(static_cast<Eigen::Index>(inner.size()));
+  std::copy(outer.begin(), outer.end(), m.A.outerIndexPtr());
+  std::copy(inner.begin(), inner.end(), m.A.innerIndexPtr());
+  std::fill(m.A.valuePtr(), m.A.valuePtr() + inner.size(), 0.0);
   // Locate each entry once, so that refills touch values only.
   auto index_of = [&](int r, int c) {
-    const int* inner = m.A.innerIndexPtr();
+    const int* in = m.A.innerIndexPtr();
     const int begin = m.A.outerIndexPtr()[c], end = m.A.outerIndexPtr()[c + 1];
-    return static_cast<int>(std::lower_bound(inner + begin, inner + end, r) - inner);
+    return static_cast<int>(std::lower_bound(in + begin, in + end, r) - in);
   };
   m.value_index.assign(conn.n_halfedges(), -1);
   m.diag_index.resize(n);
   for (int r = 0; r < n; ++r) {
     m.diag_index[r] = index_of(r, r);
-    for (int h : m.out[r])
+    for (int q = m.out_at[static_cast<size_t>(r)]; q < m.out_at[static_cast<size_t>(r) + 1]; ++q) {
+      const int h = m.out_h[static_cast<size_t>(q)];
       if (m.row_of[conn.to(h)] >= 0) m.value_index[h] = index_of(r, m.row_of[conn.to(h)]);
+    }
   }
-  if (n > 0) m.lu.analyze(m.A);
+  std::vector<int> row_order;  // vertex_order as rows, when it lists each row once
+  if (vertex_order && n > 0) {
+    std::vector<char> seen(static_cast<size_t>(n), 0);
+    row_order.reserve(static_cast<size_t>(n));
+    for (int v : *vertex_order) {
+      const int r = v >= 0 && v < nv ? m.row_of[v] : -1;
+      if (r < 0) continue;
+      if (seen[static_cast<size_t>(r)]) {
+        row_order.clear();
+        break;
+      }
+      seen[static_cast<size_t>(r)] = 1;
+      row_order.push_back(r);
+    }
+    if (static_cast<int>(row_order.size()) != n) row_order.clear();
+  }
+  if (n > 0) m.lu.analyze(m.A, row_order.empty() ? nullptr : &row_order);
   m.rhs.resize(n, 2);
 }
 
@@ -206,6 +253,12 @@ bool ConvexMapSolver::stash_factorization() {
 
 void ConvexMapSolver::release_factorization() { impl_->lu.release(); }
 
+std::vector<int> ConvexMapSolver::vertex_order() const {
+  std::vector<int> order = impl_->lu.ordering();
+  for (int& r : order) r = impl_->rows[static_cast<size_t>(r)];
+  return order;
+}
+
 int ConvexMapSolver::n_factorizations() const { return impl_->n_factorizations; }
 double ConvexMapSolver::last_residual() const { return impl_->residual; }
 
@@ -221,12 +274,15 @@ Eigen::MatrixX2d ConvexMapSolver::solve(const Eigen::VectorXd& w, const Eigen::M
   double* values = m.A.valuePtr();
   m.rhs.setZero();
   for (int r = 0; r < n; ++r) {
+    const int* first = m.out_h.data() + m.out_at[static_cast<size_t>(r)];
+    const int* last = m.out_h.data() + m.out_at[static_cast<size_t>(r) + 1];
     double sum = 0;
-    for (int h : m.out[r]) sum += w(h);
+    for (const int* q = first; q != last; ++q) sum += w(*q);
     if (!(sum > 0) || !std::isfinite(sum))
       throw SolverFailure("convex map: non-positive weights at vertex " + std::to_string(m.rows[r]));
     values[m.diag_index[r]] = 1.0;
-    for (int h : m.out[r]) {
+    for (const int* q = first; q != last; ++q) {
+      const int h = *q;
       const double lambda = w(h) / sum;
       if (m.value_index[h] >= 0) {
         values[m.value_index[h]] = -lambda;

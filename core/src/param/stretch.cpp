@@ -8,6 +8,10 @@
 #include "uvbrush/assist/reparam.h"
 #include "uvbrush/errors.h"
 
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/parallel_reduce.h>
+
 namespace uvbrush {
 namespace {
 
@@ -26,15 +30,30 @@ bool face_l2_squared(const TriMesh& m, const Eigen::MatrixX2d& uv, int f, double
   return true;
 }
 
-// Normalised L2 stretch of a per-vertex map, +inf if any face is invalid.
+// Normalised L2 stretch of a per-vertex map, +inf if any face is invalid. A deterministic parallel
+// reduction: the same sums whatever the number of threads.
 double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
-  double sA3 = 0, sA2 = 0, sL = 0;
-  for (int f = 0; f < m.n_faces(); ++f) {
-    double A3, L2sq, A2;
-    if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) return std::numeric_limits<double>::infinity();
-    sA3 += A3, sA2 += A2, sL += A3 * L2sq;
-  }
-  return std::sqrt(sL / sA3) * std::sqrt(sA2 / sA3);
+  struct Sums {
+    double A3 = 0, A2 = 0, L = 0;
+    bool bad = false;
+  };
+  const Sums t = tbb::parallel_deterministic_reduce(
+      tbb::blocked_range<int>(0, m.n_faces(), 8192), Sums{},
+      [&](const tbb::blocked_range<int>& r, Sums acc) {
+        for (int f = r.begin(); f < r.end() && !acc.bad; ++f) {
+          double A3, L2sq, A2;
+          if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) acc.bad = true;
+          acc.A3 += A3, acc.A2 += A2, acc.L += A3 * L2sq;
+        }
+        return acc;
+      },
+      [](Sums a, const Sums& b) {
+        a.A3 += b.A3, a.A2 += b.A2, a.L += b.L;
+        a.bad = a.bad || b.bad;
+        return a;
+      });
+  if (t.bad) return std::numeric_limits<double>::infinity();
+  return std::sqrt(t.L / t.A3) * std::sqrt(t.A2 / t.A3);
 }
 
 void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* where) {
@@ -49,29 +68,40 @@ void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* wh
 }  // namespace
 
 Eigen::VectorXd vertex_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
-  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
+  // Per face in parallel, then gathered at the corners in face order (the same sums as a serial loop).
   const double inf = std::numeric_limits<double>::infinity();
-  for (int f = 0; f < disk.n_faces(); ++f) {
-    double A3, L2sq, A2;
-    const bool ok = face_l2_squared(disk, uv, f, &A3, &L2sq, &A2);
-    for (int k = 0; k < 3; ++k) {
-      num(disk.F(f, k)) += ok ? A3 * L2sq : inf;
-      den(disk.F(f, k)) += A3;
+  Eigen::VectorXd fnum(disk.n_faces()), farea(disk.n_faces());
+  tbb::parallel_for(tbb::blocked_range<int>(0, disk.n_faces(), 8192), [&](const tbb::blocked_range<int>& r) {
+    for (int f = r.begin(); f < r.end(); ++f) {
+      double A3, L2sq, A2;
+      const bool ok = face_l2_squared(disk, uv, f, &A3, &L2sq, &A2);
+      fnum(f) = ok ? A3 * L2sq : inf;
+      farea(f) = A3;
     }
-  }
+  });
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
+  for (int f = 0; f < disk.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      num(disk.F(f, k)) += fnum(f);
+      den(disk.F(f, k)) += farea(f);
+    }
   Eigen::VectorXd s(disk.n_vertices());
   for (int v = 0; v < disk.n_vertices(); ++v) s(v) = den(v) > 0 ? std::sqrt(num(v) / den(v)) : 0.0;
   return s;
 }
 
 int count_invalid_faces(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
-  int bad = 0;
-  for (int f = 0; f < disk.n_faces(); ++f) {
-    const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
-    const double A2 = (uv(j, 0) - uv(i, 0)) * (uv(k, 1) - uv(i, 1)) - (uv(k, 0) - uv(i, 0)) * (uv(j, 1) - uv(i, 1));
-    if (!(A2 > 0)) ++bad;
-  }
-  return bad;
+  return tbb::parallel_reduce(
+      tbb::blocked_range<int>(0, disk.n_faces(), 16384), 0,
+      [&](const tbb::blocked_range<int>& r, int bad) {
+        for (int f = r.begin(); f < r.end(); ++f) {
+          const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
+          const double A2 = (uv(j, 0) - uv(i, 0)) * (uv(k, 1) - uv(i, 1)) - (uv(k, 0) - uv(i, 0)) * (uv(j, 1) - uv(i, 1));
+          if (!(A2 > 0)) ++bad;
+        }
+        return bad;
+      },
+      [](int a, int b) { return a + b; });
 }
 
 StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, const Eigen::VectorXd& start_weights,
@@ -98,8 +128,10 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   for (int k = 1; k <= o.max_iterations; ++k) {
     // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
     const Eigen::VectorXd sigma = vertex_stretch(disk, r.uv);
-    for (int h = 0; h < conn.n_halfedges(); ++h)
-      trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / std::pow(sigma(conn.to(h)), eta);
+    tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_halfedges(), 16384), [&](const tbb::blocked_range<int>& range) {
+      for (int h = range.begin(); h < range.end(); ++h)
+        trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / std::pow(sigma(conn.to(h)), eta);
+    });
     const Eigen::MatrixX2d uv = solver.solve(trial, boundary_uv);
     r.max_residual = std::max(r.max_residual, solver.last_residual());
     check_valid(disk, uv, "minimize_stretch");

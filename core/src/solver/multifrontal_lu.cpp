@@ -88,7 +88,7 @@ struct CholmodCommon {
 
 }  // namespace
 
-void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bool symmetric) {
+void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bool symmetric, const std::vector<int>* ordering) {
   require(A.rows() == A.cols(), "MultifrontalLu::analyze", "matrix is not square");
   require(A.isCompressed(), "MultifrontalLu::analyze", "matrix is not compressed");
   require(block >= 1 && A.rows() % block == 0, "MultifrontalLu::analyze", "the block size does not divide the matrix size");
@@ -97,6 +97,16 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   stashed_.clear();
   symmetric_ = symmetric;
   const int n = static_cast<int>(A.rows()), nb = n / block;
+  std::vector<int> given;
+  if (ordering) {
+    require(static_cast<int>(ordering->size()) == nb, "MultifrontalLu::analyze", "the given ordering has the wrong size");
+    std::vector<char> seen(static_cast<size_t>(nb), 0);
+    for (int k : *ordering) {
+      require(k >= 0 && k < nb && !seen[static_cast<size_t>(k)], "MultifrontalLu::analyze", "the given ordering is not a permutation");
+      seen[static_cast<size_t>(k)] = 1;
+    }
+    given = *ordering;
+  }
 
   // Upper triangle of the pattern of A + A' with the whole diagonal, on the graph of the
   // block x block blocks: CHOLMOD analyses it as the pattern of a symmetric matrix, and the
@@ -145,7 +155,7 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   // AMD, as UMFPACK's symmetric strategy: METIS's nested dissection gave 7% less fill on the
   // 100k-face torus but took longer to compute than it saved (README "tried and dropped").
   c->nmethods = 1;
-  c->method[0].ordering = CHOLMOD_AMD;
+  c->method[0].ordering = given.empty() ? CHOLMOD_AMD : CHOLMOD_GIVEN;
   cholmod_sparse* S = cholmod_allocate_sparse(static_cast<size_t>(nb), static_cast<size_t>(nb), nnz, 1, 1, 1, CHOLMOD_PATTERN, c);
   if (!S) throw SolverFailure("multifrontal LU: out of memory in the analysis");
   {
@@ -153,7 +163,7 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
     std::copy(up.begin(), up.begin() + static_cast<long long>(nnz), static_cast<int*>(S->i));
   }
   up = {};
-  cholmod_factor* L = cholmod_analyze(S, c);
+  cholmod_factor* L = given.empty() ? cholmod_analyze(S, c) : cholmod_analyze_p(S, given.data(), nullptr, 0, c);
   cholmod_free_sparse(&S, c);
   if (!L || !L->is_super) {
     if (L) cholmod_free_factor(&L, c);

@@ -51,7 +51,13 @@ class MultifrontalLu {
   /// graph of the blocks (block^2 times fewer entries; the same fill as a blocked ordering).
   /// `symmetric`: A is symmetric positive definite and is factorised as L L' (half the work and
   /// the storage of the LU); factorize() fails when a pivot is not safely positive.
-  void analyze(const Eigen::SparseMatrix<double>& A, int block = 1, bool symmetric = false);
+  /// `ordering` (optional, block units): a fill-reducing order to use instead of computing AMD's,
+  /// ordering[k] = the block eliminated k-th; a permutation of 0 .. n/block - 1 (checked).
+  void analyze(const Eigen::SparseMatrix<double>& A, int block = 1, bool symmetric = false,
+               const std::vector<int>* ordering = nullptr);
+  /// The fill-reducing order of the analysis (after postordering): ordering()[k] = the row
+  /// eliminated k-th. Empty before analyze().
+  const std::vector<int>& ordering() const { return perm_; }
   /// A must have the analysed pattern. Returns false (and leaves no factorisation) when a pivot is
   /// not safely positive relative to its row, i.e. the matrix needs a pivoting LU.
   bool factorize(const Eigen::SparseMatrix<double>& A);

@@ -103,7 +103,12 @@ SparseLuSolver::~SparseLuSolver() = default;
 SparseLuSolver::SparseLuSolver(SparseLuSolver&&) noexcept = default;
 SparseLuSolver& SparseLuSolver::operator=(SparseLuSolver&&) noexcept = default;
 
-void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
+std::vector<int> SparseLuSolver::ordering() const {
+  if (backend_ != LuBackend::Multifrontal || impl_->mf_unavailable || !impl_->mf.analyzed()) return {};
+  return impl_->mf.ordering();
+}
+
+void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering) {
   require(A.rows() == A.cols(), "SparseLuSolver::analyze", "matrix is not square");
   require(A.isCompressed(), "SparseLuSolver::analyze", "matrix is not compressed");
   if (backend_ == LuBackend::Auto)
@@ -114,7 +119,7 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A) {
     case LuBackend::Multifrontal:
       impl_->umf.reset();  // a fallback analyses anew
       try {
-        impl_->mf.analyze(A);
+        impl_->mf.analyze(A, 1, false, ordering);
         impl_->mf_unavailable = false;
       } catch (const SolverFailure&) {
         // CHOLMOD could not analyse it (memory, index range, a front too large): UMFPACK throughout.

@@ -121,7 +121,9 @@ struct CutResult {
 CutResult cut_to_disk(const TriMesh& mesh, const Connectivity& conn, const CutOptions& options = {});
 
 /// Slices `mesh` along the edges marked in `is_cut` (one wedge per fan sector) and returns the
-/// opened mesh. Throws InvalidInput when the result is not one disk.
-Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut);
+/// opened mesh. Throws InvalidInput when the result is not one disk. With `disk_conn`, the
+/// opened mesh's connectivity (built for that check) is handed out rather than dropped.
+Disk slice_along(const TriMesh& mesh, const Connectivity& conn, const std::vector<char>& is_cut,
+                 std::unique_ptr<Connectivity>* disk_conn = nullptr);
 
 }  // namespace uvbrush

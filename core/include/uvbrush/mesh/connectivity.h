@@ -43,6 +43,15 @@ class Connectivity {
   bool is_boundary_vertex(int v) const { return out_[v] >= 0 && opposite_[out_[v]] < 0; }
   /// Outgoing half-edges of v, counter-clockwise, starting at out_halfedge(v).
   std::vector<int> outgoing(int v) const;
+  /// The same into `out` (cleared first; its capacity is reused: no allocation in a loop).
+  void outgoing(int v, std::vector<int>& out) const {
+    out.clear();
+    for (int h = out_[v]; h >= 0;) {
+      out.push_back(h);
+      h = next_ccw(h);
+      if (h == out_[v]) break;
+    }
+  }
   int valence(int v) const { return valence_[v]; }
 
   /// Boundary loops as vertex cycles; the interior lies to the left of each loop.

@@ -38,8 +38,15 @@ Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& con
 class ConvexMapSolver {
  public:
   /// `loop` lists the boundary vertices (fixed in solve()); every other referenced vertex is a row.
+  /// `vertex_order` (optional): a fill-reducing elimination order of the vertices to use instead
+  /// of computing one (vertices that are not rows are skipped; ignored unless it lists every row
+  /// once). A cut growing by a path keeps its last disk's order this way (vertex_order() mapped
+  /// through the wedges): an order restricted to fewer rows makes no more fill.
   ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, const std::vector<int>& loop,
-                  LuBackend backend = LuBackend::Auto);
+                  LuBackend backend = LuBackend::Auto, const std::vector<int>* vertex_order = nullptr);
+  /// The analysis's elimination order as vertices (rows only); empty when the backend has none to
+  /// share (not multifrontal).
+  std::vector<int> vertex_order() const;
   ~ConvexMapSolver();
   ConvexMapSolver(ConvexMapSolver&&) noexcept;
   ConvexMapSolver& operator=(ConvexMapSolver&&) noexcept;

@@ -3,6 +3,8 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 #include <memory>
+#include <string>
+#include <vector>
 
 namespace uvbrush {
 
@@ -40,8 +42,13 @@ class SparseLuSolver {
   SparseLuSolver(SparseLuSolver&&) noexcept;
   SparseLuSolver& operator=(SparseLuSolver&&) noexcept;
 
-  /// Reads only the pattern of `A` (square, compressed, column-major).
-  void analyze(const Eigen::SparseMatrix<double>& A);
+  /// Reads only the pattern of `A` (square, compressed, column-major). `ordering` (optional): a
+  /// fill-reducing order of A's rows to use instead of computing one, ordering[k] = the row
+  /// eliminated k-th (the multifrontal backend only; the others order on their own).
+  void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
+  /// The multifrontal analysis's fill-reducing order (as `ordering` above); empty for the other
+  /// backends.
+  std::vector<int> ordering() const;
   /// `A` must have the pattern given to analyze(). Throws SolverFailure when singular.
   void factorize(const Eigen::SparseMatrix<double>& A);
   /// Solves A X = B (#rows by k). Throws SolverFailure if not factorised or on failure.

@@ -65,21 +65,37 @@ def test_fandisk_equals_the_cli(fandisk, tmp_path):
     path, V, F = fandisk
     r = uvbrush.parameterize(V, F)
     cli_param = run_cli("param", path, "-o", str(tmp_path / "p.obj"), "--json")
-    assert abs(r.metrics["L2_stretch"] - cli_param["L2_stretch"]) <= 1e-12
-    assert r.metrics["Linf_stretch"] == pytest.approx(cli_param["Linf_stretch"], abs=1e-12)
+    # Without tune_process() the module's OpenBLAS runs on its own threads, which may change the
+    # last bits (README): equal to 1e-12 relative, not to the bit. Linf is one triangle's stretch,
+    # the most sensitive figure (measured: 3.6e-13 relative on fandisk).
+    assert r.metrics["L2_stretch"] == pytest.approx(cli_param["L2_stretch"], rel=1e-12)
+    assert r.metrics["Linf_stretch"] == pytest.approx(cli_param["Linf_stretch"], rel=1e-12)
     assert r.cut["cut_edges"] == cli_param["cut_edges"]
 
     creases = r.project.sharp_faces(30)
     assert len(creases) == 1426
     a = uvbrush.assist(V, F, adjust=creases, init=r)
     cli_assist = run_cli("assist", path, "--adjust-sharp", "30", "-o", str(tmp_path / "a.obj"), "--json")
-    assert abs(a.metrics["L2_stretch"] - cli_assist["L2_stretch"]) <= 1e-12
-    assert abs(a.adjust["density_after"] - cli_assist["adjust"]["density_after"]) <= 1e-12
+    assert a.metrics["L2_stretch"] == pytest.approx(cli_assist["L2_stretch"], rel=1e-12)
+    assert a.adjust["density_after"] == pytest.approx(cli_assist["adjust"]["density_after"], rel=1e-12)
     assert a.adjust["density_after"] > 1.5 * a.adjust["density_before"]
     assert a.metrics["flipped"] == 0 and (signed_areas(a.uv, a.faces) > 0).all()
     # the assisted map lives on the same output vertices as the initial one
     np.testing.assert_array_equal(a.faces, r.faces)
     np.testing.assert_array_equal(a.vmapping, r.vmapping)
+
+
+def test_tuned_module_equals_the_cli_to_the_bit(fandisk, tmp_path):
+    # tune_process() changes the interpreter: in a child process, not in this one.
+    import subprocess
+    import sys
+    path = fandisk[0]
+    code = ("import json, uvbrush; uvbrush.tune_process(); V, F = uvbrush.load(%r); r = uvbrush.parameterize(V, F); "
+            "print(json.dumps([r.metrics['L2_stretch'], r.metrics['Linf_stretch']]))" % path)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, env=os.environ.copy())
+    l2, linf = __import__("json").loads(out.stdout.strip().splitlines()[-1])
+    cli = run_cli("param", path, "-o", str(tmp_path / "p.obj"), "--json")
+    assert l2 == cli["L2_stretch"] and linf == cli["Linf_stretch"]
 
 
 def test_fixed_region_is_bit_identical_for_both_solvers(fandisk):

@@ -128,9 +128,12 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   for (int k = 1; k <= o.max_iterations; ++k) {
     // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
     const Eigen::VectorXd sigma = vertex_stretch(disk, r.uv);
+    // sigma^eta once per vertex (a pow per half-edge cost six times as many).
+    Eigen::VectorXd sigma_eta(sigma.size());
+    for (Eigen::Index v = 0; v < sigma.size(); ++v) sigma_eta(v) = std::pow(sigma(v), eta);
     tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_halfedges(), 16384), [&](const tbb::blocked_range<int>& range) {
       for (int h = range.begin(); h < range.end(); ++h)
-        trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / std::pow(sigma(conn.to(h)), eta);
+        trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / sigma_eta(conn.to(h));
     });
     const Eigen::MatrixX2d uv = solver.solve(trial, boundary_uv);
     r.max_residual = std::max(r.max_residual, solver.last_residual());

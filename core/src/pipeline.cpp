@@ -60,7 +60,11 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
               PreparedConvexMap* prepared = nullptr) {
   require(o.corner_candidates >= 1, "parameterize", "corner_candidates must be >= 1");
   auto t0 = std::chrono::steady_clock::now();
-  const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
+  // The cut's connectivity of this very disk when it handed one over (no vertex inserted since).
+  std::optional<Connectivity> own_conn;
+  const bool cut_conn = prepared && prepared->conn && r.inserted_vertices == 0 &&
+                        prepared->conn->n_vertices() == r.disk.mesh.n_vertices() && prepared->conn->n_faces() == r.disk.mesh.n_faces();
+  const Connectivity& dconn = cut_conn ? *prepared->conn : own_conn.emplace(r.disk.mesh.F, r.disk.mesh.n_vertices());
 
   t0 = std::chrono::steady_clock::now();
   StretchOptions so = o.stretch;
@@ -314,7 +318,9 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
     if (r.cut.is_cut[e]) cut_pairs.emplace_back(conn.from(conn.edge_halfedge(e)), conn.to(conn.edge_halfedge(e)));
   std::vector<char> is_cut = r.cut.is_cut;
   for (int round = 0;; ++round) {
-    const Connectivity wconn(r.mesh.F, r.mesh.n_vertices());
+    // Round 0 maps the input mesh and the cut's own disk: their connectivities exist already.
+    std::optional<Connectivity> own_wconn, own_dconn;
+    const Connectivity& wconn = round == 0 ? conn : own_wconn.emplace(r.mesh.F, r.mesh.n_vertices());
     if (round > 0) {
       is_cut.assign(wconn.n_edges(), 0);
       for (auto [a, b] : cut_pairs)
@@ -325,7 +331,9 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
           if (wconn.to(h) == a) is_cut[wconn.edge(h)] = 1;
       r.disk = slice_along(r.mesh, wconn, is_cut);
     }
-    const Connectivity dconn(r.disk.mesh.F, r.disk.mesh.n_vertices());
+    const bool cut_conn = round == 0 && prepared && prepared->conn && prepared->conn->n_vertices() == r.disk.mesh.n_vertices() &&
+                          prepared->conn->n_faces() == r.disk.mesh.n_faces();
+    const Connectivity& dconn = cut_conn ? *prepared->conn : own_dconn.emplace(r.disk.mesh.F, r.disk.mesh.n_vertices());
     GiBoundary gi = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1);
     if (gi.feasible) {
       // A long pocket of the disk with both sides on one side of the square can fold in double

@@ -1042,9 +1042,12 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
   // is the accepted disk's without the path's vertices, so that disk's order serves it and no
   // fill-reducing ordering is computed (an order restricted to fewer rows makes no more fill).
   // `order_out` (may be null) receives this analysis's order, as input vertex ids.
+  // `stash`: *keep also holds the mean-value factorisation (the first disk's, whose square map
+  // may start from it); a trial's kept system is its analysis only (the factors' memory is not
+  // held through the next trials).
   auto circle_l2 = [&](const Disk& d, std::unique_ptr<Connectivity> dconn, Eigen::MatrixX2d* uv, double* first,
-                       double screen_above, std::shared_ptr<PreparedConvexMap>* keep, const std::vector<int>* order_in,
-                       std::vector<int>* order_out) {
+                       double screen_above, std::shared_ptr<PreparedConvexMap>* keep, bool stash,
+                       const std::vector<int>* order_in, std::vector<int>* order_out) {
     auto prep = std::make_shared<PreparedConvexMap>();
     prep->conn = dconn ? std::move(dconn) : std::make_unique<Connectivity>(d.mesh.F, d.mesh.n_vertices());
     const Connectivity& dc = *prep->conn;
@@ -1070,7 +1073,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       *order_out = prep->solver->vertex_order();
       for (int& w : *order_out) w = d.wedge_vertex[w];
     }
-    if (keep) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
+    if (keep && stash) so.on_round = [&](int k, double, bool) { if (k == 0) prep->solver->stash_factorization(); };
     StretchResult s;
     try {
       s = minimize_stretch(d.mesh, *prep->solver, convex_weights(d.mesh, dc, so.start), bu.uv, so, dc);
@@ -1166,7 +1169,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         double first = 0;
         std::unique_ptr<Connectivity> dconn;
         const Disk d = slice_along(mesh, conn, cut, &dconn);
-        return circle_l2(d, std::move(dconn), &uv, &first, std::numeric_limits<double>::infinity(), nullptr, nullptr, nullptr);
+        return circle_l2(d, std::move(dconn), &uv, &first, std::numeric_limits<double>::infinity(), nullptr, false, nullptr, nullptr);
       } catch (const InvalidInput&) {  // not one disk: no candidate (a job's cancel goes through)
         return std::numeric_limits<double>::infinity();
       } catch (const SolverFailure&) {
@@ -1332,7 +1335,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       Eigen::MatrixX2d uv;
       double S0 = 0;  // the current cut's first-solve L2
       std::vector<int> order;  // the accepted disk's elimination order (input vertex ids)
-      double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, nullptr, &order);
+      double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, true, nullptr, &order);
       final_l2 = S;
       cr.augment_l2.push_back(S);
       for (int step = 0; step < o.max_augment; ++step) {
@@ -1367,8 +1370,9 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         Eigen::MatrixX2d uv2;
         double S20 = 0;
         std::vector<int> order2;
-        const double S2 = circle_l2(d2, std::move(d2_conn), &uv2, &S20, S0 * (1 + o.screen_margin), nullptr,
-                                    order.empty() ? nullptr : &order, &order2);
+        std::shared_ptr<PreparedConvexMap> trial_keep;  // its analysis, for the square map if accepted
+        const double S2 = circle_l2(d2, std::move(d2_conn), &uv2, &S20, S0 * (1 + o.screen_margin), keep ? &trial_keep : nullptr,
+                                    false, order.empty() ? nullptr : &order, &order2);
         if (std::isinf(S2) && !blind) ++cr.screened_trials;
         if (!blind && !(S2 < S * (1 - 1e-4))) break;
         S0 = S20;
@@ -1376,7 +1380,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         cr.augment_starts.push_back(start);
         cr.disk = std::move(d2);
         order = std::move(order2);
-        if (keep) keep->reset();  // it was the old disk's
+        if (keep) *keep = std::move(trial_keep);  // the old one was the old disk's
         uv = std::move(uv2);
         S = S2;
         final_l2 = S;

@@ -23,7 +23,7 @@ void add_remesh(CLI::App& app, Action& action) {
   cmd->add_option("--grid", a->options.grid, "geometry image size n (n x n samples); any n: the map is re-quantised when its boundary does not fit")
       ->capture_default_str();
   cmd->add_option("-o,--output", a->out, "stitched remesh with its grid UVs: .obj, .glb, .gltf or .ply")->required();
-  cmd->add_option("--image", a->image, "also write the geometry image: 16-bit PNG + .json sidecar (box), .f32 raw floats");
+  cmd->add_option("--image", a->image, "also write the geometry image, by its extension: .png (16-bit, + .json box, .f32 raw floats, .normals.png) or .exr (32-bit float positions, + .normals.exr)");
   cmd->add_option("--raw", a->raw, "also write the raw n x n grid mesh (before stitching)");
   cmd->add_flag("--no-hausdorff", a->no_hausdorff, "skip the Metro distance between the map's mesh and the remesh");
   cmd->add_flag("--json", a->json, "print one JSON object on stdout");
@@ -36,6 +36,7 @@ void add_remesh(CLI::App& app, Action& action) {
       require_one_stdout_use(a->out, a->json);
       io::require_output_folder(a->out);
       for (const std::string& out : {a->out, a->raw}) io::check_writable_mesh_path(out);
+      if (!a->image.empty()) io::check_geometry_image_path(a->image);
       for (const std::string& out : {a->out, a->raw, a->image}) require_not_an_input(out, {a->path}, a->force);
       const io::LoadedMesh in = read_mesh(a->path);
       require_uv(in, a->path);
@@ -49,11 +50,11 @@ void add_remesh(CLI::App& app, Action& action) {
         const std::filesystem::path img(a->image);
         for (size_t p = 0; p < r->parts.size(); ++p) {
           const std::string path = (img.parent_path() / (img.stem().string() + "_part" + std::to_string(p) + img.extension().string())).string();
-          io::write_geometry_image(path, r->parts[p]->remesh.image);
+          io::write_geometry_image_file(path, r->parts[p]->remesh.image);
           if (!globals().quiet) std::cerr << "wrote " << path << "\n";
         }
       } else if (!a->image.empty()) {
-        io::write_geometry_image(a->image, r->remesh.image);
+        io::write_geometry_image_file(a->image, r->remesh.image);
       }
       const nlohmann::json j = io::to_json(*r);
       if (a->json) {

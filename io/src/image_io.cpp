@@ -4,7 +4,9 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cctype>
 #include <cstring>
+#include <filesystem>
 #include <nlohmann/json.hpp>
 
 #include "uvbrush/errors.h"
@@ -96,6 +98,32 @@ void write_geometry_image(const std::string& path, const GeometryImage& gi) {
   write_file_atomic(path + ".json", side.dump(2) + "\n");
   write_file_atomic(path + ".f32", raw);
   write_png(path + ".normals.png", normals);
+}
+
+namespace {
+// The extension of `path`, lower case, with its dot ("" when none).
+std::string lower_extension(const std::string& path) {
+  std::string ext = std::filesystem::path(path).extension().string();
+  std::transform(ext.begin(), ext.end(), ext.begin(), [](unsigned char c) { return static_cast<char>(std::tolower(c)); });
+  return ext;
+}
+}  // namespace
+
+void check_geometry_image_path(const std::string& path) {
+  const std::string ext = lower_extension(path);
+  if (ext == ".png" || ext == ".exr") return;
+  throw InvalidOption(path + ": cannot write a geometry image as '" + (ext.empty() ? std::string("(no extension)") : ext) +
+                      "' (uvbrush writes .png, with .json/.f32/.normals.png beside it, or .exr, with .normals.exr)");
+}
+
+void write_geometry_image_file(const std::string& path, const GeometryImage& image) {
+  check_geometry_image_path(path);
+  if (lower_extension(path) == ".exr") {
+    const std::string stem = path.substr(0, path.size() - 4);
+    write_geometry_image_exr(path, stem + ".normals.exr", image);
+  } else {
+    write_geometry_image(path, image);
+  }
 }
 
 }  // namespace uvbrush::io

@@ -108,6 +108,10 @@ TEST(Cli, ParamDefaultsThenRemeshAtAnyGrid) {
   std::string err;
   EXPECT_EQ(test::run(cli() + " param " + dir + "/tri.obj -o " + dir + "/x.obj 2>&1", &err), 3);
   EXPECT_THAT(err, HasSubstr("--domain circle"));
+  // The one closed mesh without a seed cut: every vertex of valence 3. Refused, saying what to do.
+  std::ofstream(dir + "/tet.obj") << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 0 0 1\nf 1 3 2\nf 1 2 4\nf 1 4 3\nf 2 3 4\n";
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/tet.obj -o " + dir + "/x.obj 2>&1", &err), 3);
+  EXPECT_THAT(err, HasSubstr("tetrahedron): subdivide it first"));
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --eta 7 2>/dev/null"), 2);
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --domain disc 2>/dev/null"), 2);
   // An output that is the input (also through a link) is refused unless --force (issue 19 item 7).
@@ -119,6 +123,27 @@ TEST(Cli, ParamDefaultsThenRemeshAtAnyGrid) {
     EXPECT_EQ(test::run(cli() + " param " + dir + "/link.obj -o " + dir + "/t.obj 2>/dev/null"), 4);
     const std::string after = [&] { std::ifstream f(dir + "/t.obj"); return std::string((std::istreambuf_iterator<char>(f)), {}); }();
     EXPECT_EQ(before, after);
+  }
+  // --image by its extension: a real OpenEXR pair for .exr (magic 76 2f 31 01), the PNG set for
+  // .png, and any other extension refused before the remesh runs (it once wrote a PNG as .exr).
+  {
+    ASSERT_EQ(test::run(cli() + " remesh " + dir + "/m.obj --grid 33 -o " + dir + "/r.obj --image " + dir + "/gi.exr 2>/dev/null"), 0);
+    for (const char* f : {"/gi.exr", "/gi.normals.exr"}) {
+      std::ifstream in(dir + f, std::ios::binary);
+      char magic[4] = {};
+      in.read(magic, 4);
+      EXPECT_EQ(std::string(magic, 4), std::string("\x76\x2f\x31\x01", 4)) << f;
+    }
+    ASSERT_EQ(test::run(cli() + " remesh " + dir + "/m.obj --grid 33 -o " + dir + "/r.obj --image " + dir + "/gi.PNG 2>/dev/null"), 0);
+    std::ifstream png(dir + "/gi.PNG", std::ios::binary);
+    char sig[4] = {};
+    png.read(sig, 4);
+    EXPECT_EQ(std::string(sig + 1, 3), "PNG");
+    EXPECT_TRUE(std::filesystem::exists(dir + "/gi.PNG.json"));
+    std::filesystem::remove(dir + "/r2.obj");
+    EXPECT_EQ(test::run(cli() + " remesh " + dir + "/m.obj --grid 33 -o " + dir + "/r2.obj --image " + dir + "/gi.jpg 2>&1", &err), 2);
+    EXPECT_THAT(err, HasSubstr("cannot write a geometry image as '.jpg'"));
+    EXPECT_FALSE(std::filesystem::exists(dir + "/r2.obj")) << "refused before any output";
   }
   // --solver on param is the deprecated spelling of --lu: it still works, with a warning.
   EXPECT_EQ(test::run(cli() + " param " + dir + "/t.obj -o " + dir + "/x.obj --solver klu 2>&1", &err), 0);

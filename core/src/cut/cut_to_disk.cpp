@@ -151,7 +151,7 @@ void two_edge_cut(const TriMesh& m, const Connectivity& c, std::vector<char>& cu
       return;
     }
   }
-  throw InvalidInput("cut_to_disk: no vertex of valence >= 4 for the genus-0 seed cut");
+  throw InvalidInput("cut_to_disk: the genus-0 seed cut needs a vertex of valence >= 4 and this closed mesh has none (it is a tetrahedron): subdivide it first");
 }
 
 // Clearance rule R1 (ALGORITHMS.md 3.3): a degree-2 cut vertex c whose two cut edges (c,x),

@@ -29,6 +29,13 @@ void write_geometry_image(const std::string& path, const GeometryImage& image);
 /// The PATH part of write_geometry_image() in memory: 16-bit RGB PNG of the positions.
 std::string geometry_image_png(const GeometryImage& image);
 
+/// Geometry image files chosen by PATH's extension (case-insensitive): ".png" writes the
+/// write_geometry_image() set, ".exr" the OpenEXR pair of write_geometry_image_exr() (positions at
+/// PATH, normals at PATH without ".exr" + ".normals.exr"). Throws InvalidOption for any other
+/// extension (check_geometry_image_path() says so before any work is done), IoError on failure.
+void write_geometry_image_file(const std::string& path, const GeometryImage& image);
+void check_geometry_image_path(const std::string& path);
+
 /// A geometry image as OpenEXR files through the OpenEXR library: 32-bit float RGB (ZIP
 /// compression) of the positions at `positions_path` and, unless `normals_path` is empty, of the
 /// unit normals; pixel (x, y) is the sample at UV (x / (n - 1), 1 - y / (n - 1)) (row 0 = v = 1, as

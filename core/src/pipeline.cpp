@@ -55,6 +55,32 @@ const char* to_string(Method m) {
 
 namespace {
 
+// Whether `p` was built for exactly r's disk: the cut's (no vertex inserted since), the same
+// wedges and the same boundary loop.
+bool prepared_for(const PreparedConvexMap* p, const ParamResult& r) {
+  return p && p->conn && r.inserted_vertices == 0 && p->conn->n_vertices() == r.disk.mesh.n_vertices() &&
+         p->conn->n_faces() == r.disk.mesh.n_faces() && p->conn->n_boundary_loops() == 1 &&
+         p->conn->boundary_loops()[0] == r.disk.loop;
+}
+
+// The cut's elimination order (CutResult::disk_order) as r's disk's wedges, when r's disk is the
+// cut's; empty otherwise.
+std::vector<int> cut_disk_order(const ParamResult& r) {
+  std::vector<int> order;
+  if (r.inserted_vertices != 0 || r.cut.disk_order.empty()) return order;
+  int max_v = -1;
+  for (int v : r.disk.wedge_vertex) max_v = std::max(max_v, v);
+  std::vector<int> interior(static_cast<size_t>(max_v) + 1, -1);
+  std::vector<char> on_loop(static_cast<size_t>(r.disk.mesh.n_vertices()), 0);
+  for (int w : r.disk.loop) on_loop[static_cast<size_t>(w)] = 1;
+  for (int w = 0; w < r.disk.mesh.n_vertices(); ++w)
+    if (!on_loop[static_cast<size_t>(w)]) interior[static_cast<size_t>(r.disk.wedge_vertex[static_cast<size_t>(w)])] = w;
+  order.reserve(r.cut.disk_order.size());
+  for (int v : r.cut.disk_order)
+    if (v >= 0 && v <= max_v && interior[static_cast<size_t>(v)] >= 0) order.push_back(interior[static_cast<size_t>(v)]);
+  return order;  // ConvexMapSolver ignores it unless it lists every row once
+}
+
 // Boundary + interior on a given disk; fills everything but the cut figures.
 void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const BoundaryUv* fixed = nullptr,
               PreparedConvexMap* prepared = nullptr) {
@@ -62,8 +88,7 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   auto t0 = std::chrono::steady_clock::now();
   // The cut's connectivity of this very disk when it handed one over (no vertex inserted since).
   std::optional<Connectivity> own_conn;
-  const bool cut_conn = prepared && prepared->conn && r.inserted_vertices == 0 &&
-                        prepared->conn->n_vertices() == r.disk.mesh.n_vertices() && prepared->conn->n_faces() == r.disk.mesh.n_faces();
+  const bool cut_conn = prepared_for(prepared, r);
   const Connectivity& dconn = cut_conn ? *prepared->conn : own_conn.emplace(r.disk.mesh.F, r.disk.mesh.n_vertices());
 
   t0 = std::chrono::steady_clock::now();
@@ -79,12 +104,15 @@ void map_disk(const TriMesh& mesh, const ParamOptions& o, ParamResult& r, const 
   std::unique_lock<std::mutex> reuse;
   std::optional<ConvexMapSolver> own;
   ConvexMapSolver* solver_ptr = nullptr;
-  if (prepared && prepared->solver && r.inserted_vertices == 0 && so.backend == LuBackend::Auto &&
-      prepared->conn->n_vertices() == dconn.n_vertices() && prepared->conn->n_halfedges() == dconn.n_halfedges()) {
+  if (cut_conn && prepared->solver && so.backend == LuBackend::Auto) {
     reuse = std::unique_lock<std::mutex>(prepared->busy, std::try_to_lock);
     if (reuse.owns_lock()) solver_ptr = prepared->solver.get();
   }
-  if (!solver_ptr) solver_ptr = &own.emplace(r.disk.mesh, dconn, r.disk.loop, so.backend);
+  if (!solver_ptr) {
+    // The cut's order, as the cut's own system had it: the same map whichever solver serves.
+    const std::vector<int> order = cut_disk_order(r);
+    solver_ptr = &own.emplace(r.disk.mesh, dconn, r.disk.loop, so.backend, order.empty() ? nullptr : &order);
+  }
   ConvexMapSolver& solver = *solver_ptr;
   const Eigen::VectorXd w0 = convex_weights(r.disk.mesh, dconn, so.start);
   r.time_ms["setup"] = ms_since(t0);
@@ -331,8 +359,7 @@ ParamResult parameterize_once(const TriMesh& mesh, const ParamOptions& o, const 
           if (wconn.to(h) == a) is_cut[wconn.edge(h)] = 1;
       r.disk = slice_along(r.mesh, wconn, is_cut);
     }
-    const bool cut_conn = round == 0 && prepared && prepared->conn && prepared->conn->n_vertices() == r.disk.mesh.n_vertices() &&
-                          prepared->conn->n_faces() == r.disk.mesh.n_faces();
+    const bool cut_conn = round == 0 && prepared_for(prepared, r);
     const Connectivity& dconn = cut_conn ? *prepared->conn : own_dconn.emplace(r.disk.mesh.F, r.disk.mesh.n_vertices());
     GiBoundary gi = geometry_image_boundary(r.mesh, wconn, is_cut, r.disk, dconn, o.grid - 1);
     if (gi.feasible) {

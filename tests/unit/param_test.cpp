@@ -149,6 +149,32 @@ TEST(Param, ReusedCutFactorisationGivesTheSameMap) {
   EXPECT_EQ(project.map()->metrics.l2_stretch, c.metrics.l2_stretch);
 }
 
+// An augmented cut hands on its last trial's analysed system (its order restricted from the
+// first disk's) and CutResult::disk_order: a map it serves and a map on a fresh solver are the
+// same map to the bit, and so are a Project's second map and a fresh Project's first.
+TEST(Param, AMapOfAnAugmentedCutDoesNotDependOnWhoServesIt) {
+  UVBRUSH_LOAD_SHARED(in, "bumpy-cube.obj");
+  const TriMesh mesh = prepare_mesh(in.mesh).mesh;
+  const Connectivity conn(mesh.F, mesh.n_vertices());
+  std::shared_ptr<PreparedConvexMap> prepared;
+  const CutResult cut = detail::cut_to_disk(mesh, conn, detail::effective_cut_options({}), &prepared);
+  ASSERT_GT(cut.augment_iterations, 0) << "bumpy-cube's cut grows: the case under test";
+  ASSERT_TRUE(prepared) << "the last accepted trial's system is handed on";
+  EXPECT_EQ(static_cast<int>(cut.disk_order.size()), prepared->solver ? static_cast<int>(prepared->solver->vertex_order().size()) : -1);
+  const ParamResult a = detail::parameterize(mesh, {}, &cut, prepared.get());
+  const ParamResult b = detail::parameterize(mesh, {}, &cut, nullptr);
+  EXPECT_EQ(a.metrics.l2_stretch, b.metrics.l2_stretch);
+  EXPECT_EQ(a.metrics.linf_stretch, b.metrics.linf_stretch);
+  EXPECT_TRUE(a.uv.uv == b.uv.uv);
+  Project first(mesh);
+  first.map({.grid = 257});
+  const auto second = first.map({.grid = 129});
+  Project fresh(mesh);
+  const auto only = fresh.map({.grid = 129});
+  EXPECT_EQ(second->metrics.l2_stretch, only->metrics.l2_stretch);
+  EXPECT_EQ(second->metrics.linf_stretch, only->metrics.linf_stretch);
+}
+
 }  // namespace
 }  // namespace uvbrush
 

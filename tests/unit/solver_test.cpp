@@ -228,15 +228,27 @@ TEST(Solver, MultifrontalTakesAGivenOrdering) {
     ASSERT_TRUE(k >= 0 && k < A.rows() && !seen[static_cast<size_t>(k)]);
     seen[static_cast<size_t>(k)] = 1;
   }
+  // AMD's own (postordered) order given back: the same analysis, the same factors to the bit.
   detail::MultifrontalLu given;
   given.analyze(A, 1, false, &order);
   ASSERT_TRUE(given.factorize(A));
   EXPECT_EQ(given.factor_entries(), amd.factor_entries());
+  EXPECT_EQ(given.ordering(), order);
   Eigen::MatrixXd X = B, Y = B;
   amd.solve_in_place(X);
   given.solve_in_place(Y);
   EXPECT_LT(relative_residual(A, Y, B), 1e-13);
-  EXPECT_LT((X - Y).cwiseAbs().maxCoeff(), 1e-12 * X.cwiseAbs().maxCoeff());
+  EXPECT_TRUE(X == Y);
+  // A poor order (the grid's natural one) is used, not replaced: far more fill, the same solution.
+  std::vector<int> natural(static_cast<size_t>(A.rows()));
+  for (int k = 0; k < A.rows(); ++k) natural[static_cast<size_t>(k)] = k;
+  detail::MultifrontalLu banded;
+  banded.analyze(A, 1, false, &natural);
+  ASSERT_TRUE(banded.factorize(A));
+  EXPECT_GT(banded.factor_entries(), 2 * amd.factor_entries());
+  Eigen::MatrixXd Z = B;
+  banded.solve_in_place(Z);
+  EXPECT_LT(relative_residual(A, Z, B), 1e-13);
 
   // Every third row of the middle band out: the kept rows' submatrix, ordered as before.
   std::vector<int> keep_index(static_cast<size_t>(A.rows()), -1);
@@ -290,12 +302,21 @@ TEST(Solver, ConvexMapSolverReusesAVertexOrder) {
   for (int v = 0; v < grid.n_vertices(); ++v) interior += !conn.is_boundary_vertex(v);
   EXPECT_EQ(static_cast<int>(order.size()), interior);
   std::vector<int> with_loop = loop;  // boundary vertices in the list are skipped
-  with_loop.insert(with_loop.end(), order.rbegin(), order.rend());
+  with_loop.insert(with_loop.end(), order.begin(), order.end());
   ConvexMapSolver reused(grid, conn, loop, LuBackend::Multifrontal, &with_loop);
   const Eigen::MatrixX2d a = own.solve(w, buv), b = reused.solve(w, buv);
-  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-12);
-  EXPECT_LT(reused.last_residual(), 1e-12);
-  EXPECT_EQ(reused.vertex_order().size(), order.size());
+  EXPECT_TRUE(a == b) << "its own order given back: the same analysis and map";
+  EXPECT_EQ(reused.vertex_order(), order);
+  // Another order is used as given: the natural one's analysis reports its own (postordered)
+  // order, not AMD's, and that order given back is kept as it is.
+  std::vector<int> natural;
+  for (int v = 0; v < grid.n_vertices(); ++v) natural.push_back(v);
+  ConvexMapSolver nat(grid, conn, loop, LuBackend::Multifrontal, &natural);
+  EXPECT_NE(nat.vertex_order(), order);
+  const std::vector<int> nat_order = nat.vertex_order();
+  ConvexMapSolver again(grid, conn, loop, LuBackend::Multifrontal, &nat_order);
+  EXPECT_EQ(again.vertex_order(), nat_order);
+  EXPECT_LT((again.solve(w, buv) - a).cwiseAbs().maxCoeff(), 1e-12);
   std::vector<int> short_order(order.begin() + 1, order.end());
   ConvexMapSolver ignored(grid, conn, loop, LuBackend::Multifrontal, &short_order);
   EXPECT_LT((ignored.solve(w, buv) - a).cwiseAbs().maxCoeff(), 1e-12);

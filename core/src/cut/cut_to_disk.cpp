@@ -1338,6 +1338,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, true, nullptr, &order);
       final_l2 = S;
       cr.augment_l2.push_back(S);
+      cr.disk_order = order;
       for (int step = 0; step < o.max_augment; ++step) {
         if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
         const std::vector<char> on_cut = cut_vertices(cr.is_cut);
@@ -1380,6 +1381,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         cr.augment_starts.push_back(start);
         cr.disk = std::move(d2);
         order = std::move(order2);
+        cr.disk_order = order;
         if (keep) *keep = std::move(trial_keep);  // the old one was the old disk's
         uv = std::move(uv2);
         S = S2;

@@ -187,8 +187,6 @@ ConvexMapSolver::ConvexMapSolver(const TriMesh& disk, const Connectivity& conn, 
     std::vector<int> buf;
     for (int r = 0; r < n; ++r) {
       conn.outgoing(m.rows[r], buf);
-      require(static_cast<int>(buf.size()) == m.out_at[static_cast<size_t>(r) + 1] - m.out_at[static_cast<size_t>(r)],
-              "ConvexMapSolver", "an interior vertex's fan does not close");
       std::copy(buf.begin(), buf.end(), m.out_h.begin() + m.out_at[static_cast<size_t>(r)]);
     }
   }

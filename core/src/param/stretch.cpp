@@ -42,7 +42,10 @@ double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
       [&](const tbb::blocked_range<int>& r, Sums acc) {
         for (int f = r.begin(); f < r.end() && !acc.bad; ++f) {
           double A3, L2sq, A2;
-          if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) acc.bad = true;
+          if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) {
+            acc.bad = true;
+            break;
+          }
           acc.A3 += A3, acc.A2 += A2, acc.L += A3 * L2sq;
         }
         return acc;

@@ -92,12 +92,8 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
   require(A.rows() == A.cols(), "MultifrontalLu::analyze", "matrix is not square");
   require(A.isCompressed(), "MultifrontalLu::analyze", "matrix is not compressed");
   require(block >= 1 && A.rows() % block == 0, "MultifrontalLu::analyze", "the block size does not divide the matrix size");
-  n_ = -1;
-  factorized_ = false;
-  stashed_.clear();
-  symmetric_ = symmetric;
   const int n = static_cast<int>(A.rows()), nb = n / block;
-  std::vector<int> given;
+  std::vector<int> given;  // checked before any state changes: a refused order leaves the last analysis
   if (ordering) {
     require(static_cast<int>(ordering->size()) == nb, "MultifrontalLu::analyze", "the given ordering has the wrong size");
     std::vector<char> seen(static_cast<size_t>(nb), 0);
@@ -107,6 +103,12 @@ void MultifrontalLu::analyze(const Eigen::SparseMatrix<double>& A, int block, bo
     }
     given = *ordering;
   }
+  n_ = -1;
+  block_ = block;
+  perm_.clear();
+  factorized_ = false;
+  stashed_.clear();
+  symmetric_ = symmetric;
 
   // Upper triangle of the pattern of A + A' with the whole diagonal, on the graph of the
   // block x block blocks: CHOLMOD analyses it as the pattern of a symmetric matrix, and the

@@ -55,9 +55,15 @@ class MultifrontalLu {
   /// ordering[k] = the block eliminated k-th; a permutation of 0 .. n/block - 1 (checked).
   void analyze(const Eigen::SparseMatrix<double>& A, int block = 1, bool symmetric = false,
                const std::vector<int>* ordering = nullptr);
-  /// The fill-reducing order of the analysis (after postordering): ordering()[k] = the row
-  /// eliminated k-th. Empty before analyze().
-  const std::vector<int>& ordering() const { return perm_; }
+  /// The fill-reducing order of the analysis (after postordering), in block units as `ordering`
+  /// above (so it can be given back): ordering()[k] = the block eliminated k-th. Empty before
+  /// analyze() and after a failed one.
+  std::vector<int> ordering() const {
+    if (!analyzed()) return {};
+    std::vector<int> blocks(perm_.size() / static_cast<size_t>(block_));
+    for (size_t k = 0; k < blocks.size(); ++k) blocks[k] = perm_[k * static_cast<size_t>(block_)] / block_;
+    return blocks;
+  }
   /// A must have the analysed pattern. Returns false (and leaves no factorisation) when a pivot is
   /// not safely positive relative to its row, i.e. the matrix needs a pivoting LU.
   bool factorize(const Eigen::SparseMatrix<double>& A);
@@ -87,6 +93,7 @@ class MultifrontalLu {
   void factor_subtree(int s, const double* Ax, std::vector<std::vector<double>>& contribution, double grain);
 
   int n_ = -1;
+  int block_ = 1;
   Eigen::Index nnz_ = 0;                  // nonzeros of the analysed A
   std::vector<int> perm_;                 // perm_[k] = original index of permuted index k
   std::vector<Node> nodes_;

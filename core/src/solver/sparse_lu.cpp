@@ -113,6 +113,7 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A, const std::ve
   require(A.isCompressed(), "SparseLuSolver::analyze", "matrix is not compressed");
   if (backend_ == LuBackend::Auto)
     backend_ = A.rows() < kAutoDenseRows ? LuBackend::Dense : A.rows() < kAutoKluRows ? LuBackend::Klu : LuBackend::Multifrontal;
+  impl_->analyzed = impl_->factorized = false;  // until this analysis succeeds
   impl_->fell_back = false;
   switch (backend_) {
     case LuBackend::Auto:  // resolved above

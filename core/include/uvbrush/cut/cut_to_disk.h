@@ -107,6 +107,11 @@ struct CutResult {
   int avoided_cut = 0;             ///< CutOptions::avoid_edges edges the topology still needed on the cut
   int seams_honoured = 0;          ///< CutOptions::seams on the cut
   std::vector<int> seams_refused;  ///< indices into CutOptions::seams that would have cut a piece off
+  /// The fill-reducing elimination order of the disk's convex-map system as input vertex ids
+  /// (empty when the cut solved no circle map at full size or its solver kept none). Every map
+  /// of this disk analyses with it, so that a map's last bits do not depend on whether the cut's
+  /// own analysed system served it (the last accepted trial's order is a restriction of earlier ones).
+  std::vector<int> disk_order;
   /// InitialCut::Auto on a closed mesh with handles: the candidate whose circle map stretched
   /// more (at most one). The circle map does not predict the square map's stretch (fertility:
   /// circle 3.77 vs 4.03, square 1.94 vs 1.60), so parameterize() maps it too on the square and

@@ -66,19 +66,8 @@ bool prepared_for(const PreparedConvexMap* p, const ParamResult& r) {
 // The cut's elimination order (CutResult::disk_order) as r's disk's wedges, when r's disk is the
 // cut's; empty otherwise.
 std::vector<int> cut_disk_order(const ParamResult& r) {
-  std::vector<int> order;
-  if (r.inserted_vertices != 0 || r.cut.disk_order.empty()) return order;
-  int max_v = -1;
-  for (int v : r.disk.wedge_vertex) max_v = std::max(max_v, v);
-  std::vector<int> interior(static_cast<size_t>(max_v) + 1, -1);
-  std::vector<char> on_loop(static_cast<size_t>(r.disk.mesh.n_vertices()), 0);
-  for (int w : r.disk.loop) on_loop[static_cast<size_t>(w)] = 1;
-  for (int w = 0; w < r.disk.mesh.n_vertices(); ++w)
-    if (!on_loop[static_cast<size_t>(w)]) interior[static_cast<size_t>(r.disk.wedge_vertex[static_cast<size_t>(w)])] = w;
-  order.reserve(r.cut.disk_order.size());
-  for (int v : r.cut.disk_order)
-    if (v >= 0 && v <= max_v && interior[static_cast<size_t>(v)] >= 0) order.push_back(interior[static_cast<size_t>(v)]);
-  return order;  // ConvexMapSolver ignores it unless it lists every row once
+  if (r.inserted_vertices != 0 || r.cut.disk_order.empty()) return {};
+  return interior_wedge_order(r.disk, r.cut.disk_order);  // ConvexMapSolver ignores it unless it lists every row once
 }
 
 // Boundary + interior on a given disk; fills everything but the cut figures.

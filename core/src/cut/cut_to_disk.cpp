@@ -1057,17 +1057,7 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
     so.max_iterations = o.circle_rounds;
     so.polish_steps = 0;  // a trial's proxy: the reweighting rounds only
     so.screen_above = screen_above;
-    std::vector<int> wedge_order;  // order_in as d's interior wedges
-    if (order_in) {
-      std::vector<int> interior(static_cast<size_t>(mesh.n_vertices()), -1);
-      std::vector<char> on_loop(static_cast<size_t>(d.mesh.n_vertices()), 0);
-      for (int w : d.loop) on_loop[static_cast<size_t>(w)] = 1;
-      for (int w = 0; w < d.mesh.n_vertices(); ++w)
-        if (!on_loop[static_cast<size_t>(w)]) interior[static_cast<size_t>(d.wedge_vertex[w])] = w;
-      wedge_order.reserve(order_in->size());
-      for (int v : *order_in)
-        if (interior[static_cast<size_t>(v)] >= 0) wedge_order.push_back(interior[static_cast<size_t>(v)]);
-    }
+    const std::vector<int> wedge_order = order_in ? interior_wedge_order(d, *order_in) : std::vector<int>{};
     prep->solver = std::make_unique<ConvexMapSolver>(d.mesh, dc, d.loop, so.backend, order_in ? &wedge_order : nullptr);
     if (order_out) {
       *order_out = prep->solver->vertex_order();
@@ -1334,11 +1324,11 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
       // the shortest path through uncut vertices; keep it while the circle L2 stretch drops.
       Eigen::MatrixX2d uv;
       double S0 = 0;  // the current cut's first-solve L2
-      std::vector<int> order;  // the accepted disk's elimination order (input vertex ids)
-      double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, true, nullptr, &order);
+      // cr.disk_order: the accepted disk's elimination order (input vertex ids), each trial's start.
+      double S = circle_l2(cr.disk, std::move(disk_conn), &uv, &S0, std::numeric_limits<double>::infinity(), keep, true, nullptr,
+                           &cr.disk_order);
       final_l2 = S;
       cr.augment_l2.push_back(S);
-      cr.disk_order = order;
       for (int step = 0; step < o.max_augment; ++step) {
         if (o.on_progress) o.on_progress("cut", std::min(0.99, 0.1 + 0.9 * step / std::max(1, o.max_augment)));
         const std::vector<char> on_cut = cut_vertices(cr.is_cut);
@@ -1373,15 +1363,14 @@ CutResult detail::cut_to_disk(const TriMesh& mesh, const Connectivity& conn, con
         std::vector<int> order2;
         std::shared_ptr<PreparedConvexMap> trial_keep;  // its analysis, for the square map if accepted
         const double S2 = circle_l2(d2, std::move(d2_conn), &uv2, &S20, S0 * (1 + o.screen_margin), keep ? &trial_keep : nullptr,
-                                    false, order.empty() ? nullptr : &order, &order2);
+                                    false, cr.disk_order.empty() ? nullptr : &cr.disk_order, &order2);
         if (std::isinf(S2) && !blind) ++cr.screened_trials;
         if (!blind && !(S2 < S * (1 - 1e-4))) break;
         S0 = S20;
         cr.is_cut = std::move(trial);
         cr.augment_starts.push_back(start);
         cr.disk = std::move(d2);
-        order = std::move(order2);
-        cr.disk_order = order;
+        cr.disk_order = std::move(order2);
         if (keep) *keep = std::move(trial_keep);  // the old one was the old disk's
         uv = std::move(uv2);
         S = S2;

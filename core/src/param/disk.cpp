@@ -1,5 +1,7 @@
 #include "uvbrush/param/disk.h"
 
+#include <algorithm>
+
 #include <string>
 
 #include "uvbrush/errors.h"
@@ -28,6 +30,21 @@ Disk disk_from_mesh(const TriMesh& mesh, const Connectivity& conn) {
     for (int k = 0; k < 3; ++k) d.mesh.F(f, k) = wedge_of[mesh.F(f, k)];
   for (int v : conn.boundary_loops()[0]) d.loop.push_back(wedge_of[v]);
   return d;
+}
+
+std::vector<int> interior_wedge_order(const Disk& disk, const std::vector<int>& input_order) {
+  int max_v = -1;
+  for (int v : disk.wedge_vertex) max_v = std::max(max_v, v);
+  std::vector<int> interior(static_cast<size_t>(max_v) + 1, -1);
+  std::vector<char> on_loop(static_cast<size_t>(disk.mesh.n_vertices()), 0);
+  for (int w : disk.loop) on_loop[static_cast<size_t>(w)] = 1;
+  for (int w = 0; w < disk.mesh.n_vertices(); ++w)
+    if (!on_loop[static_cast<size_t>(w)]) interior[static_cast<size_t>(disk.wedge_vertex[static_cast<size_t>(w)])] = w;
+  std::vector<int> order;
+  order.reserve(input_order.size());
+  for (int v : input_order)
+    if (v >= 0 && v <= max_v && interior[static_cast<size_t>(v)] >= 0) order.push_back(interior[static_cast<size_t>(v)]);
+  return order;
 }
 
 }  // namespace uvbrush

@@ -20,4 +20,9 @@ struct Disk {
 /// Throws InvalidInput naming genus and loop count otherwise ("run cut_to_disk first").
 Disk disk_from_mesh(const TriMesh& mesh, const Connectivity& conn);
 
+/// An order of input vertices (e.g. CutResult::disk_order) as `disk`'s interior wedges: each
+/// interior wedge is the one copy of its input vertex; boundary vertices and ids the disk does
+/// not have are skipped.
+std::vector<int> interior_wedge_order(const Disk& disk, const std::vector<int>& input_order);
+
 }  // namespace uvbrush

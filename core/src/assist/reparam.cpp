@@ -66,11 +66,22 @@ class NewtonPhase {
 
  public:
   NewtonPhase(const TriMesh& disk, const Eigen::VectorXd& wA, const Eigen::MatrixX3d& gram,
-              const std::vector<int>& start, const std::vector<int>& inc, const std::vector<char>& frozen, double eps)
+              const std::vector<int>& start, const std::vector<int>& inc, const std::vector<char>& frozen, double eps,
+              const std::vector<int>& elimination_order)
       : disk_(disk), wA_(wA), gram_(gram), start_(start), inc_(inc), eps_(eps), idx_(disk.n_vertices(), -1),
         frame_(disk.n_faces(), 3) {
     for (int v = 0; v < disk.n_vertices(); ++v)
       if (!frozen[v]) idx_[v] = n_++;
+    // The given order as unknowns (blocks), kept only when it lists each of them once.
+    std::vector<char> seen(static_cast<size_t>(n_), 0);
+    for (int v : elimination_order) {
+      const int i = v >= 0 && v < disk.n_vertices() ? idx_[v] : -1;
+      if (i < 0) continue;
+      if (seen[static_cast<size_t>(i)]) break;
+      seen[static_cast<size_t>(i)] = 1;
+      order_.push_back(i);
+    }
+    if (static_cast<int>(order_.size()) != n_) order_.clear();
     // Each triangle in its own frame: 3D edges (l1, 0) and (x2, y2), y2 = |e1 x e2| / l1 from the
     // cross product (not the Gram determinant, which cancels on thin faces); 0 marks a face
     // without a frame (zero area or weight: it adds nothing to the Hessian).
@@ -242,8 +253,11 @@ class NewtonPhase {
       return outer[2 * ib + cb] + 2 * k + ca;
     };
     // Every (f, a, b, ca, cb) adds entry (2a + ca, 2b + cb) of face f's symmetric 6x6 block, stored
-    // packed (kPacked), to one nonzero of H: count per nonzero, then fill (CSR by nonzero).
+    // packed (kPacked), to one nonzero of H: count per nonzero, then fill (CSR by nonzero). Column
+    // block by column block, over the faces at its vertex (in face order, so each nonzero's list is
+    // in face order), with ia's place among ib's neighbours read from `place` (set per column).
     hstart_.assign(static_cast<size_t>(H_.nonZeros()) + 1, 0);
+    std::vector<int> place(static_cast<size_t>(n_), -1);
     for (int pass = 0; pass < 2; ++pass) {
       std::vector<int> fill;
       if (pass == 1) {
@@ -251,23 +265,31 @@ class NewtonPhase {
         hsrc_.resize(static_cast<size_t>(hstart_.back()));
         fill.assign(hstart_.begin(), hstart_.end() - 1);
       }
-      for (int f = 0; f < nf; ++f)
-        for (int a = 0; a < 3; ++a)
-          for (int b = 0; b < 3; ++b) {
-            const int ia = idx_[disk_.F(f, a)], ib = idx_[disk_.F(f, b)];
-            if (ia < 0 || ib < 0) continue;
-            const int k0 = slot(ia, 0, ib, 0), k1 = slot(ia, 0, ib, 1);
-            for (int ca = 0; ca < 2; ++ca)
-              for (int cb = 0; cb < 2; ++cb) {
-                const int k = (cb ? k1 : k0) + ca;
+      for (int ib = 0; ib < n_; ++ib) {
+        for (int q = nbr_at[static_cast<size_t>(ib)]; q < nbr_at[static_cast<size_t>(ib) + 1]; ++q)
+          place[static_cast<size_t>(nbr[static_cast<size_t>(q)])] = q - nbr_at[static_cast<size_t>(ib)];
+        const int v = vertex_of[static_cast<size_t>(ib)];
+        for (int s = start_[v]; s < start_[v + 1]; ++s) {
+          const int f = inc_[s];
+          const int b = disk_.F(f, 0) == v ? 0 : disk_.F(f, 1) == v ? 1 : 2;
+          for (int a = 0; a < 3; ++a) {
+            const int ia = idx_[disk_.F(f, a)];
+            if (ia < 0) continue;
+            for (int cb = 0; cb < 2; ++cb) {
+              const int k0 = outer[2 * ib + cb] + 2 * place[static_cast<size_t>(ia)];
+              for (int ca = 0; ca < 2; ++ca) {
+                const int k = k0 + ca;
                 if (pass == 0) ++hstart_[static_cast<size_t>(k) + 1];
                 else hsrc_[static_cast<size_t>(fill[static_cast<size_t>(k)]++)] = kPackedEntries * f + kPacked[2 * a + ca][2 * b + cb];
               }
+            }
           }
+        }
+      }
     }
     hdiag_.resize(static_cast<size_t>(2 * n_));
     for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i / 2, i % 2, i / 2, i % 2);
-    lu_.analyze(H_, 2, true);  // symmetric positive definite (projected, floored): L L'
+    lu_.analyze(H_, 2, true, order_.empty() ? nullptr : &order_);  // symmetric positive definite (projected, floored): L L'
     scale_.resize(static_cast<size_t>(2 * n_));
     face_h_.resize(nf, kPackedEntries);
     face_g_.resize(nf, 6);
@@ -333,6 +355,7 @@ class NewtonPhase {
   const std::vector<int>& inc_;
   double eps_;
   std::vector<int> idx_;  // wedge -> unknown (-1: frozen)
+  std::vector<int> order_;  // the given elimination order as unknowns; empty: AMD
   int n_ = 0;
   bool analysed_ = false;
   Eigen::SparseMatrix<double> H_;
@@ -485,7 +508,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   };
   r.energy_before = weighted_stretch(disk, U, face_weight).energy;
   if (o.global_steps > 0) {
-    NewtonPhase newton(disk, wA, gram, start, inc, frozen, eps);
+    NewtonPhase newton(disk, wA, gram, start, inc, frozen, eps, o.elimination_order);
     r.global_steps = newton_descent(newton, o.global_steps, o.relative_tolerance, U, o.on_sweep, &r.newton_stopped);
   }
   // Newton steps that could not go on (a factorisation or line search failed) hand over to the

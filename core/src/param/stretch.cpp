@@ -169,8 +169,9 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
       // The polish: Newton steps on L2^2 from the reweighted map (StretchOptions::polish_steps).
       // Regions do not exist here: every face weighs 1 and only the border is frozen. The
       // reweighting's factorisation is not needed any more: freed before the Newton system's.
-      solver.release_factorization();
       DescentOptions d;
+      d.elimination_order = solver.vertex_order();  // the same graph: no second AMD
+      solver.release_factorization();
       d.global_steps = o.polish_steps;
       d.max_sweeps = 0;
       d.fallback_sweeps = 0;

@@ -61,9 +61,18 @@ struct Umfpack {
   Umfpack& operator=(const Umfpack&) = delete;
 };
 
+// Eigen's KLU with its analysis's column order readable (klu_symbolic::Q: BTF's blocks, each in
+// AMD order of its A + A'; one block on a connected mesh system).
+struct Klu : Eigen::KLU<Eigen::SparseMatrix<double>> {
+  std::vector<int> column_order() const {
+    if (!m_symbolic || !m_symbolic->Q) return {};
+    return std::vector<int>(m_symbolic->Q, m_symbolic->Q + m_symbolic->n);
+  }
+};
+
 struct SparseLuSolver::Impl {
   Umfpack umf;
-  Eigen::KLU<Eigen::SparseMatrix<double>> klu;
+  Klu klu;
   Eigen::SparseLU<Eigen::SparseMatrix<double>, Eigen::COLAMDOrdering<int>> lu;
   Eigen::PartialPivLU<Eigen::MatrixXd> dense;
   detail::MultifrontalLu mf;
@@ -104,6 +113,7 @@ SparseLuSolver::SparseLuSolver(SparseLuSolver&&) noexcept = default;
 SparseLuSolver& SparseLuSolver::operator=(SparseLuSolver&&) noexcept = default;
 
 std::vector<int> SparseLuSolver::ordering() const {
+  if (backend_ == LuBackend::Klu) return impl_->analyzed ? impl_->klu.column_order() : std::vector<int>{};
   if (backend_ != LuBackend::Multifrontal || impl_->mf_unavailable || !impl_->mf.analyzed()) return {};
   return impl_->mf.ordering();
 }

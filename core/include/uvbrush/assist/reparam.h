@@ -45,6 +45,11 @@ struct DescentOptions {
   bool gradient_direction = true;
   /// Called after each Newton step and each pass (their running count, Ew). Optional.
   std::function<void(int, double)> on_sweep = {};
+  /// Disk vertices in an elimination order of the mesh graph for the Newton system (e.g. the
+  /// convex-combination solver's, ConvexMapSolver::vertex_order(): the same graph on the interior),
+  /// instead of computing one; frozen vertices in it are skipped. Ignored unless it lists every
+  /// movable wedge once. Optional.
+  std::vector<int> elimination_order = {};
 };
 
 /// What the descent did.

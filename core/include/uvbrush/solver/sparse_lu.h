@@ -46,8 +46,8 @@ class SparseLuSolver {
   /// fill-reducing order of A's rows to use instead of computing one, ordering[k] = the row
   /// eliminated k-th (the multifrontal backend only; the others order on their own).
   void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
-  /// The multifrontal analysis's fill-reducing order (as `ordering` above); empty for the other
-  /// backends.
+  /// The last analysis's fill-reducing order (as `ordering` above): the multifrontal one, or KLU's
+  /// column order (its AMD on A + A' within BTF blocks); empty for the other backends.
   std::vector<int> ordering() const;
   /// `A` must have the pattern given to analyze(). Throws SolverFailure when singular.
   void factorize(const Eigen::SparseMatrix<double>& A);

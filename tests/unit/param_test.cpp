@@ -13,6 +13,8 @@
 #include "uvbrush/mesh/generate.h"
 #include "uvbrush/param/boundary.h"
 #include "uvbrush/param/stretch.h"
+#include "uvbrush/assist/reparam.h"
+#include "uvbrush/param/convex_map.h"
 #include "uvbrush/pipeline.h"
 #include "uvbrush/cut/cut_to_disk.h"
 
@@ -322,6 +324,40 @@ TEST(Polish, NewtonStepsLowerL2BelowTheReweightingsStallAndTheWeightsReproduceTh
     EXPECT_EQ(big.polish_steps, 0);
     EXPECT_DOUBLE_EQ(big.l2_stretch, plain.l2_stretch);
     EXPECT_LT((solver.solve(big.weights, border) - big.uv).cwiseAbs().maxCoeff(), 1e-9);
+  }
+}
+
+// The polish's Newton systems with a given elimination order and under 2000 movable vertices are
+// Eigen's simplicial Cholesky of the permuted matrix, the others the multifrontal L L' with AMD:
+// the same steps to round-off, on a disk below the switch (halftunnel) and above it (bunny).
+TEST(Polish, GivenOrderSimplicialStepsEqualTheMultifrontalOnes) {
+  for (const char* name : {"halftunnel.off", "bunny.off"}) {
+    SCOPED_TRACE(name);
+    UVBRUSH_LOAD_SHARED(in, name);
+    ParamOptions po;
+    po.stretch.polish_steps = 0;
+    const ParamResult p = parameterize(in.mesh, po);
+    const Connectivity conn(p.disk.mesh.F, p.disk.mesh.n_vertices());
+    ConvexMapSolver solver(p.disk.mesh, conn, p.disk.loop);
+    DescentOptions d;
+    d.global_steps = 2;
+    d.max_sweeps = d.fallback_sweeps = 0;
+    d.relative_tolerance = 0;
+    const Eigen::VectorXd ones = Eigen::VectorXd::Ones(p.disk.mesh.n_faces());
+    const std::vector<Region> none(static_cast<size_t>(p.disk.mesh.n_faces()), Region::None);
+    const DescentResult amd = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
+    d.elimination_order = solver.vertex_order();
+    ASSERT_FALSE(d.elimination_order.empty()) << "KLU and the multifrontal LU report their order";
+    const DescentResult given = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
+    EXPECT_EQ(amd.global_steps, 2);
+    EXPECT_EQ(given.global_steps, 2);
+    EXPECT_LT(given.energy_after, amd.energy_before * 0.99);
+    EXPECT_NEAR(given.energy_after, amd.energy_after, 1e-9 * amd.energy_after);
+    EXPECT_LT((given.uv - amd.uv).cwiseAbs().maxCoeff(), 1e-9);
+    // An order that misses a movable vertex or repeats one is not used (AMD again).
+    d.elimination_order.pop_back();
+    const DescentResult short_order = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
+    EXPECT_NEAR(short_order.energy_after, amd.energy_after, 1e-9 * amd.energy_after);
   }
 }
 

@@ -143,6 +143,51 @@ TEST(Solver, MultifrontalHandsUnsafePivotsToUmfpackAndReportsSingularity) {
   EXPECT_THROW(s.solve(B), SolverFailure);
 }
 
+// KLU refactors with its first factorisation's pivots while they stay stable; a system of the same
+// pattern whose diagonal vanishes needs other pivots: refused by the growth test, factored anew.
+TEST(Solver, KluRefactorsAndFallsBackToPivotingWhenThePivotsGrow) {
+  const Eigen::SparseMatrix<double> C = convex_system(20, 5u);
+  const int n = static_cast<int>(C.rows());
+  std::vector<Eigen::Triplet<double>> t;
+  for (int j = 0; j < C.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(C, j); it; ++it) t.emplace_back(static_cast<int>(it.row()), j, it.value());
+  for (int i = 0; i + 1 < n; i += 2) t.emplace_back(i, i + 1, 0.0), t.emplace_back(i + 1, i, 0.0);
+  Eigen::SparseMatrix<double> A(n, n);
+  A.setFromTriplets(t.begin(), t.end());
+  A.makeCompressed();
+  const Eigen::MatrixXd B = Eigen::MatrixXd::Random(n, 2);
+  SparseLuSolver s(LuBackend::Klu);
+  s.analyze(A);
+  s.factorize(A);
+  EXPECT_LT(relative_residual(A, s.solve(B), B), 1e-13);
+  EXPECT_EQ(static_cast<int>(s.ordering().size()), n) << "KLU reports its column order";
+  // New values, same pattern: refactored, as exact.
+  Eigen::SparseMatrix<double> A2 = A;
+  for (Eigen::Index k = 0; k < A2.nonZeros(); ++k) A2.valuePtr()[k] *= 1.0 + 0.3 * std::sin(static_cast<double>(k));
+  s.factorize(A2);
+  EXPECT_LT(relative_residual(A2, s.solve(B), B), 1e-12);
+  // A tiny diagonal on every pair, 2 x 2 blocks [1e-11 2; 2 1e-11] there: the old pivots grow by
+  // 1e11 (refused by the growth test), and with zeros they break down (refused by KLU).
+  Eigen::SparseMatrix<double> P = A;
+  for (int j = 0; j < P.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(P, j); it; ++it) {
+      const int i = static_cast<int>(it.row());
+      const bool pair = (i ^ 1) == j && std::max(i, j) < n - (n % 2);
+      it.valueRef() = i == j && j < n - (n % 2) ? 1e-11 : pair ? 2.0 : it.value() * 0.01;
+    }
+  s.factorize(P);
+  EXPECT_LT(relative_residual(P, s.solve(B), B), 1e-12);
+  s.factorize(A);
+  for (int j = 0; j < P.outerSize(); ++j)
+    for (Eigen::SparseMatrix<double>::InnerIterator it(P, j); it; ++it)
+      if (it.row() == j) it.valueRef() = 0.0;
+  s.factorize(P);
+  EXPECT_LT(relative_residual(P, s.solve(B), B), 1e-12);
+  // And back: the M-matrix again.
+  s.factorize(A);
+  EXPECT_LT(relative_residual(A, s.solve(B), B), 1e-13);
+}
+
 TEST(Solver, MultifrontalStashKeepsTheFactors) {
   const Eigen::SparseMatrix<double> A = convex_system(40, 5u);
   Eigen::SparseMatrix<double> A2 = A;

@@ -17,6 +17,8 @@
 #include "uvbrush/param/stretch.h"
 #include "solver/multifrontal_lu.h"
 
+#include <Eigen/SparseCholesky>
+
 namespace uvbrush {
 namespace {
 
@@ -53,7 +55,13 @@ double area3(const TriMesh& m, int f) {
 // first root of every triangle's signed UV area along it) and accepted by an Armijo test, so Ew
 // falls monotonically and no triangle flips. Frozen wedges (boundary, R_f) are not unknowns: they
 // never move. Every sum runs in a fixed order, so the result does not depend on the thread count.
+// Small systems with a given elimination order (the Yoshizawa polish's) are factorised by Eigen's
+// simplicial Cholesky on the permuted matrix: its analysis is an elimination tree and column counts,
+// where the supernodal one costs more than the factorisations below kSimplicialBelow unknown
+// vertices (knight, 450: analysis 0.44 -> 0.18 ms; break-even near cow's 2.7k, bunny's 3.4k 18 %
+// slower; README "The polish").
 class NewtonPhase {
+  static constexpr int kSimplicialBelow = 2000;
   // The upper triangle of a symmetric 6x6 block, row by row: (i, j) and (j, i) share entry kPacked[i][j].
   static constexpr int kPackedEntries = 21;
   static constexpr std::array<std::array<int, 6>, 6> kPacked = [] {
@@ -145,7 +153,15 @@ class NewtonPhase {
         for (int k = H_.outerIndexPtr()[j]; k < H_.outerIndexPtr()[j + 1]; ++k)
           val[k] *= scale_[static_cast<size_t>(H_.innerIndexPtr()[k])] * scale_[static_cast<size_t>(j)];
     });
-    if (!std::isfinite(trace) || !lu_.factorize(H_)) return false;
+    if (!std::isfinite(trace)) return false;
+    if (simplicial_) {
+      double* pv = Hp_.valuePtr();
+      for (size_t q = 0; q < hp_src_.size(); ++q) pv[q] = val[hp_src_[q]];
+      llt_.factorize(Hp_);
+      if (llt_.info() != Eigen::Success) return false;
+    } else if (!lu_.factorize(H_)) {
+      return false;
+    }
     const int nv = disk_.n_vertices();
     Eigen::MatrixXd x(2 * n_, 1);
     tbb::parallel_for(tbb::blocked_range<int>(0, nv, 4096), [&](const tbb::blocked_range<int>& rg) {
@@ -162,7 +178,15 @@ class NewtonPhase {
     });
     const Eigen::MatrixXd minus_g = x;
     for (int i = 0; i < 2 * n_; ++i) x(i, 0) *= scale_[static_cast<size_t>(i)];
-    lu_.solve_in_place(x);
+    if (simplicial_) {
+      Eigen::VectorXd xp(2 * n_);
+      for (int i = 0; i < 2 * n_; ++i) xp(pos_[static_cast<size_t>(i)]) = x(i, 0);
+      xp = llt_.solve(xp);
+      if (llt_.info() != Eigen::Success) return false;
+      for (int i = 0; i < 2 * n_; ++i) x(i, 0) = xp(pos_[static_cast<size_t>(i)]);
+    } else {
+      lu_.solve_in_place(x);
+    }
     for (int i = 0; i < 2 * n_; ++i) x(i, 0) *= scale_[static_cast<size_t>(i)];
     D.setZero(nv, 2);
     double sl = 0;
@@ -217,20 +241,23 @@ class NewtonPhase {
   void analyse() {
     const int nf = disk_.n_faces();
     // The movable neighbours of each movable vertex (itself included), sorted: CSR nbr_at / nbr.
-    std::vector<int> nbr_at(static_cast<size_t>(n_) + 1, 0), nbr, one;
+    std::vector<int> nbr_at(static_cast<size_t>(n_) + 1, 0), nbr, seen_by(static_cast<size_t>(n_), -1);
     nbr.reserve(static_cast<size_t>(7) * n_);
     std::vector<int> vertex_of(static_cast<size_t>(n_));
     for (int v = 0; v < disk_.n_vertices(); ++v)
       if (idx_[v] >= 0) vertex_of[static_cast<size_t>(idx_[v])] = v;
     for (int i = 0; i < n_; ++i) {
       const int v = vertex_of[static_cast<size_t>(i)];
-      one.assign(1, i);
+      const size_t first = nbr.size();
+      nbr.push_back(i);
+      seen_by[static_cast<size_t>(i)] = i;
       for (int q = start_[v]; q < start_[v + 1]; ++q)
         for (int k = 0; k < 3; ++k)
-          if (const int j = idx_[disk_.F(inc_[q], k)]; j >= 0) one.push_back(j);
-      std::sort(one.begin(), one.end());
-      one.erase(std::unique(one.begin(), one.end()), one.end());
-      nbr.insert(nbr.end(), one.begin(), one.end());
+          if (const int j = idx_[disk_.F(inc_[q], k)]; j >= 0 && seen_by[static_cast<size_t>(j)] != i) {
+            seen_by[static_cast<size_t>(j)] = i;
+            nbr.push_back(j);
+          }
+      std::sort(nbr.begin() + static_cast<long>(first), nbr.end());
       nbr_at[static_cast<size_t>(i) + 1] = static_cast<int>(nbr.size());
     }
     auto degree = [&](int i) { return nbr_at[static_cast<size_t>(i) + 1] - nbr_at[static_cast<size_t>(i)]; };
@@ -289,11 +316,50 @@ class NewtonPhase {
     }
     hdiag_.resize(static_cast<size_t>(2 * n_));
     for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i / 2, i % 2, i / 2, i % 2);
-    lu_.analyze(H_, 2, true, order_.empty() ? nullptr : &order_);  // symmetric positive definite (projected, floored): L L'
+    // Symmetric positive definite (projected, floored): L L'.
+    simplicial_ = !order_.empty() && n_ < kSimplicialBelow;
+    if (simplicial_) permuted_pattern();
+    else lu_.analyze(H_, 2, true, order_.empty() ? nullptr : &order_);
     scale_.resize(static_cast<size_t>(2 * n_));
     face_h_.resize(nf, kPackedEntries);
     face_g_.resize(nf, 6);
     analysed_ = true;
+  }
+
+  // The upper triangle of P H P' (P: the given order, each unknown's two coordinates together),
+  // Hp_'s value q read from H's hp_src_[q], and its simplicial analysis.
+  void permuted_pattern() {
+    const int m = 2 * n_;
+    pos_.assign(static_cast<size_t>(m), 0);
+    std::vector<int> old_of(static_cast<size_t>(m));
+    for (int k = 0; k < n_; ++k)
+      for (int c = 0; c < 2; ++c) {
+        pos_[static_cast<size_t>(2 * order_[static_cast<size_t>(k)] + c)] = 2 * k + c;
+        old_of[static_cast<size_t>(2 * k + c)] = 2 * order_[static_cast<size_t>(k)] + c;
+      }
+    const int* outer = H_.outerIndexPtr();
+    const int* inner = H_.innerIndexPtr();
+    Hp_.resize(m, m);
+    const int nnz = static_cast<int>((H_.nonZeros() + m) / 2);  // H's pattern: symmetric, whole diagonal
+    Hp_.resizeNonZeros(nnz);
+    int* pouter = Hp_.outerIndexPtr();
+    int* pinner = Hp_.innerIndexPtr();
+    hp_src_.resize(static_cast<size_t>(nnz));
+    std::vector<std::pair<int, int>> column;  // (new row, H's nonzero) of one column
+    int at = 0;
+    pouter[0] = 0;
+    for (int pj = 0; pj < m; ++pj) {
+      const int j = old_of[static_cast<size_t>(pj)];
+      column.clear();
+      for (int k = outer[j]; k < outer[j + 1]; ++k)
+        if (const int pi = pos_[static_cast<size_t>(inner[k])]; pi <= pj) column.emplace_back(pi, k);
+      std::sort(column.begin(), column.end());
+      require(at + static_cast<int>(column.size()) <= nnz, "descent_reparameterize", "the Newton system's pattern is not symmetric");
+      for (const auto& [pi, k] : column) pinner[at] = pi, hp_src_[static_cast<size_t>(at)] = k, ++at;
+      pouter[pj + 1] = at;
+    }
+    require(at == nnz, "descent_reparameterize", "the Newton system's pattern is not symmetric");
+    llt_.analyzePattern(Hp_);
   }
 
   // Per face: the projected 6x6 Hessian and the gradient over its corners (i, j, k).
@@ -356,6 +422,12 @@ class NewtonPhase {
   double eps_;
   std::vector<int> idx_;  // wedge -> unknown (-1: frozen)
   std::vector<int> order_;  // the given elimination order as unknowns; empty: AMD
+  bool simplicial_ = false;  // Hp_ / llt_ instead of lu_
+  std::vector<int> pos_;     // unknown coordinate -> its row in Hp_
+  std::vector<int> hp_src_;  // Hp_'s nonzero -> H_'s
+  Eigen::SparseMatrix<double> Hp_;
+  // Upper: Eigen factors the upper triangle in place (a lower one it would transpose at every factorisation).
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>, Eigen::Upper, Eigen::NaturalOrdering<int>> llt_;
   int n_ = 0;
   bool analysed_ = false;
   Eigen::SparseMatrix<double> H_;

@@ -68,6 +68,26 @@ struct Klu : Eigen::KLU<Eigen::SparseMatrix<double>> {
     if (!m_symbolic || !m_symbolic->Q) return {};
     return std::vector<int>(m_symbolic->Q, m_symbolic->Q + m_symbolic->n);
   }
+  // A factorisation of A (the analysed pattern): after a first one, klu_refactor with its pivots,
+  // which skips the pivot search and the depth-first searches of the left-looking LU (a mesh
+  // system's values change, its pattern does not). Refactored pivots are kept only if the pivot
+  // growth stays small (reciprocal growth > kMinRgrowth; a diagonally dominant system has growth
+  // <= 2); otherwise, or if the refactorisation fails, a pivoting factorisation runs.
+  bool refactor(const Eigen::SparseMatrix<double>& A) {
+    constexpr double kMinRgrowth = 1e-6;
+    if (m_numeric && m_factorizationIsOk) {
+      int* Ap = const_cast<int*>(A.outerIndexPtr());
+      int* Ai = const_cast<int*>(A.innerIndexPtr());
+      double* Ax = const_cast<double*>(A.valuePtr());
+      if (klu_refactor(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) && klu_rgrowth(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) &&
+          m_common.rgrowth > kMinRgrowth) {
+        m_info = Eigen::Success;
+        return true;
+      }
+    }
+    factorize(A);
+    return m_info == Eigen::Success;
+  }
 };
 
 struct SparseLuSolver::Impl {
@@ -168,7 +188,9 @@ void SparseLuSolver::factorize(const Eigen::SparseMatrix<double>& A) {
     case LuBackend::Umfpack:
       if (!impl_->factorize_umfpack(A)) info = Eigen::NumericalIssue;
       break;
-    case LuBackend::Klu: impl_->klu.factorize(A); info = impl_->klu.info(); break;
+    case LuBackend::Klu:
+      if (!impl_->klu.refactor(A)) info = Eigen::NumericalIssue;
+      break;
     case LuBackend::EigenLu: impl_->lu.factorize(A); info = impl_->lu.info(); break;
     case LuBackend::Dense:
       impl_->dense.compute(Eigen::MatrixXd(A));

@@ -232,12 +232,16 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
     add_fixed("CGAL discrete authalic", SMP::Discrete_authalic_parameterizer_3<SurfaceMesh, Border>());
     add_fixed("CGAL mean value", SMP::Mean_value_coordinates_parameterizer_3<SurfaceMesh, Border>());
     {
-      // Debian's CGAL 5.5 writes last_solve.off into the working folder on every iteration:
-      // run it inside a temporary folder (the write is part of its measured time).
+      // Debian's CGAL 5.5 writes last_solve.off into the working folder on every iteration
+      // (DEBUG_L0 is defined to 1 in its header): run it inside a temporary folder where that name
+      // is a link to /dev/null, so a write costs its formatting and no file system work (whose
+      // time varied by +-0.5 ms per 15 writes, more than the cube's whole map).
       const auto cwd = std::filesystem::current_path();
       const auto tmp = std::filesystem::temp_directory_path() / ("uvbrush-bench-" + std::to_string(::getpid()));
       std::filesystem::create_directories(tmp);
       std::filesystem::current_path(tmp);
+      std::error_code link_error;
+      std::filesystem::create_symlink("/dev/null", "last_solve.off", link_error);  // else a real file
       using P = SMP::Iterative_authalic_parameterizer_3<SurfaceMesh, Border>;
       std::string note;
       // It also prints a line per iteration on std::cout: silence that for the table.
@@ -251,9 +255,11 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
           return q.parameterize(m, bhd, uvmap, vimap, vpmap, iterations);
         });
       });
-      // Time CGAL's debug write alone (same call, same mesh, 15 times) and take it out.
+      // Time CGAL's debug write alone (same call, same mesh, 15 times; the median of as many runs
+      // as the parameterisation's) and take it out.
       double write_ms = 0;
-      {
+      std::vector<double> write_runs;
+      for (int run = 0; run < std::max(repeats, 3); ++run) {
         SurfaceMesh sm = to_cgal(d.mesh);
         auto uvmap = sm.add_property_map<VD, Kernel::Point_2>("v:uv", Kernel::Point_2(0.5, 0.5)).first;
         SurfaceMesh::Halfedge_index bhd;
@@ -265,8 +271,10 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
           out.precision(17);
           SMP::IO::output_uvmap_to_off(sm, bhd, uvmap, out);
         }
-        write_ms = now_ms() - t0;
+        write_runs.push_back(now_ms() - t0);
       }
+      std::sort(write_runs.begin(), write_runs.end());
+      write_ms = write_runs[write_runs.size() / 2];
       std::cout.rdbuf(saved);
       std::filesystem::current_path(cwd);
       std::filesystem::remove_all(tmp);

@@ -122,12 +122,23 @@ class NewtonPhase {
     hessians_and_gradients(P);
     double* val = H_.valuePtr();
     const double* fh = face_h_.data();
-    tbb::parallel_for(tbb::blocked_range<int>(0, static_cast<int>(H_.nonZeros()), 8192), [&](const tbb::blocked_range<int>& rg) {
-      for (int k = rg.begin(); k != rg.end(); ++k) {
-        double v = 0;
-        for (int q = hstart_[static_cast<size_t>(k)]; q < hstart_[static_cast<size_t>(k) + 1]; ++q) v += fh[hsrc_[static_cast<size_t>(q)]];
-        val[k] = v;
-      }
+    // Each 2 x 2 block of H (vertex ia's rows in vertex ib's columns) sums its faces' entries in
+    // face order: block_face_ lists them as 9 f + 3 a + b (ia, ib at corners a, b of f).
+    const int* outer = H_.outerIndexPtr();
+    tbb::parallel_for(tbb::blocked_range<int>(0, n_, 2048), [&](const tbb::blocked_range<int>& rg) {
+      for (int ib = rg.begin(); ib != rg.end(); ++ib)
+        for (int q = block_at_[static_cast<size_t>(ib)]; q < block_at_[static_cast<size_t>(ib) + 1]; ++q) {
+          double v00 = 0, v10 = 0, v01 = 0, v11 = 0;  // (ca, cb)
+          for (int t = block_start_[static_cast<size_t>(q)]; t < block_start_[static_cast<size_t>(q) + 1]; ++t) {
+            const int code = block_face_[static_cast<size_t>(t)], f = code / 9, a = code % 9 / 3, b = code % 3;
+            const double* h = fh + static_cast<ptrdiff_t>(kPackedEntries) * f;
+            v00 += h[kPacked[2 * a][2 * b]], v10 += h[kPacked[2 * a + 1][2 * b]];
+            v01 += h[kPacked[2 * a][2 * b + 1]], v11 += h[kPacked[2 * a + 1][2 * b + 1]];
+          }
+          const int k0 = outer[2 * ib] + 2 * (q - block_at_[static_cast<size_t>(ib)]);
+          const int k1 = outer[2 * ib + 1] + 2 * (q - block_at_[static_cast<size_t>(ib)]);
+          val[k0] = v00, val[k0 + 1] = v10, val[k1] = v01, val[k1 + 1] = v11;
+        }
     });
     // Symmetric Jacobi scaling S H S, S = diag(H)^-1/2: entries grow like w^2 / s^4, so one squeezed
     // triangle can spread the diagonal over 12 orders of magnitude, past the factorisation's
@@ -279,22 +290,23 @@ class NewtonPhase {
       const int k = static_cast<int>(std::lower_bound(l, l + degree(ib), ia) - l);
       return outer[2 * ib + cb] + 2 * k + ca;
     };
-    // Every (f, a, b, ca, cb) adds entry (2a + ca, 2b + cb) of face f's symmetric 6x6 block, stored
-    // packed (kPacked), to one nonzero of H: count per nonzero, then fill (CSR by nonzero). Column
-    // block by column block, over the faces at its vertex (in face order, so each nonzero's list is
-    // in face order), with ia's place among ib's neighbours read from `place` (set per column).
-    hstart_.assign(static_cast<size_t>(H_.nonZeros()) + 1, 0);
+    // Every face f with movable corners a, b adds its 6x6 block's (a, b) part to H's 2 x 2 block
+    // (ia, ib): the blocks of column block ib are its neighbours in nbr order (block_at_ = nbr_at),
+    // each with its faces (CSR block_start_ / block_face_), listed column block by column block over
+    // the faces at its vertex, in face order; ia's place among ib's neighbours read from `place`.
+    block_at_ = nbr_at;
+    block_start_.assign(nbr.size() + 1, 0);
     std::vector<int> place(static_cast<size_t>(n_), -1);
     for (int pass = 0; pass < 2; ++pass) {
       std::vector<int> fill;
       if (pass == 1) {
-        std::partial_sum(hstart_.begin(), hstart_.end(), hstart_.begin());
-        hsrc_.resize(static_cast<size_t>(hstart_.back()));
-        fill.assign(hstart_.begin(), hstart_.end() - 1);
+        std::partial_sum(block_start_.begin(), block_start_.end(), block_start_.begin());
+        block_face_.resize(static_cast<size_t>(block_start_.back()));
+        fill.assign(block_start_.begin(), block_start_.end() - 1);
       }
       for (int ib = 0; ib < n_; ++ib) {
         for (int q = nbr_at[static_cast<size_t>(ib)]; q < nbr_at[static_cast<size_t>(ib) + 1]; ++q)
-          place[static_cast<size_t>(nbr[static_cast<size_t>(q)])] = q - nbr_at[static_cast<size_t>(ib)];
+          place[static_cast<size_t>(nbr[static_cast<size_t>(q)])] = q;
         const int v = vertex_of[static_cast<size_t>(ib)];
         for (int s = start_[v]; s < start_[v + 1]; ++s) {
           const int f = inc_[s];
@@ -302,14 +314,9 @@ class NewtonPhase {
           for (int a = 0; a < 3; ++a) {
             const int ia = idx_[disk_.F(f, a)];
             if (ia < 0) continue;
-            for (int cb = 0; cb < 2; ++cb) {
-              const int k0 = outer[2 * ib + cb] + 2 * place[static_cast<size_t>(ia)];
-              for (int ca = 0; ca < 2; ++ca) {
-                const int k = k0 + ca;
-                if (pass == 0) ++hstart_[static_cast<size_t>(k) + 1];
-                else hsrc_[static_cast<size_t>(fill[static_cast<size_t>(k)]++)] = kPackedEntries * f + kPacked[2 * a + ca][2 * b + cb];
-              }
-            }
+            const int q = place[static_cast<size_t>(ia)];
+            if (pass == 0) ++block_start_[static_cast<size_t>(q) + 1];
+            else block_face_[static_cast<size_t>(fill[static_cast<size_t>(q)]++)] = 9 * f + 3 * a + b;
           }
         }
       }
@@ -317,6 +324,13 @@ class NewtonPhase {
     hdiag_.resize(static_cast<size_t>(2 * n_));
     for (int i = 0; i < 2 * n_; ++i) hdiag_[static_cast<size_t>(i)] = slot(i / 2, i % 2, i / 2, i % 2);
     // Symmetric positive definite (projected, floored): L L'.
+    // Below kAutoDenseRows unknown vertices (a dense LU's size, where no order is reported) the
+    // natural order fills little: simplicial too (the cube's 12 faces: a supernodal analysis is
+    // most of the map's time).
+    if (order_.empty() && n_ < kAutoDenseRows) {
+      order_.resize(static_cast<size_t>(n_));
+      std::iota(order_.begin(), order_.end(), 0);
+    }
     simplicial_ = !order_.empty() && n_ < kSimplicialBelow;
     if (simplicial_) permuted_pattern();
     else lu_.analyze(H_, 2, true, order_.empty() ? nullptr : &order_);
@@ -431,7 +445,7 @@ class NewtonPhase {
   int n_ = 0;
   bool analysed_ = false;
   Eigen::SparseMatrix<double> H_;
-  std::vector<int> hstart_, hsrc_, hdiag_;
+  std::vector<int> block_at_, block_start_, block_face_, hdiag_;
   std::vector<double> scale_;   // the Jacobi scaling of the last factorisation
   std::vector<double> median_;  // work space of the diagonal's median
   Eigen::MatrixX3d frame_;     // per face (l1, x2, y2); zeros: no frame

@@ -135,11 +135,33 @@ Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, We
 
 Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& conn, const Eigen::MatrixX2d& uv) {
   require(uv.rows() == disk.n_vertices(), "reproducing_weights", "need one UV per disk vertex");
-  TriMesh flat;
-  flat.F = disk.F;
-  flat.V = Eigen::MatrixX3d::Zero(disk.n_vertices(), 3);
-  flat.V.leftCols<2>() = uv;
-  return convex_weights(flat, conn, WeightKind::MeanValue);
+  // Mean value weights of the UV rings, in the plane: tan(a/2) = |d x e| / (|d||e| + d.e) for the
+  // angle a between spokes d, e (no atan2 nor tan; exact for a < pi, which every angle of a
+  // flip-free map is; else the angle's own tan(a/2)). This is not convex_weights(): the 3D start
+  // weights keep atan2 (README "Tried and not kept").
+  Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
+  tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_vertices(), 4096), [&](const tbb::blocked_range<int>& range) {
+    std::vector<int> out;
+    std::vector<Eigen::Vector2d> d;
+    std::vector<double> t;
+    for (int v = range.begin(); v < range.end(); ++v) {
+      if (conn.out_halfedge(v) < 0 || conn.is_boundary_vertex(v)) continue;
+      conn.outgoing(v, out);
+      const size_t n = out.size();
+      d.resize(n);
+      t.resize(n);
+      for (size_t k = 0; k < n; ++k) d[k] = uv.row(conn.to(out[k])) - uv.row(v);
+      for (size_t k = 0; k < n; ++k) {
+        const Eigen::Vector2d& a = d[k];
+        const Eigen::Vector2d& b = d[(k + 1) % n];
+        const double cross = std::abs(a.x() * b.y() - a.y() * b.x()), dot = a.dot(b);
+        const double denom = a.norm() * b.norm() + dot;
+        t[k] = denom > 0 ? cross / denom : std::tan(std::atan2(cross, dot) / 2);
+      }
+      for (size_t k = 0; k < n; ++k) w(out[k]) = (t[(k + n - 1) % n] + t[k]) / d[k].norm();
+    }
+  });
+  return w;
 }
 
 struct ConvexMapSolver::Impl {

@@ -4,6 +4,7 @@
 #include <limits>
 #include <new>
 #include <string>
+#include <utility>
 
 #include "uvbrush/assist/reparam.h"
 #include "uvbrush/errors.h"
@@ -30,24 +31,44 @@ bool face_l2_squared(const TriMesh& m, const Eigen::MatrixX2d& uv, int f, double
   return true;
 }
 
-// Normalised L2 stretch of a per-vertex map, +inf if any face is invalid. A deterministic parallel
-// reduction: the same sums whatever the number of threads.
-double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
+// One map's per-face figures, computed once for both its L2 and its vertex stretch (a round of
+// the reweighting needs the map's L2, and the next round the same map's vertex stretch): the
+// 3D area A3, A3 L2^2 (+inf on a face with non-positive UV area) and the UV area.
+struct FaceFigures {
+  Eigen::VectorXd A3, stretch, A2;
+  bool bad = false;  // some face has non-positive UV area
+};
+
+void face_figures(const TriMesh& m, const Eigen::MatrixX2d& uv, FaceFigures& out) {
+  const int nf = m.n_faces();
+  out.A3.resize(nf), out.stretch.resize(nf), out.A2.resize(nf);
+  out.bad = tbb::parallel_reduce(
+      tbb::blocked_range<int>(0, nf, 8192), false,
+      [&](const tbb::blocked_range<int>& r, bool bad) {
+        for (int f = r.begin(); f < r.end(); ++f) {
+          double A3, L2sq, A2;
+          const bool ok = face_l2_squared(m, uv, f, &A3, &L2sq, &A2);
+          out.A3(f) = A3, out.A2(f) = A2;
+          out.stretch(f) = ok ? A3 * L2sq : std::numeric_limits<double>::infinity();
+          bad = bad || !ok;
+        }
+        return bad;
+      },
+      [](bool a, bool b) { return a || b; });
+}
+
+// Normalised L2 stretch of a map from its face figures, +inf if any face is invalid. A
+// deterministic parallel reduction: the same sums whatever the number of threads.
+double map_l2(const FaceFigures& ff) {
   struct Sums {
     double A3 = 0, A2 = 0, L = 0;
     bool bad = false;
   };
+  if (ff.bad) return std::numeric_limits<double>::infinity();
   const Sums t = tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<int>(0, m.n_faces(), 8192), Sums{},
+      tbb::blocked_range<int>(0, static_cast<int>(ff.A3.size()), 8192), Sums{},
       [&](const tbb::blocked_range<int>& r, Sums acc) {
-        for (int f = r.begin(); f < r.end() && !acc.bad; ++f) {
-          double A3, L2sq, A2;
-          if (!face_l2_squared(m, uv, f, &A3, &L2sq, &A2)) {
-            acc.bad = true;
-            break;
-          }
-          acc.A3 += A3, acc.A2 += A2, acc.L += A3 * L2sq;
-        }
+        for (int f = r.begin(); f < r.end(); ++f) acc.A3 += ff.A3(f), acc.A2 += ff.A2(f), acc.L += ff.stretch(f);
         return acc;
       },
       [](Sums a, const Sums& b) {
@@ -55,8 +76,27 @@ double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
         a.bad = a.bad || b.bad;
         return a;
       });
-  if (t.bad) return std::numeric_limits<double>::infinity();
   return std::sqrt(t.L / t.A3) * std::sqrt(t.A2 / t.A3);
+}
+
+double map_l2(const TriMesh& m, const Eigen::MatrixX2d& uv) {
+  FaceFigures ff;
+  face_figures(m, uv, ff);
+  return map_l2(ff);
+}
+
+// Per-vertex L2 stretch from a map's face figures: sqrt(sum A3 L2^2 / sum A3) over the faces at
+// each vertex, gathered at the corners in face order (the same sums as a serial loop).
+Eigen::VectorXd vertex_stretch(const TriMesh& disk, const FaceFigures& ff) {
+  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
+  for (int f = 0; f < disk.n_faces(); ++f)
+    for (int k = 0; k < 3; ++k) {
+      num(disk.F(f, k)) += ff.stretch(f);
+      den(disk.F(f, k)) += ff.A3(f);
+    }
+  Eigen::VectorXd s(disk.n_vertices());
+  for (int v = 0; v < disk.n_vertices(); ++v) s(v) = den(v) > 0 ? std::sqrt(num(v) / den(v)) : 0.0;
+  return s;
 }
 
 void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* where) {
@@ -71,26 +111,9 @@ void check_valid(const TriMesh& disk, const Eigen::MatrixX2d& uv, const char* wh
 }  // namespace
 
 Eigen::VectorXd vertex_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
-  // Per face in parallel, then gathered at the corners in face order (the same sums as a serial loop).
-  const double inf = std::numeric_limits<double>::infinity();
-  Eigen::VectorXd fnum(disk.n_faces()), farea(disk.n_faces());
-  tbb::parallel_for(tbb::blocked_range<int>(0, disk.n_faces(), 8192), [&](const tbb::blocked_range<int>& r) {
-    for (int f = r.begin(); f < r.end(); ++f) {
-      double A3, L2sq, A2;
-      const bool ok = face_l2_squared(disk, uv, f, &A3, &L2sq, &A2);
-      fnum(f) = ok ? A3 * L2sq : inf;
-      farea(f) = A3;
-    }
-  });
-  Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
-  for (int f = 0; f < disk.n_faces(); ++f)
-    for (int k = 0; k < 3; ++k) {
-      num(disk.F(f, k)) += fnum(f);
-      den(disk.F(f, k)) += farea(f);
-    }
-  Eigen::VectorXd s(disk.n_vertices());
-  for (int v = 0; v < disk.n_vertices(); ++v) s(v) = den(v) > 0 ? std::sqrt(num(v) / den(v)) : 0.0;
-  return s;
+  FaceFigures ff;
+  face_figures(disk, uv, ff);
+  return vertex_stretch(disk, ff);
 }
 
 int count_invalid_faces(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
@@ -117,7 +140,9 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   r.uv = solver.solve(r.weights, boundary_uv);
   r.max_residual = solver.last_residual();
   check_valid(disk, r.uv, "minimize_stretch");
-  r.l2_stretch = map_l2(disk, r.uv);
+  FaceFigures accepted, trial_ff;  // the accepted map's and a round's
+  face_figures(disk, r.uv, accepted);
+  r.l2_stretch = map_l2(accepted);
   r.l2_history.push_back(r.l2_stretch);
   if (o.on_round) o.on_round(0, r.l2_stretch, true);
   if (r.l2_stretch > o.screen_above) {
@@ -130,7 +155,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   Eigen::VectorXd trial(r.weights.size());
   for (int k = 1; k <= o.max_iterations; ++k) {
     // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
-    const Eigen::VectorXd sigma = vertex_stretch(disk, r.uv);
+    const Eigen::VectorXd sigma = vertex_stretch(disk, accepted);
     // sigma^eta once per vertex (a pow per half-edge cost six times as many).
     Eigen::VectorXd sigma_eta(sigma.size());
     for (Eigen::Index v = 0; v < sigma.size(); ++v) sigma_eta(v) = std::pow(sigma(v), eta);
@@ -141,7 +166,8 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     const Eigen::MatrixX2d uv = solver.solve(trial, boundary_uv);
     r.max_residual = std::max(r.max_residual, solver.last_residual());
     check_valid(disk, uv, "minimize_stretch");
-    const double l2 = map_l2(disk, uv);
+    face_figures(disk, uv, trial_ff);
+    const double l2 = map_l2(trial_ff);
     ++r.rounds;
     const bool accept = l2 < r.l2_stretch * (1 - 1e-12);  // round-off is no drop
     if (o.on_round) o.on_round(k, l2, accept);
@@ -151,6 +177,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
       const bool converged = l2 > r.l2_stretch * (1 - o.relative_tolerance);
       last_gain = 1 - l2 / r.l2_stretch;
       r.uv = uv;
+      std::swap(accepted, trial_ff);
       r.weights = trial;
       r.l2_stretch = l2;
       r.l2_history.push_back(l2);

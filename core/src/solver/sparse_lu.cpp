@@ -159,7 +159,12 @@ void SparseLuSolver::analyze(const Eigen::SparseMatrix<double>& A, const std::ve
       }
       break;
     case LuBackend::Umfpack: impl_->analyze_umfpack(A); break;
-    case LuBackend::Klu: impl_->klu.analyzePattern(A); break;
+    case LuBackend::Klu:
+      // No block triangular pre-ordering: a connected mesh's system is one block, and BTF's search
+      // for more cost a tenth of the analysis (the AMD order it leads to is the same).
+      impl_->klu.kluCommon().btf = 0;
+      impl_->klu.analyzePattern(A);
+      break;
     case LuBackend::EigenLu: impl_->lu.analyzePattern(A); break;
     case LuBackend::Dense:
       if (A.rows() > kMaxDenseRows)

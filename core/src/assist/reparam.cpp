@@ -14,6 +14,7 @@
 #include <tbb/parallel_for.h>
 
 #include "uvbrush/errors.h"
+#include "parallel.h"
 #include "uvbrush/param/stretch.h"
 #include "solver/multifrontal_lu.h"
 
@@ -107,7 +108,7 @@ class NewtonPhase {
   double energy(const Eigen::MatrixX2d& P) {
     const int nf = disk_.n_faces();
     face_value_.resize(nf);
-    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 4096), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, nf, 4096, [&](const tbb::blocked_range<int>& rg) {
       for (int f = rg.begin(); f != rg.end(); ++f) face_value_(f) = face_energy(P, f);
     });
     double E = 0;
@@ -125,7 +126,7 @@ class NewtonPhase {
     // Each 2 x 2 block of H (vertex ia's rows in vertex ib's columns) sums its faces' entries in
     // face order: block_face_ lists them as 9 f + 3 a + b (ia, ib at corners a, b of f).
     const int* outer = H_.outerIndexPtr();
-    tbb::parallel_for(tbb::blocked_range<int>(0, n_, 2048), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, n_, 2048, [&](const tbb::blocked_range<int>& rg) {
       for (int ib = rg.begin(); ib != rg.end(); ++ib)
         for (int q = block_at_[static_cast<size_t>(ib)]; q < block_at_[static_cast<size_t>(ib) + 1]; ++q) {
           double v00 = 0, v10 = 0, v01 = 0, v11 = 0;  // (ca, cb)
@@ -159,7 +160,7 @@ class NewtonPhase {
       h = std::max(h, 0.0) + floor;
       scale_[static_cast<size_t>(i)] = 1 / std::sqrt(h);
     }
-    tbb::parallel_for(tbb::blocked_range<int>(0, 2 * n_, 1024), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, 2 * n_, 1024, [&](const tbb::blocked_range<int>& rg) {
       for (int j = rg.begin(); j != rg.end(); ++j)
         for (int k = H_.outerIndexPtr()[j]; k < H_.outerIndexPtr()[j + 1]; ++k)
           val[k] *= scale_[static_cast<size_t>(H_.innerIndexPtr()[k])] * scale_[static_cast<size_t>(j)];
@@ -175,7 +176,7 @@ class NewtonPhase {
     }
     const int nv = disk_.n_vertices();
     Eigen::MatrixXd x(2 * n_, 1);
-    tbb::parallel_for(tbb::blocked_range<int>(0, nv, 4096), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, nv, 4096, [&](const tbb::blocked_range<int>& rg) {
       for (int v = rg.begin(); v != rg.end(); ++v) {
         if (idx_[v] < 0) continue;
         Eigen::Vector2d g = Eigen::Vector2d::Zero();
@@ -214,7 +215,7 @@ class NewtonPhase {
   double max_step(const Eigen::MatrixX2d& P, const Eigen::MatrixX2d& D) {
     const int nf = disk_.n_faces();
     face_value_.resize(nf);
-    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 4096), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, nf, 4096, [&](const tbb::blocked_range<int>& rg) {
       for (int f = rg.begin(); f != rg.end(); ++f) {
         const int i = disk_.F(f, 0), j = disk_.F(f, 1), k = disk_.F(f, 2);
         const Eigen::Vector2d d1 = P.row(j) - P.row(i), d2 = P.row(k) - P.row(i);
@@ -379,7 +380,7 @@ class NewtonPhase {
   // Per face: the projected 6x6 Hessian and the gradient over its corners (i, j, k).
   void hessians_and_gradients(const Eigen::MatrixX2d& P) {
     const int nf = disk_.n_faces();
-    tbb::parallel_for(tbb::blocked_range<int>(0, nf, 1024), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, nf, 1024, [&](const tbb::blocked_range<int>& rg) {
       for (int f = rg.begin(); f != rg.end(); ++f) {
         const Eigen::Vector2d pi = P.row(disk_.F(f, 0)), pj = P.row(disk_.F(f, 1)), pk = P.row(disk_.F(f, 2));
         const double l1 = frame_(f, 0), x2 = frame_(f, 1), y2 = frame_(f, 2);
@@ -764,7 +765,7 @@ Eigen::MatrixX2d SpringReparameterizer::run(const Eigen::VectorXd& w, int rounds
     const Eigen::VectorXd& lw = current.vertex;
     const Eigen::VectorXd& D = k == 1 ? m.D0 : m.D;
     const double eta = m.options.eta;
-    tbb::parallel_for(tbb::blocked_range<int>(0, m.conn->n_halfedges(), 16384), [&](const tbb::blocked_range<int>& rg) {
+    detail::parallel_for(0, m.conn->n_halfedges(), 16384, [&](const tbb::blocked_range<int>& rg) {
       for (int h = rg.begin(); h != rg.end(); ++h) {
         const double l = lw(m.conn->to(h));
         trial(h) = D(h) == 0 ? 0.0 : D(h) / (eta == 1.0 ? l : eta == 0.5 ? std::sqrt(l) : std::pow(l, eta));

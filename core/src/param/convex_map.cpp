@@ -5,6 +5,7 @@
 #include <numbers>
 
 #include "uvbrush/errors.h"
+#include "parallel.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -107,7 +108,7 @@ bool floater_ring(const std::vector<Eigen::Vector3d>& d, double* w) {
 Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, WeightKind kind) {
   Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
   // Each vertex writes only its own outgoing half-edges: the rings run in parallel.
-  tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_vertices(), 4096), [&](const tbb::blocked_range<int>& range) {
+  detail::parallel_for(0, conn.n_vertices(), 4096, [&](const tbb::blocked_range<int>& range) {
     std::vector<int> out;
     std::vector<Eigen::Vector3d> spokes;
     std::vector<double> ring;
@@ -140,7 +141,7 @@ Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& con
   // flip-free map is; else the angle's own tan(a/2)). This is not convex_weights(): the 3D start
   // weights keep atan2 (README "Tried and not kept").
   Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
-  tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_vertices(), 4096), [&](const tbb::blocked_range<int>& range) {
+  detail::parallel_for(0, conn.n_vertices(), 4096, [&](const tbb::blocked_range<int>& range) {
     std::vector<int> out;
     std::vector<Eigen::Vector2d> d;
     std::vector<double> t;

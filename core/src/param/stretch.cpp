@@ -8,6 +8,7 @@
 
 #include "uvbrush/assist/reparam.h"
 #include "uvbrush/errors.h"
+#include "parallel.h"
 
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
@@ -42,8 +43,7 @@ struct FaceFigures {
 void face_figures(const TriMesh& m, const Eigen::MatrixX2d& uv, FaceFigures& out) {
   const int nf = m.n_faces();
   out.A3.resize(nf), out.stretch.resize(nf), out.A2.resize(nf);
-  out.bad = tbb::parallel_reduce(
-      tbb::blocked_range<int>(0, nf, 8192), false,
+  out.bad = detail::parallel_reduce(0, nf, 8192, false,
       [&](const tbb::blocked_range<int>& r, bool bad) {
         for (int f = r.begin(); f < r.end(); ++f) {
           double A3, L2sq, A2;
@@ -65,8 +65,7 @@ double map_l2(const FaceFigures& ff) {
     bool bad = false;
   };
   if (ff.bad) return std::numeric_limits<double>::infinity();
-  const Sums t = tbb::parallel_deterministic_reduce(
-      tbb::blocked_range<int>(0, static_cast<int>(ff.A3.size()), 8192), Sums{},
+  const Sums t = detail::parallel_deterministic_reduce(0, static_cast<int>(ff.A3.size()), 8192, Sums{},
       [&](const tbb::blocked_range<int>& r, Sums acc) {
         for (int f = r.begin(); f < r.end(); ++f) acc.A3 += ff.A3(f), acc.A2 += ff.A2(f), acc.L += ff.stretch(f);
         return acc;
@@ -117,8 +116,7 @@ Eigen::VectorXd vertex_stretch(const TriMesh& disk, const Eigen::MatrixX2d& uv) 
 }
 
 int count_invalid_faces(const TriMesh& disk, const Eigen::MatrixX2d& uv) {
-  return tbb::parallel_reduce(
-      tbb::blocked_range<int>(0, disk.n_faces(), 16384), 0,
+  return detail::parallel_reduce(0, disk.n_faces(), 16384, 0,
       [&](const tbb::blocked_range<int>& r, int bad) {
         for (int f = r.begin(); f < r.end(); ++f) {
           const int i = disk.F(f, 0), j = disk.F(f, 1), k = disk.F(f, 2);
@@ -159,7 +157,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     // sigma^eta once per vertex (a pow per half-edge cost six times as many).
     Eigen::VectorXd sigma_eta(sigma.size());
     for (Eigen::Index v = 0; v < sigma.size(); ++v) sigma_eta(v) = std::pow(sigma(v), eta);
-    tbb::parallel_for(tbb::blocked_range<int>(0, conn.n_halfedges(), 16384), [&](const tbb::blocked_range<int>& range) {
+    detail::parallel_for(0, conn.n_halfedges(), 16384, [&](const tbb::blocked_range<int>& range) {
       for (int h = range.begin(); h < range.end(); ++h)
         trial(h) = r.weights(h) == 0 ? 0.0 : r.weights(h) / sigma_eta(conn.to(h));
     });

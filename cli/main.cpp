@@ -192,6 +192,20 @@ int main(int argc, char** argv) {
   for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; }))
     for (const auto& [name, example] : examples)
       if (sub->get_name() == name) sub->footer(std::string("\nExample:\n  ") + example + "\n");
+  // A first word that is no command (a typo, a mesh path without its command): CLI11 would only say
+  // that a subcommand is required.
+  if (argc > 1 && argv[1][0] != '-') {
+    std::string commands;
+    bool known = false;
+    for (CLI::App* sub : app.get_subcommands([](CLI::App*) { return true; })) {
+      known = known || sub->check_name(argv[1]);
+      commands += (commands.empty() ? "" : ", ") + sub->get_name();
+    }
+    if (!known) {
+      std::cerr << "uvbrush: unknown command '" << argv[1] << "' (commands: " << commands << "; see --help)\n";
+      return kUsage;
+    }
+  }
   try {
     app.parse(argc, argv);
   } catch (const CLI::CallForHelp& e) {

@@ -45,6 +45,15 @@ TEST(Cli, UnreadableFileExitsNonZeroWithOneLine) {
   EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1);
   EXPECT_EQ(test::run(cli() + " info --bogus-flag x 2>/dev/null"), 2);
   EXPECT_EQ(test::run(cli() + " generate cube --n 0 -o " + dir + "/c.obj 2>/dev/null"), 2);
+  // A first word that is no command is named, with the commands there are.
+  EXPECT_EQ(test::run(cli() + " parm " + dir + "/bad.off 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("unknown command 'parm'"));
+  EXPECT_THAT(err, HasSubstr("param, assist"));
+  EXPECT_EQ(std::count(err.begin(), err.end(), '\n'), 1);
+  // A range's whole-number bounds in full.
+  ASSERT_EQ(test::run(cli() + " generate cube --n 3 -o " + dir + "/c.obj 2>/dev/null"), 0);
+  EXPECT_EQ(test::run(cli() + " param " + dir + "/c.obj --grid 1 -o " + dir + "/p.obj 2>&1 >/dev/null", &err), 2);
+  EXPECT_THAT(err, HasSubstr("grid: 1 is outside [2, 4194305]"));
 }
 
 TEST(Cli, ServeStaysOnLoopbackUnlessToldOtherwise) {

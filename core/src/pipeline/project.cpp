@@ -231,11 +231,19 @@ void check_remesh_memory(const RemeshOptions& o) {
   }
 }
 
+// A bound or value as a user typed it: whole numbers in full (a grid's 4194304, not 4.1943e+06).
+std::string number_text(double x) {
+  std::ostringstream m;
+  if (std::isfinite(x) && x == std::floor(x) && std::abs(x) < 1e15) m << static_cast<long long>(x);
+  else m << x;
+  return m.str();
+}
+
 void in_range(double v, double lo, double hi, const std::string& name, const char* also = "") {
   if (!(v >= lo && v <= hi)) {
     std::ostringstream m;
-    if (std::isnan(v)) m << name << ": not a number (expected [" << lo << ", " << hi << "]" << also << ")";
-    else m << name << ": " << v << " is outside [" << lo << ", " << hi << "]" << also;
+    if (std::isnan(v)) m << name << ": not a number (expected [" << number_text(lo) << ", " << number_text(hi) << "]" << also << ")";
+    else m << name << ": " << number_text(v) << " is outside [" << number_text(lo) << ", " << number_text(hi) << "]" << also;
     throw InvalidOption(m.str());
   }
 }

@@ -255,8 +255,8 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
           return q.parameterize(m, bhd, uvmap, vimap, vpmap, iterations);
         });
       });
-      // Time CGAL's debug write alone (same call, same mesh, 15 times; the median of as many runs
-      // as the parameterisation's) and take it out.
+      // Time CGAL's debug write alone (same call, same mesh, 15 times; the median of
+      // max(repeats, 3) runs) and take it out.
       double write_ms = 0;
       std::vector<double> write_runs;
       for (int run = 0; run < std::max(repeats, 3); ++run) {
@@ -273,8 +273,7 @@ int param_bench(const std::vector<std::string>& meshes, int repeats) {
         }
         write_runs.push_back(now_ms() - t0);
       }
-      std::sort(write_runs.begin(), write_runs.end());
-      write_ms = write_runs[write_runs.size() / 2];
+      write_ms = median(write_runs);
       std::cout.rdbuf(saved);
       std::filesystem::current_path(cwd);
       std::filesystem::remove_all(tmp);

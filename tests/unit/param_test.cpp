@@ -1,6 +1,7 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <numbers>
 #include <random>
 
 #include "cut/cut_internal.h"
@@ -328,8 +329,9 @@ TEST(Polish, NewtonStepsLowerL2BelowTheReweightingsStallAndTheWeightsReproduceTh
 }
 
 // The polish's Newton systems with a given elimination order and under 2000 movable vertices are
-// Eigen's simplicial Cholesky of the permuted matrix, the others the multifrontal L L' with AMD:
-// the same steps to round-off, on a disk below the switch (halftunnel) and above it (bunny).
+// Eigen's simplicial Cholesky of the permuted matrix, the others the multifrontal L L' (with AMD,
+// or with the given order above 2000): the same steps to round-off, on a disk below the switch
+// (halftunnel) and above it (bunny).
 TEST(Polish, GivenOrderSimplicialStepsEqualTheMultifrontalOnes) {
   for (const char* name : {"halftunnel.off", "bunny.off"}) {
     SCOPED_TRACE(name);
@@ -349,15 +351,25 @@ TEST(Polish, GivenOrderSimplicialStepsEqualTheMultifrontalOnes) {
     d.elimination_order = solver.vertex_order();
     ASSERT_FALSE(d.elimination_order.empty()) << "KLU and the multifrontal LU report their order";
     const DescentResult given = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
+    const bool small = std::string(name) == "halftunnel.off";
+    EXPECT_FALSE(amd.simplicial_newton) << "no order given, above 48 vertices: multifrontal with AMD";
+    EXPECT_EQ(given.simplicial_newton, small);
     EXPECT_EQ(amd.global_steps, 2);
     EXPECT_EQ(given.global_steps, 2);
     EXPECT_LT(given.energy_after, amd.energy_before * 0.99);
     EXPECT_NEAR(given.energy_after, amd.energy_after, 1e-9 * amd.energy_after);
     EXPECT_LT((given.uv - amd.uv).cwiseAbs().maxCoeff(), 1e-9);
-    // An order that misses a movable vertex or repeats one is not used (AMD again).
+    // An order that misses a movable vertex or repeats one is not used: AMD again, to the bit.
+    std::vector<int> order = d.elimination_order;
     d.elimination_order.pop_back();
     const DescentResult short_order = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
-    EXPECT_NEAR(short_order.energy_after, amd.energy_after, 1e-9 * amd.energy_after);
+    EXPECT_FALSE(short_order.simplicial_newton);
+    EXPECT_TRUE(short_order.uv == amd.uv);
+    order.back() = order.front();
+    d.elimination_order = order;
+    const DescentResult repeated = descent_reparameterize(p.disk.mesh, conn, p.disk_uv, ones, none, d);
+    EXPECT_FALSE(repeated.simplicial_newton);
+    EXPECT_TRUE(repeated.uv == amd.uv);
   }
 }
 
@@ -377,6 +389,35 @@ TEST(Polish, ReproducingWeightsGiveBackAnyFlipFreeMapAndAreOffForPlainMaps) {
   for (size_t i = 0; i < p.disk.loop.size(); ++i) border.row(static_cast<Eigen::Index>(i)) = p.disk_uv.row(p.disk.loop[i]);
   ConvexMapSolver solver(p.disk.mesh, conn, p.disk.loop);
   EXPECT_LT((solver.solve(w, border) - p.disk_uv).cwiseAbs().maxCoeff(), 1e-10);
+}
+
+// The half-angle identities near a straight angle: a flat fan whose first angle is pi - gap. The
+// form (|d||e| + d.e) alone loses its digits there (relative error ~ eps / gap^2: 1e-3 at a gap of
+// 1e-6), the obtuse form keeps them: the weights give the centre back to round-off.
+TEST(Polish, ReproducingWeightsKeepTheirDigitsNearAStraightAngle) {
+  for (double gap : {1e-3, 1e-5, 1e-6}) {
+    SCOPED_TRACE(gap);
+    TriMesh fan;
+    const double pi = std::numbers::pi;
+    const double at[4] = {0.0, pi - gap, pi + 0.7, 1.6 * pi};
+    const double radius[4] = {1.0, 0.7, 1.3, 0.9};
+    fan.V = Eigen::MatrixX3d::Zero(5, 3);
+    for (int k = 0; k < 4; ++k) fan.V.row(k + 1) << radius[k] * std::cos(at[k]), radius[k] * std::sin(at[k]), 0.0;
+    fan.F.resize(4, 3);
+    fan.F << 0, 1, 2, 0, 2, 3, 0, 3, 4, 0, 4, 1;
+    const Connectivity conn(fan.F, fan.n_vertices());
+    const Eigen::MatrixX2d uv = fan.V.leftCols<2>();
+    const Eigen::VectorXd w = reproducing_weights(fan, conn, uv);
+    Eigen::Vector2d sum = Eigen::Vector2d::Zero();
+    double scale = 0;
+    for (int h : conn.outgoing(0)) {
+      EXPECT_GT(w(h), 0);
+      const Eigen::Vector2d d = uv.row(conn.to(h)) - uv.row(0);
+      sum += w(h) * d;
+      scale += w(h) * d.norm();
+    }
+    EXPECT_LT(sum.norm(), 1e-12 * scale);
+  }
 }
 
 }  // namespace

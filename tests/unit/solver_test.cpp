@@ -164,8 +164,10 @@ TEST(Solver, KluRefactorsAndFallsBackToPivotingWhenThePivotsGrow) {
   // New values, same pattern: refactored, as exact.
   Eigen::SparseMatrix<double> A2 = A;
   for (Eigen::Index k = 0; k < A2.nonZeros(); ++k) A2.valuePtr()[k] *= 1.0 + 0.3 * std::sin(static_cast<double>(k));
+  EXPECT_EQ(s.n_refactorizations(), 0) << "the first factorisation pivots";
   s.factorize(A2);
   EXPECT_LT(relative_residual(A2, s.solve(B), B), 1e-12);
+  EXPECT_EQ(s.n_refactorizations(), 1) << "the same pattern, stable pivots: refactored";
   // A tiny diagonal on every pair, 2 x 2 blocks [1e-11 2; 2 1e-11] there: the old pivots grow by
   // 1e11 (refused by the growth test), and with zeros they break down (refused by KLU).
   Eigen::SparseMatrix<double> P = A;
@@ -177,6 +179,7 @@ TEST(Solver, KluRefactorsAndFallsBackToPivotingWhenThePivotsGrow) {
     }
   s.factorize(P);
   EXPECT_LT(relative_residual(P, s.solve(B), B), 1e-12);
+  EXPECT_EQ(s.n_refactorizations(), 1) << "the growth test refused the old pivots";
   s.factorize(A);
   for (int j = 0; j < P.outerSize(); ++j)
     for (Eigen::SparseMatrix<double>::InnerIterator it(P, j); it; ++it)

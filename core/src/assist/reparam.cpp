@@ -10,15 +10,14 @@
 #include <random>
 #include <string>
 
+#include <Eigen/SparseCholesky>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 
 #include "uvbrush/errors.h"
-#include "parallel.h"
 #include "uvbrush/param/stretch.h"
+#include "parallel.h"
 #include "solver/multifrontal_lu.h"
-
-#include <Eigen/SparseCholesky>
 
 namespace uvbrush {
 namespace {
@@ -57,10 +56,11 @@ double area3(const TriMesh& m, int f) {
 // falls monotonically and no triangle flips. Frozen wedges (boundary, R_f) are not unknowns: they
 // never move. Every sum runs in a fixed order, so the result does not depend on the thread count.
 // Small systems with a given elimination order (the Yoshizawa polish's) are factorised by Eigen's
-// simplicial Cholesky on the permuted matrix: its analysis is an elimination tree and column counts,
-// where the supernodal one costs more than the factorisations below kSimplicialBelow unknown
-// vertices (knight, 450: analysis 0.44 -> 0.18 ms; break-even near cow's 2.7k, bunny's 3.4k 18 %
-// slower; README "The polish").
+// simplicial Cholesky on the permuted matrix: its analysis is an elimination tree and column
+// counts, where the supernodal one costs more than the factorisations below kSimplicialBelow
+// unknown vertices (knight, 450: analysis 0.44 -> 0.18 ms; break-even near cow's 2.7k, bunny's
+// 3.4k 18 % slower; README "The polish"). Below kAutoDenseRows unknown vertices without a given
+// order (a dense LU's systems report none) the natural order serves.
 class NewtonPhase {
   static constexpr int kSimplicialBelow = 2000;
   // The upper triangle of a symmetric 6x6 block, row by row: (i, j) and (j, i) share entry kPacked[i][j].
@@ -103,6 +103,7 @@ class NewtonPhase {
     }
   }
   int unknowns() const { return n_; }
+  bool simplicial() const { return simplicial_; }
 
   // Ew of P, +inf if a triangle is not strictly valid.
   double energy(const Eigen::MatrixX2d& P) {
@@ -269,7 +270,7 @@ class NewtonPhase {
             seen_by[static_cast<size_t>(j)] = i;
             nbr.push_back(j);
           }
-      std::sort(nbr.begin() + static_cast<long>(first), nbr.end());
+      std::sort(nbr.begin() + static_cast<std::ptrdiff_t>(first), nbr.end());
       nbr_at[static_cast<size_t>(i) + 1] = static_cast<int>(nbr.size());
     }
     auto degree = [&](int i) { return nbr_at[static_cast<size_t>(i) + 1] - nbr_at[static_cast<size_t>(i)]; };
@@ -369,11 +370,11 @@ class NewtonPhase {
       for (int k = outer[j]; k < outer[j + 1]; ++k)
         if (const int pi = pos_[static_cast<size_t>(inner[k])]; pi <= pj) column.emplace_back(pi, k);
       std::sort(column.begin(), column.end());
-      require(at + static_cast<int>(column.size()) <= nnz, "descent_reparameterize", "the Newton system's pattern is not symmetric");
+      if (at + static_cast<int>(column.size()) > nnz) throw SolverFailure("descent: the Newton system's pattern is not symmetric");
       for (const auto& [pi, k] : column) pinner[at] = pi, hp_src_[static_cast<size_t>(at)] = k, ++at;
       pouter[pj + 1] = at;
     }
-    require(at == nnz, "descent_reparameterize", "the Newton system's pattern is not symmetric");
+    if (at != nnz) throw SolverFailure("descent: the Newton system's pattern is not symmetric");
     llt_.analyzePattern(Hp_);
   }
 
@@ -597,6 +598,7 @@ DescentResult descent_reparameterize(const TriMesh& disk, const Connectivity& co
   if (o.global_steps > 0) {
     NewtonPhase newton(disk, wA, gram, start, inc, frozen, eps, o.elimination_order);
     r.global_steps = newton_descent(newton, o.global_steps, o.relative_tolerance, U, o.on_sweep, &r.newton_stopped);
+    r.simplicial_newton = newton.simplicial();
   }
   // Newton steps that could not go on (a factorisation or line search failed) hand over to the
   // thesis's sweeps, which need neither.

@@ -136,10 +136,12 @@ Eigen::VectorXd convex_weights(const TriMesh& disk, const Connectivity& conn, We
 
 Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& conn, const Eigen::MatrixX2d& uv) {
   require(uv.rows() == disk.n_vertices(), "reproducing_weights", "need one UV per disk vertex");
-  // Mean value weights of the UV rings, in the plane: tan(a/2) = |d x e| / (|d||e| + d.e) for the
-  // angle a between spokes d, e (no atan2 nor tan; exact for a < pi, which every angle of a
-  // flip-free map is; else the angle's own tan(a/2)). This is not convex_weights(): the 3D start
-  // weights keep atan2 (README "Tried and not kept").
+  // Mean value weights of the UV rings, in the plane, by the half-angle identities for the angle a
+  // between spokes d, e: tan(a/2) = |d x e| / (|d||e| + d.e) up to a right angle and
+  // (|d||e| - d.e) / |d x e| beyond it, so neither subtracts nearly equal numbers (no atan2 nor
+  // tan; within 1e-13 of atan2's on angles pi - 1e-3, 1e-11 at pi - 1e-5); a straight angle (no
+  // cross product) keeps atan2's tan(a/2). This is not convex_weights(): the 3D start weights
+  // keep atan2 (README "Tried and not kept").
   Eigen::VectorXd w = Eigen::VectorXd::Zero(conn.n_halfedges());
   detail::parallel_for(0, conn.n_vertices(), 4096, [&](const tbb::blocked_range<int>& range) {
     std::vector<int> out;
@@ -156,8 +158,10 @@ Eigen::VectorXd reproducing_weights(const TriMesh& disk, const Connectivity& con
         const Eigen::Vector2d& a = d[k];
         const Eigen::Vector2d& b = d[(k + 1) % n];
         const double cross = std::abs(a.x() * b.y() - a.y() * b.x()), dot = a.dot(b);
-        const double denom = a.norm() * b.norm() + dot;
-        t[k] = denom > 0 ? cross / denom : std::tan(std::atan2(cross, dot) / 2);
+        const double nn = a.norm() * b.norm();
+        if (dot >= 0) t[k] = cross / (nn + dot);
+        else if (cross > 0) t[k] = (nn - dot) / cross;
+        else t[k] = std::tan(std::atan2(cross, dot) / 2);
       }
       for (size_t k = 0; k < n; ++k) w(out[k]) = (t[(k + n - 1) % n] + t[k]) / d[k].norm();
     }

@@ -36,20 +36,20 @@ bool face_l2_squared(const TriMesh& m, const Eigen::MatrixX2d& uv, int f, double
 // the reweighting needs the map's L2, and the next round the same map's vertex stretch): the
 // 3D area A3, A3 L2^2 (+inf on a face with non-positive UV area) and the UV area.
 struct FaceFigures {
-  Eigen::VectorXd A3, stretch, A2;
+  Eigen::VectorXd A3, A3_L2sq, A2;
   bool bad = false;  // some face has non-positive UV area
 };
 
 void face_figures(const TriMesh& m, const Eigen::MatrixX2d& uv, FaceFigures& out) {
   const int nf = m.n_faces();
-  out.A3.resize(nf), out.stretch.resize(nf), out.A2.resize(nf);
+  out.A3.resize(nf), out.A3_L2sq.resize(nf), out.A2.resize(nf);
   out.bad = detail::parallel_reduce(0, nf, 8192, false,
       [&](const tbb::blocked_range<int>& r, bool bad) {
         for (int f = r.begin(); f < r.end(); ++f) {
           double A3, L2sq, A2;
           const bool ok = face_l2_squared(m, uv, f, &A3, &L2sq, &A2);
           out.A3(f) = A3, out.A2(f) = A2;
-          out.stretch(f) = ok ? A3 * L2sq : std::numeric_limits<double>::infinity();
+          out.A3_L2sq(f) = ok ? A3 * L2sq : std::numeric_limits<double>::infinity();
           bad = bad || !ok;
         }
         return bad;
@@ -62,17 +62,15 @@ void face_figures(const TriMesh& m, const Eigen::MatrixX2d& uv, FaceFigures& out
 double map_l2(const FaceFigures& ff) {
   struct Sums {
     double A3 = 0, A2 = 0, L = 0;
-    bool bad = false;
   };
   if (ff.bad) return std::numeric_limits<double>::infinity();
   const Sums t = detail::parallel_deterministic_reduce(0, static_cast<int>(ff.A3.size()), 8192, Sums{},
       [&](const tbb::blocked_range<int>& r, Sums acc) {
-        for (int f = r.begin(); f < r.end(); ++f) acc.A3 += ff.A3(f), acc.A2 += ff.A2(f), acc.L += ff.stretch(f);
+        for (int f = r.begin(); f < r.end(); ++f) acc.A3 += ff.A3(f), acc.A2 += ff.A2(f), acc.L += ff.A3_L2sq(f);
         return acc;
       },
       [](Sums a, const Sums& b) {
         a.A3 += b.A3, a.A2 += b.A2, a.L += b.L;
-        a.bad = a.bad || b.bad;
         return a;
       });
   return std::sqrt(t.L / t.A3) * std::sqrt(t.A2 / t.A3);
@@ -90,7 +88,7 @@ Eigen::VectorXd vertex_stretch(const TriMesh& disk, const FaceFigures& ff) {
   Eigen::VectorXd num = Eigen::VectorXd::Zero(disk.n_vertices()), den = num;
   for (int f = 0; f < disk.n_faces(); ++f)
     for (int k = 0; k < 3; ++k) {
-      num(disk.F(f, k)) += ff.stretch(f);
+      num(disk.F(f, k)) += ff.A3_L2sq(f);
       den(disk.F(f, k)) += ff.A3(f);
     }
   Eigen::VectorXd s(disk.n_vertices());
@@ -193,7 +191,8 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     if (disk.n_vertices() <= o.polish_max_vertices) {
       // The polish: Newton steps on L2^2 from the reweighted map (StretchOptions::polish_steps).
       // Regions do not exist here: every face weighs 1 and only the border is frozen. The
-      // reweighting's factorisation is not needed any more: freed before the Newton system's.
+      // reweighting's factorisation is not needed any more: released before the Newton system's
+      // (the multifrontal and UMFPACK factors are freed; KLU's, small, stay with the solver).
       DescentOptions d;
       d.elimination_order = solver.vertex_order();  // the same graph: no second AMD
       solver.release_factorization();

@@ -61,9 +61,11 @@ struct Umfpack {
   Umfpack& operator=(const Umfpack&) = delete;
 };
 
-// Eigen's KLU with its analysis's column order readable (klu_symbolic::Q: BTF's blocks, each in
-// AMD order of its A + A'; one block on a connected mesh system).
+// Eigen's KLU with its analysis's column order readable (klu_symbolic::Q: the AMD order of
+// A + A', BTF being off) and a refactorisation. It reads Eigen 3.4's protected members
+// (m_symbolic, m_numeric, m_common, m_info, m_factorizationIsOk).
 struct Klu : Eigen::KLU<Eigen::SparseMatrix<double>> {
+  int refactors = 0;  // factorisations that kept the previous pivots
   std::vector<int> column_order() const {
     if (!m_symbolic || !m_symbolic->Q) return {};
     return std::vector<int>(m_symbolic->Q, m_symbolic->Q + m_symbolic->n);
@@ -75,13 +77,17 @@ struct Klu : Eigen::KLU<Eigen::SparseMatrix<double>> {
   // <= 2); otherwise, or if the refactorisation fails, a pivoting factorisation runs.
   bool refactor(const Eigen::SparseMatrix<double>& A) {
     constexpr double kMinRgrowth = 1e-6;
+    require(A.isCompressed(), "SparseLuSolver::factorize", "matrix is not compressed");
     if (m_numeric && m_factorizationIsOk) {
       int* Ap = const_cast<int*>(A.outerIndexPtr());
       int* Ai = const_cast<int*>(A.innerIndexPtr());
       double* Ax = const_cast<double*>(A.valuePtr());
-      if (klu_refactor(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) && klu_rgrowth(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) &&
-          m_common.rgrowth > kMinRgrowth) {
+      // klu_refactor is true on a singular matrix unless halt_if_singular (the default): the
+      // status says.
+      const bool refactored = klu_refactor(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) && m_common.status == KLU_OK;
+      if (refactored && klu_rgrowth(Ap, Ai, Ax, m_symbolic, m_numeric, &m_common) && m_common.rgrowth > kMinRgrowth) {
         m_info = Eigen::Success;
+        ++refactors;
         return true;
       }
     }
@@ -229,6 +235,8 @@ bool SparseLuSolver::stash() {
 }
 
 int SparseLuSolver::n_fallbacks() const { return impl_->n_fallbacks; }
+
+int SparseLuSolver::n_refactorizations() const { return impl_->klu.refactors; }
 
 bool SparseLuSolver::has_stash() const { return impl_->umf.stashed != nullptr || impl_->mf.has_stash(); }
 

@@ -48,7 +48,8 @@ struct DescentOptions {
   /// Disk vertices in an elimination order of the mesh graph for the Newton system (e.g. the
   /// convex-combination solver's, ConvexMapSolver::vertex_order(): the same graph on the interior),
   /// instead of computing one; frozen vertices in it are skipped. Ignored unless it lists every
-  /// movable wedge once. Optional.
+  /// movable wedge once. Optional. Not a setting of the method but work it need not repeat: the
+  /// steps are the same with any order, up to round-off.
   std::vector<int> elimination_order = {};
 };
 
@@ -63,6 +64,9 @@ struct DescentResult {
   bool newton_stopped = false;
   int moved = 0;                  ///< accepted vertex moves over all sweeps
   int frozen = 0;                 ///< wedges never moved (boundary, or on a fixed face)
+  /// The Newton systems were Eigen's simplicial Cholesky (a given elimination order and under 2000
+  /// movable vertices, or under 48 in natural order), not the multifrontal L L'.
+  bool simplicial_newton = false;
 };
 
 /// Minimises Ew: first up to `global_steps` projected Newton steps over every movable wedge at once

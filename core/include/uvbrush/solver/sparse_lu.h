@@ -47,7 +47,7 @@ class SparseLuSolver {
   /// eliminated k-th (the multifrontal backend only; the others order on their own).
   void analyze(const Eigen::SparseMatrix<double>& A, const std::vector<int>* ordering = nullptr);
   /// The last analysis's fill-reducing order (as `ordering` above): the multifrontal one, or KLU's
-  /// column order (its AMD on A + A' within BTF blocks); empty for the other backends.
+  /// column order (its AMD on A + A'); empty for the other backends.
   std::vector<int> ordering() const;
   /// `A` must have the pattern given to analyze(). Throws SolverFailure when singular.
   void factorize(const Eigen::SparseMatrix<double>& A);
@@ -56,6 +56,9 @@ class SparseLuSolver {
   LuBackend backend() const { return backend_; }
   /// Multifrontal factorisations that fell back to UMFPACK since construction.
   int n_fallbacks() const;
+  /// KLU factorisations since construction that kept the previous factorisation's pivots
+  /// (klu_refactor: the pivot growth stayed below 1e6); the others pivoted anew.
+  int n_refactorizations() const;
 
   /// Keeps the current factorisation aside (UMFPACK and multifrontal: both share one analysis)
   /// and leaves none current; returns false (and keeps nothing) for the other backends. One slot.

@@ -68,6 +68,9 @@ void add_assist(CLI::App& app, Action& action) {
       require_not_an_input(a->out, {a->path, a->init, a->regions.selection, a->regions.labels, a->regions.seams}, a->force);
       const Input input = load_input(a->path);
       Project& project = *input.project;
+      if (project.parts() > 1)  // the reason the regions cannot be used, before whether they are empty
+        throw InvalidInput("assist: the mesh has " + std::to_string(project.parts()) +
+                           " parts; assist works on a one-part mesh so far (split the parts, e.g. one file per part)");
       const RegionSets sets = a->regions.resolve(project);
       if (sets.adjust.empty() && sets.fixed.empty())
         throw InvalidInput(a->regions.given() ? "selection is empty: the regions given match no face"

@@ -323,7 +323,7 @@ LoadedMesh parse_obj(const std::string& text_in, const std::string& name) {
         if (has[1]) ft.push_back(resolve(idx[1], nt, "texture"));
         fn.push_back(has[2] ? resolve(idx[2], nn, "normal") : -1);
       }
-      if (fv.size() < 3) throw err("face with " + std::to_string(fv.size()) + " vertices (need at least 3)");
+      if (fv.size() < 3) throw err("face with " + std::to_string(fv.size()) + (fv.size() == 1 ? " vertex" : " vertices") + " (need at least 3)");
       const bool uv_here = ft.size() == fv.size();
       all_uv = all_uv && uv_here;
       if (fv.size() > 3) ++out.polygons_split;
@@ -775,8 +775,8 @@ void check_stl(const std::string& path, const std::string& bytes) {
   std::uint32_t n = 0;
   std::memcpy(&n, bytes.data() + 80, 4);
   if (84 + 50ull * n > bytes.size())
-    throw IoError(path + ": binary STL declares " + std::to_string(n) + " triangles but has " + std::to_string(bytes.size()) +
-                  " bytes (expected " + std::to_string(84 + 50ull * n) + ")");
+    throw IoError(path + ": not an STL file, or a truncated one (as a binary STL it declares " + std::to_string(n) +
+                  " triangles, which take " + std::to_string(84 + 50ull * n) + " bytes; the file has " + std::to_string(bytes.size()) + ")");
 }
 
 void check_glb(const std::string& path, const std::string& bytes) {

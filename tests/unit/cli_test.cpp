@@ -54,6 +54,13 @@ TEST(Cli, UnreadableFileExitsNonZeroWithOneLine) {
   ASSERT_EQ(test::run(cli() + " generate cube --n 3 -o " + dir + "/c.obj 2>/dev/null"), 0);
   EXPECT_EQ(test::run(cli() + " param " + dir + "/c.obj --grid 1 -o " + dir + "/p.obj 2>&1 >/dev/null", &err), 2);
   EXPECT_THAT(err, HasSubstr("grid: 1 is outside [2, 4194305]"));
+  // assist on a two-part mesh says so, whether or not the selection finds faces.
+  {
+    std::ofstream two(dir + "/two.obj");
+    two << "v 0 0 0\nv 1 0 0\nv 0 1 0\nv 5 0 0\nv 6 0 0\nv 5 1 0\nf 1 2 3\nf 4 5 6\n";
+  }
+  EXPECT_EQ(test::run(cli() + " assist " + dir + "/two.obj --adjust-sharp 30 -o " + dir + "/a2.obj 2>&1 >/dev/null", &err), 3);
+  EXPECT_THAT(err, HasSubstr("the mesh has 2 parts"));
 }
 
 TEST(Cli, ServeStaysOnLoopbackUnlessToldOtherwise) {

@@ -57,7 +57,7 @@ TEST(BadInput, EachFileGivesItsClearError) {
       {"index.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 9\n", "out of range"},
       {"index.off", "OFF\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 7\n", "out of range"},
       {"two.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "face with 2 vertices"},
-      {"noise.stl", noise, "binary STL declares"},
+      {"noise.stl", noise, "not an STL file, or a truncated one"},
       {"nofaces.obj", "v 0 0 0\nv 1 0 0\n", "no faces"},
       {"garbage.off", "OFF\n3 1 0\n0 0 zero\n1 0 0\n0 1 0\n3 0 1 2\n", "expected vertex coordinate"},
       {"huge.off", "OFF\n2000000000 2000000000 0\n0 0 0\n", "truncated"},

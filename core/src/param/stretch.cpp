@@ -136,22 +136,29 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
   r.uv = solver.solve(r.weights, boundary_uv);
   r.max_residual = solver.last_residual();
   check_valid(disk, r.uv, "minimize_stretch");
-  FaceFigures accepted, trial_ff;  // the accepted map's and a round's
-  face_figures(disk, r.uv, accepted);
-  r.l2_stretch = map_l2(accepted);
-  r.l2_history.push_back(r.l2_stretch);
-  if (o.on_round) o.on_round(0, r.l2_stretch, true);
-  if (r.l2_stretch > o.screen_above) {
-    r.screened_out = true;
-    r.factorizations = solver.n_factorizations();
-    return r;
+  // Each map's face figures give its L2 and, when a round will start from it, its vertex stretch;
+  // they are freed before the next solve. Kept through it (two maps' face arrays, 66 MB at 1.38M
+  // faces), they raised the 1.38M-face armadillo's peak by 15 % (2.47 -> 2.84 GB): the heap could
+  // not reuse the factorisations' freed blocks around them.
+  Eigen::VectorXd sigma;  // the accepted map's vertex stretch
+  {
+    FaceFigures ff;
+    face_figures(disk, r.uv, ff);
+    r.l2_stretch = map_l2(ff);
+    r.l2_history.push_back(r.l2_stretch);
+    if (o.on_round) o.on_round(0, r.l2_stretch, true);
+    if (r.l2_stretch > o.screen_above) {
+      r.screened_out = true;
+      r.factorizations = solver.n_factorizations();
+      return r;
+    }
+    if (o.max_iterations > 0) sigma = vertex_stretch(disk, ff);
   }
   double eta = o.eta;
   double last_gain = 1;  // fraction of L2 the last accepted round gained
   Eigen::VectorXd trial(r.weights.size());
   for (int k = 1; k <= o.max_iterations; ++k) {
     // Divide the spring towards each neighbour j by sigma_j^eta (boundary neighbours too).
-    const Eigen::VectorXd sigma = vertex_stretch(disk, accepted);
     // sigma^eta once per vertex (a pow per half-edge cost six times as many).
     Eigen::VectorXd sigma_eta(sigma.size());
     for (Eigen::Index v = 0; v < sigma.size(); ++v) sigma_eta(v) = std::pow(sigma(v), eta);
@@ -162,8 +169,15 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
     const Eigen::MatrixX2d uv = solver.solve(trial, boundary_uv);
     r.max_residual = std::max(r.max_residual, solver.last_residual());
     check_valid(disk, uv, "minimize_stretch");
-    face_figures(disk, uv, trial_ff);
-    const double l2 = map_l2(trial_ff);
+    double l2;
+    Eigen::VectorXd trial_sigma;  // only when a next round would start from this map
+    {
+      FaceFigures ff;
+      face_figures(disk, uv, ff);
+      l2 = map_l2(ff);
+      const bool next = l2 < r.l2_stretch * (1 - 1e-12) && !(l2 > r.l2_stretch * (1 - o.relative_tolerance)) && k < o.max_iterations;
+      if (next) trial_sigma = vertex_stretch(disk, ff);
+    }
     ++r.rounds;
     const bool accept = l2 < r.l2_stretch * (1 - 1e-12);  // round-off is no drop
     if (o.on_round) o.on_round(k, l2, accept);
@@ -173,7 +187,7 @@ StretchResult minimize_stretch(const TriMesh& disk, ConvexMapSolver& solver, con
       const bool converged = l2 > r.l2_stretch * (1 - o.relative_tolerance);
       last_gain = 1 - l2 / r.l2_stretch;
       r.uv = uv;
-      std::swap(accepted, trial_ff);
+      sigma = std::move(trial_sigma);
       r.weights = trial;
       r.l2_stretch = l2;
       r.l2_history.push_back(l2);
